@@ -1,0 +1,1 @@
+"""The ``panoconv`` command line (installed as the package ``panoconv_cli``)."""

@@ -1,0 +1,223 @@
+"""``panoconv`` command line: parse, call the library, print, exit.
+
+Exit codes: 0 success, 1 failure (bad input, I/O), 2 usage error, 130 interrupted.
+Errors are one line on stderr; ``--debug`` shows the traceback.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import signal
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import click
+
+import panoconv
+from panoconv.errors import PanoconvError
+
+INTERPS = ("nearest", "bilinear", "bicubic", "lanczos")
+CONVENTIONS = ("gearvr", "lefthanded", "kartavr")
+PACKINGS = ("tb", "bt", "lr", "rl")
+
+
+class _Failure(Exception):
+    """An error already reported; carries the exit code."""
+
+    def __init__(self, code: int) -> None:
+        self.code = code
+
+
+def _report(func: Callable[..., None]) -> Callable[..., None]:
+    """Turn library errors into one stderr line and exit code 1 (``--debug``: raise)."""
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, debug: bool = False, **kwargs: Any) -> None:
+        try:
+            func(*args, **kwargs)
+        except PanoconvError as exc:
+            if debug:
+                raise
+            click.echo(f"panoconv: error: {exc}", err=True)
+            raise _Failure(1) from exc
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as exc:  # an unexpected bug: still one line unless --debug
+            if debug:
+                raise
+            click.echo(
+                f"panoconv: internal error: {type(exc).__name__}: {exc} (rerun with --debug)",
+                err=True,
+            )
+            raise _Failure(1) from exc
+
+    return wrapper
+
+
+def _common(func: Callable[..., None]) -> Callable[..., None]:
+    func = click.option("--debug", is_flag=True, help="Show tracebacks on errors.")(func)
+    return func
+
+
+def _stereo_flag(func: Callable[..., None]) -> Callable[..., None]:
+    return click.option(
+        "--stereo/--mono",
+        "stereo",
+        default=None,
+        help="Require a stereo (or mono) input; default: detect from name and shape.",
+    )(func)
+
+
+def _shared_options(func: Callable[..., None]) -> Callable[..., None]:
+    for option in reversed(
+        [
+            click.option("--convention", type=click.Choice(CONVENTIONS), default="gearvr",
+                         show_default=True, help="Cube face convention (see CONVENTIONS.md)."),
+            click.option("--interp", type=click.Choice(INTERPS), default="bilinear",
+                         show_default=True, help="Interpolation."),
+            click.option("--quality", type=click.IntRange(1, 100), default=95,
+                         show_default=True, help="JPEG quality (4:4:4 chroma)."),
+            click.option("-q", "--quiet", is_flag=True, help="Print nothing on success."),
+        ]
+    ):
+        func = option(func)
+    return func
+
+
+def _print_result(result: panoconv.ConvertResult, quiet: bool) -> None:
+    if quiet:
+        return
+    h, w = result.shape[:2]
+    outputs = result.outputs[0] if len(result.outputs) == 1 else (
+        f"{len(result.outputs)} files {result.outputs[0]} …"
+    )
+    click.echo(
+        f"wrote {outputs} ({w}×{h} {result.dtype}, {result.target_layout}) "
+        f"from {result.source_layout} in {result.seconds:.2f} s"
+    )
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(panoconv.__version__, prog_name="panoconv")
+def cli() -> None:
+    """Convert stereo panoramas: equirect ⇄ Gear VR cube strip."""
+
+
+@cli.command("equi2cube")
+@click.argument("in_path", metavar="IN", type=click.Path(dir_okay=False))
+@click.argument("out_path", metavar="OUT", type=click.Path(dir_okay=False))
+@_stereo_flag
+@click.option("--in-stereo", type=click.Choice(PACKINGS + ("auto",)), default="auto",
+              show_default=True, help="Input eye packing; tb = left eye on top.")
+@click.option("--face-size", type=click.IntRange(min=1), default=1536, show_default=True,
+              help="Face edge in pixels.")
+@click.option("--layout", type=click.Choice(("strip", "hstrip", "faces")), default="strip",
+              show_default=True, help="Output packing (faces: OUT_px.jpg … files).")
+@_shared_options
+@_common
+@_report
+def equi2cube_cmd(in_path: str, out_path: str, stereo: bool | None, in_stereo: str,
+                  face_size: int, layout: str, convention: str, interp: str, quality: int,
+                  quiet: bool) -> None:
+    """Equirect IN (mono, tb, bt, lr, rl) → cube OUT (stereo: right eye first)."""
+    result = panoconv.convert(
+        in_path, out_path, to="cube", stereo=stereo, in_stereo=in_stereo,
+        face_size=face_size, layout=layout, convention=convention, interp=interp,
+        quality=quality,
+    )
+    _print_result(result, quiet)
+
+
+@cli.command("cube2equi")
+@click.argument("in_path", metavar="IN", type=click.Path(dir_okay=False))
+@click.argument("out_path", metavar="OUT", type=click.Path(dir_okay=False))
+@_stereo_flag
+@click.option("--in-layout", type=click.Choice(("auto", "strip", "hstrip", "faces")),
+              default="auto", show_default=True, help="Input cube packing.")
+@click.option("--out-stereo", type=click.Choice(PACKINGS), default="tb", show_default=True,
+              help="Output eye packing for stereo input; tb = left eye on top.")
+@click.option("--width", type=click.IntRange(min=2), default=None,
+              help="Width of one output eye (even); default 4 × face size.")
+@_shared_options
+@_common
+@_report
+def cube2equi_cmd(in_path: str, out_path: str, stereo: bool | None, in_layout: str,
+                  out_stereo: str, width: int | None, convention: str, interp: str,
+                  quality: int, quiet: bool) -> None:
+    """Cube IN (strip, hstrip or face set) → equirect OUT."""
+    result = panoconv.convert(
+        in_path, out_path, to="equirect", stereo=stereo, in_layout=in_layout,
+        out_stereo=out_stereo, width=width, convention=convention, interp=interp,
+        quality=quality,
+    )
+    _print_result(result, quiet)
+
+
+@cli.command("info")
+@click.argument("path", metavar="FILE", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@_common
+@_report
+def info_cmd(path: str, as_json: bool) -> None:
+    """Size, channels, pixel type, colour space and guessed layout of FILE."""
+    from panoconv.layouts import guess_layout
+
+    info = panoconv.read_image_info(path)
+    fields = {
+        "file": info.path,
+        "format": info.file_format,
+        "size": f"{info.width}×{info.height}",
+        "channels": ",".join(info.channels),
+        "pixel_type": info.pixel_type,
+        "colorspace": info.colorspace or "(not stated)",
+        "layout": guess_layout(info.height, info.width, info.path),
+    }
+    if as_json:
+        click.echo(json.dumps(fields, ensure_ascii=False))
+        return
+    for key, value in fields.items():
+        click.echo(f"{key + ':':12}{value}")
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    # Unwind normally so atomic writes remove their temporary files.
+    raise SystemExit(128 + signum)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit code (never raises for user errors).
+
+    Parameters
+    ----------
+    argv
+        Arguments without the program name; default ``sys.argv[1:]``.
+    """
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _on_sigterm)
+    try:
+        cli.main(args=list(argv) if argv is not None else None, prog_name="panoconv",
+                 standalone_mode=False)
+    except _Failure as failure:
+        return failure.code
+    except click.exceptions.Exit as exc:
+        return int(exc.exit_code)
+    except click.UsageError as exc:  # usage errors: one line, exit 2
+        command = exc.ctx.command_path if exc.ctx is not None else "panoconv"
+        click.echo(f"{command}: error: {exc.format_message()} (see --help)", err=True)
+        return 2
+    except click.ClickException as exc:
+        click.echo(f"panoconv: error: {exc.format_message()}", err=True)
+        return exc.exit_code
+    except click.exceptions.Abort:
+        click.echo("panoconv: interrupted", err=True)
+        return 130
+    except KeyboardInterrupt:
+        click.echo("panoconv: interrupted", err=True)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

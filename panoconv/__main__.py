@@ -1,0 +1,7 @@
+"""``python -m panoconv``: the same as the ``panoconv`` command."""
+
+import sys
+
+from panoconv_cli.main import main
+
+sys.exit(main())

@@ -1,0 +1,268 @@
+"""File-to-file conversion: read, detect the layout, reproject, encode, write.
+
+:func:`convert` is what the command line calls; it composes :mod:`io`,
+:mod:`layouts`, :mod:`reproject` and :mod:`colour` and never prints.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .colour import convert_pixels
+from .errors import LayoutError, OptionError, validate_choice
+from .io import ImageInfo, _read, check_output_path, write_images
+from .layouts import (
+    STEREO_PACKINGS,
+    detect_cube_layout,
+    detect_equirect_packing,
+    face_paths,
+    parse_face_path,
+)
+from .reproject import cube2equi, equi2cube
+
+__all__ = ["ConvertResult", "convert", "output_dtype"]
+
+# Formats that store scene-linear float; every other format gets sRGB integers.
+_FLOAT_FORMATS = ("openexr", "tiff", "hdr", "fits")
+
+
+@dataclass(frozen=True)
+class ConvertResult:
+    """What :func:`convert` did.
+
+    Attributes
+    ----------
+    inputs, outputs
+        Files read and written.
+    source_layout, target_layout
+        Human-readable layouts, e.g. ``"equirect tb 4096×2048 per eye"``.
+    shape
+        ``(height, width, channels)`` of the written image (of one face file for
+        the ``faces`` layout).
+    dtype
+        Stored pixel type of the output.
+    seconds
+        Wall-clock time of the conversion.
+    """
+
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    source_layout: str
+    target_layout: str
+    shape: tuple[int, ...]
+    dtype: str
+    seconds: float
+
+
+def output_dtype(format_name: str, info: ImageInfo) -> np.dtype:
+    """Pick the stored pixel type of an output (the minimal colour path).
+
+    JPEG → uint8; PNG → uint16 for 16-bit input, else uint8; TIFF keeps the
+    input's type (float inputs as float32); EXR → half for half or integer input,
+    float for float input; other formats uint8 unless they store float.
+    """
+    in_type = info.pixel_type
+    if format_name == "jpeg":
+        return np.dtype(np.uint8)
+    if format_name == "openexr":
+        return np.dtype(np.float32 if in_type in ("float", "double") else np.float16)
+    if format_name == "png" or format_name not in _FLOAT_FORMATS:
+        return np.dtype(np.uint16 if in_type == "uint16" else np.uint8)
+    if in_type in ("uint8", "uint16"):
+        return np.dtype(in_type)
+    return np.dtype(np.float32)
+
+
+def _alpha_index(info: ImageInfo, channels: int) -> int | None:
+    names = [c.upper() for c in info.channels]
+    if "A" in names:
+        return names.index("A")
+    return channels - 1 if channels in (2, 4) else None
+
+
+def _format_name(path: str) -> str:
+    import OpenImageIO as oiio
+
+    out = oiio.ImageOutput.create(path)
+    return str(out.format_name()) if out is not None else ""
+
+
+def _encode(pixels: np.ndarray, info: ImageInfo, out_path: str) -> np.ndarray:
+    fmt = _format_name(out_path)
+    if fmt == "jpeg" and pixels.shape[2] > 3:  # JPEG has no alpha: keep colour
+        pixels = pixels[..., :3]
+    elif fmt == "jpeg" and pixels.shape[2] == 2:
+        pixels = pixels[..., :1]
+    alpha = _alpha_index(info, pixels.shape[2]) if pixels.shape[2] in (2, 4) else None
+    return convert_pixels(pixels, output_dtype(fmt, info), alpha=alpha)
+
+
+def _attributes(info: ImageInfo, **panoconv: str) -> dict[str, Any]:
+    attrs = info.carried_attributes()
+    attrs["Software"] = f"panoconv {__version__}"
+    for key, value in panoconv.items():
+        attrs[f"panoconv:{key}"] = value
+    return attrs
+
+
+def _resolve_cube_input(
+    in_path: str, in_layout: str, stereo: bool | None
+) -> tuple[str, list[str], bool | None]:
+    """Decide whether the input is a face set; return (layout, files, stereo)."""
+    parsed = parse_face_path(in_path)
+    looks_like_set = parsed is not None or (
+        not os.path.exists(in_path) and os.path.exists(face_paths(in_path, False)[0])
+    ) or (not os.path.exists(in_path) and os.path.exists(face_paths(in_path, True)[0]))
+    if in_layout == "faces" or (in_layout == "auto" and looks_like_set):
+        if stereo is None:
+            stereo = os.path.exists(face_paths(in_path, True)[0]) or (
+                parsed is not None and parsed[2] is not None
+            )
+        paths = face_paths(in_path, stereo)
+        missing = [p for p in paths if not os.path.exists(p)]
+        if missing:
+            raise LayoutError(
+                f"face set incomplete: {len(missing)} of {len(paths)} files missing, "
+                f"first {missing[0]}"
+            )
+        return "faces", paths, stereo
+    return in_layout, [in_path], stereo
+
+
+def _out_paths(out_path: str, layout: str, stereo: bool) -> list[str]:
+    return face_paths(out_path, stereo) if layout == "faces" else [out_path]
+
+
+def convert(
+    in_path: str | os.PathLike[str],
+    out_path: str | os.PathLike[str],
+    *,
+    to: str = "cube",
+    stereo: bool | None = None,
+    in_stereo: str = "auto",
+    in_layout: str = "auto",
+    face_size: int = 1536,
+    layout: str = "strip",
+    convention: str = "gearvr",
+    out_stereo: str = "tb",
+    width: int | None = None,
+    interp: str = "bilinear",
+    quality: int = 95,
+) -> ConvertResult:
+    """Convert a panorama file: equirect → cube (``to="cube"``) or back (``"equirect"``).
+
+    Parameters
+    ----------
+    in_path
+        Input image. For a face-set input, ``NAME.ext`` or any member file.
+    out_path
+        Output image; its extension picks the format. For ``layout="faces"`` the
+        name is a template: ``NAME_px.ext`` … (stereo ``NAME_r_px.ext`` …).
+    to
+        ``"cube"`` or ``"equirect"``.
+    stereo
+        ``True``/``False`` to require a stereo/mono input, ``None`` to detect it.
+    in_stereo
+        Equirect input packing ``"tb"``, ``"bt"``, ``"lr"``, ``"rl"`` or
+        ``"auto"`` (filename suffix ``_TB`` …, else aspect: 2:1 mono, 1:1 tb,
+        4:1 lr).
+    in_layout
+        Cube input layout ``"strip"``, ``"hstrip"``, ``"faces"`` or ``"auto"``.
+    face_size, layout, convention, interp
+        As for :func:`~panoconv.equi2cube`.
+    out_stereo, width
+        As for :func:`~panoconv.cube2equi`.
+    quality
+        JPEG quality 1–100.
+
+    Returns
+    -------
+    ConvertResult
+
+    Raises
+    ------
+    PanoconvError
+        Any input, option or I/O problem, before an output file is touched.
+    """
+    start = time.perf_counter()
+    validate_choice("target", to, ("cube", "equirect"))
+    if not 1 <= int(quality) <= 100:
+        raise OptionError(f"JPEG quality must be 1..100, got {quality}")
+    in_path = os.fspath(in_path)
+    out_path = os.fspath(out_path)
+    if to == "cube":
+        validate_choice("input stereo packing", in_stereo, STEREO_PACKINGS + ("auto",))
+        if face_size <= 0:
+            raise OptionError(f"face size must be a positive integer, got {face_size}")
+        inputs = [in_path]
+    else:
+        validate_choice("input layout", in_layout, ("auto", "strip", "hstrip", "faces"))
+        in_layout, inputs, stereo = _resolve_cube_input(in_path, in_layout, stereo)
+    # Output checks come before reading a single pixel (a cheap, early error).
+    out_stereo_guess = bool(stereo) if stereo is not None else False
+    for candidate in _out_paths(out_path, layout if to == "cube" else "strip", out_stereo_guess):
+        check_output_path(candidate, inputs)
+    images = [_read(p) for p in inputs]
+    pixels, info = images[0]
+    if to == "cube":
+        h, w = pixels.shape[:2]
+        packing = detect_equirect_packing(
+            h, w, filename=in_path, stereo=stereo,
+            packing=None if in_stereo == "auto" else in_stereo,
+        )
+        result = equi2cube(pixels, stereo=packing, face_size=face_size, layout=layout,
+                           convention=convention, interp=interp)
+        source = f"equirect {packing or 'mono'} {w}×{h}"
+        is_stereo = packing is not None
+        target = f"cube {layout} {'stereo' if is_stereo else 'mono'}, face {face_size}, {convention}"
+        meta = {"layout": layout, "convention": convention,
+                "stereo": "right-first" if is_stereo else "mono"}
+        outputs = _out_paths(out_path, layout, is_stereo)
+        frames = list(result) if layout == "faces" else [result]
+    else:
+        if in_layout == "faces":
+            shapes = {p.shape for p, _ in images}
+            if len(shapes) != 1:
+                raise LayoutError(f"faces of a set must share one size, got {sorted(shapes)}")
+            n, m = pixels.shape[:2]
+            if n != m:
+                raise LayoutError(f"cube faces must be square, got {m}×{n} in {inputs[0]}")
+            cube = np.stack([p for p, _ in images])
+            layout_name = "faces"
+        else:
+            found = detect_cube_layout(pixels.shape[0], pixels.shape[1],
+                                       layout=None if in_layout == "auto" else in_layout,
+                                       stereo=stereo)
+            cube, layout_name = pixels, found.layout
+        result = cube2equi(cube, stereo=stereo, out_stereo=out_stereo, width=width,
+                           layout=layout_name, convention=convention, interp=interp)
+        n = cube.shape[1] if layout_name != "hstrip" else cube.shape[0]
+        is_stereo = (cube.shape[0] == 12) if layout_name == "faces" else (
+            max(cube.shape[:2]) == 12 * n
+        )
+        source = f"cube {layout_name} {'stereo' if is_stereo else 'mono'}, face {n}, {convention}"
+        target = f"equirect {out_stereo if is_stereo else 'mono'} {result.shape[1]}×{result.shape[0]}"
+        meta = {"layout": f"equirect-{out_stereo}" if is_stereo else "equirect"}
+        outputs = [out_path]
+        frames = [result]
+    if len(outputs) > 1:  # a stereo face set: check the names not checked above
+        for candidate in outputs:
+            check_output_path(candidate, inputs)
+    encoded = [_encode(f, info, outputs[0]) for f in frames]
+    write_images(outputs, encoded, quality=quality, attributes=_attributes(info, **meta),
+                 channel_names=info.channels[: encoded[0].shape[2]])
+    return ConvertResult(
+        inputs=tuple(inputs),
+        outputs=tuple(outputs),
+        source_layout=source,
+        target_layout=target,
+        shape=tuple(encoded[0].shape),
+        dtype=str(encoded[0].dtype),
+        seconds=time.perf_counter() - start,
+    )

@@ -1,0 +1,379 @@
+"""Remap tables: for every output pixel, where to sample the source.
+
+A :class:`RemapTable` describes one job: (source projection, size) → (target
+layout, size, convention). It is built once, vectorised in float32, cached in
+the process, read-only, and shared by both eyes of a stereo frame and by every
+frame of a sequence. Applying it is :mod:`panoconv.sampling`'s job (the split
+mirrors scikit-image's ``warp_coords`` / ``warp``).
+
+Sources are sampled *padded* by :data:`PAD` pixels so that interpolation
+kernels never fall off an edge:
+
+* an equirect eye is padded across the ±180° seam (columns wrap) and across
+  the poles (the row above the top row is the top row half a turn round);
+* a cube is laid out as an *atlas*, a 3 × 2 grid of faces each padded with its
+  neighbours' texels (folded over the cube edge), so that one remap samples
+  across face edges without seams.
+
+The padding is itself a table (``pad_dst`` ← ``pad_src`` flat indices), derived
+from :mod:`panoconv.geometry` like the main map.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import threading
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import geometry
+from .errors import ImageIOError, OptionError, validate_choice
+from .layouts import cube_face_slices
+
+__all__ = [
+    "PAD",
+    "RemapTable",
+    "cube_to_equirect_table",
+    "equirect_to_cube_table",
+]
+
+PAD = 4
+"""Source padding in pixels: enough for the widest kernel (Lanczos, 8 taps)."""
+
+_CV_LIMIT = 32767  # OpenCV's remap needs source sides below SHRT_MAX
+_FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True, eq=False)
+class RemapTable:
+    """Per-output-pixel source coordinates for one conversion job.
+
+    Attributes
+    ----------
+    map_x, map_y
+        ``(rows, cols)`` float32 source column and row of every output pixel of
+        one eye, in the padded source (pixel centres at integers).
+    source
+        ``"equirect"`` or ``"cube"``.
+    source_size
+        Unpadded source size of one eye: ``(height, width)`` of the equirect
+        eye, or ``(N, N)`` for a cube.
+    target
+        ``"strip"``, ``"hstrip"`` (faces use the strip table) or ``"equirect"``.
+    convention
+        Cube convention of the cube side of the job.
+    padded_shape
+        ``(rows, cols)`` of the padded source the maps index.
+    pad_src, pad_dst
+        Flat indices into the padded source: ``padded[pad_dst] = padded[pad_src]``
+        fills the padding from the interior.
+    """
+
+    map_x: NDArray[np.float32]
+    map_y: NDArray[np.float32]
+    source: str
+    source_size: tuple[int, int]
+    target: str
+    convention: str
+    padded_shape: tuple[int, int]
+    pad_src: NDArray[np.intp]
+    pad_dst: NDArray[np.intp]
+    _fixed: dict[bool, tuple[np.ndarray, np.ndarray]] = field(
+        default_factory=dict, repr=False, compare=False
+    )
+    _lock: Any = field(default_factory=threading.Lock, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        for array in (self.map_x, self.map_y, self.pad_src, self.pad_dst):
+            array.setflags(write=False)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of one eye's output."""
+        return (int(self.map_x.shape[0]), int(self.map_x.shape[1]))
+
+    @property
+    def pad(self) -> int:
+        """Padding of the source on every side, pixels."""
+        return PAD
+
+    def fixed_point_maps(self, nearest: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """Return OpenCV fixed-point maps (``CV_16SC2`` + ``CV_16UC1``), cached.
+
+        OpenCV quantises positions to 1/32 pixel whichever map type it is given;
+        fixed-point maps skip that conversion on every call.
+
+        Parameters
+        ----------
+        nearest
+            Round to the nearest pixel (for nearest-neighbour sampling).
+        """
+        with self._lock:
+            if nearest not in self._fixed:
+                import cv2
+
+                m1, m2 = cv2.convertMaps(
+                    self.map_x, self.map_y, cv2.CV_16SC2, nninterpolation=nearest
+                )
+                m1.setflags(write=False)
+                if m2 is None:  # nearest needs no fractional part
+                    m2 = np.empty((0, 0), np.uint16)
+                m2.setflags(write=False)
+                self._fixed[nearest] = (m1, m2)
+            return self._fixed[nearest]
+
+    def source_coordinates(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+        """Return the maps in unpadded source coordinates of one eye.
+
+        For an equirect source these are pixel coordinates in the eye image. For
+        a cube source they are coordinates in the eye's vertical strip (face k
+        occupies rows kN…kN+N−1), the layout an STMap would point into.
+
+        Returns
+        -------
+        tuple of ndarray
+            ``(x, y)`` float32 arrays of shape :attr:`shape`; pixel centres at
+            integers.
+        """
+        if self.source == "equirect":
+            return self.map_x - PAD, self.map_y - PAD
+        n = self.source_size[0]
+        cell = n + 2 * PAD
+        gx, gy = self.map_x / cell, self.map_y / cell
+        col, row = np.floor(gx), np.floor(gy)
+        slot = (row * 3 + col).astype(np.float32)
+        x = self.map_x - col * cell - PAD
+        y = self.map_y - row * cell - PAD + slot * n
+        return x.astype(np.float32), y.astype(np.float32)
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the table to an ``.npz`` file (uncompressed, loads fast).
+
+        Parameters
+        ----------
+        path
+            Target file; written atomically.
+        """
+        from .io import atomic_path
+
+        meta = {
+            "version": _FORMAT_VERSION,
+            "source": self.source,
+            "source_size": list(self.source_size),
+            "target": self.target,
+            "convention": self.convention,
+            "padded_shape": list(self.padded_shape),
+            "pad": PAD,
+        }
+        with atomic_path(path) as tmp:
+            with open(tmp, "wb") as fh:
+                np.savez(
+                    fh,
+                    map_x=self.map_x,
+                    map_y=self.map_y,
+                    pad_src=self.pad_src,
+                    pad_dst=self.pad_dst,
+                    meta=np.array(json.dumps(meta)),
+                )
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> RemapTable:
+        """Read a table written by :meth:`save`.
+
+        Raises
+        ------
+        ImageIOError
+            If the file is missing or not a panoconv table of this version.
+        """
+        try:
+            with np.load(os.fspath(path), allow_pickle=False) as data:
+                meta = json.loads(str(data["meta"]))
+                arrays = {k: data[k] for k in ("map_x", "map_y", "pad_src", "pad_dst")}
+        except (OSError, KeyError, ValueError) as exc:
+            raise ImageIOError(f"cannot read remap table {os.fspath(path)!r}: {exc}") from exc
+        if meta.get("version") != _FORMAT_VERSION or meta.get("pad") != PAD:
+            raise ImageIOError(f"{os.fspath(path)!r} is not a panoconv v1 remap table")
+        return cls(
+            map_x=arrays["map_x"].astype(np.float32, copy=False),
+            map_y=arrays["map_y"].astype(np.float32, copy=False),
+            source=meta["source"],
+            source_size=tuple(meta["source_size"]),  # type: ignore[arg-type]
+            target=meta["target"],
+            convention=meta["convention"],
+            padded_shape=tuple(meta["padded_shape"]),  # type: ignore[arg-type]
+            pad_src=arrays["pad_src"].astype(np.intp, copy=False),
+            pad_dst=arrays["pad_dst"].astype(np.intp, copy=False),
+        )
+
+
+def _check_positive(name: str, value: int) -> int:
+    if int(value) != value or value <= 0:
+        raise OptionError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def _equirect_padding(height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat (src, dst) indices filling an equirect eye's padding from its interior."""
+    p = PAD
+    pw = width + 2 * p
+    rows = np.arange(-p, height + p)
+    cols = np.arange(-p, width + p)
+    r, c = np.meshgrid(rows, cols, indexing="ij")
+    outside = (r < 0) | (r >= height) | (c < 0) | (c >= width)
+    r, c = r[outside], c[outside]
+    # The equirect formula beyond its range crosses the seam and the poles.
+    direction = geometry.equirect_pixel_to_direction(c, r, width, height)
+    sc, sr = geometry.lonlat_to_pixel(*geometry.direction_to_lonlat(direction), width, height)
+    sc = np.clip(np.rint(sc), 0, width - 1).astype(np.intp)
+    sr = np.clip(np.rint(sr), 0, height - 1).astype(np.intp)
+    return (sr + p) * pw + (sc + p), (r + p) * pw + (c + p)
+
+
+def _atlas_origin(slot: np.ndarray | int, face_size: int) -> tuple[Any, Any]:
+    """(row, col) of a face's first interior texel in the 3 × 2 atlas."""
+    cell = face_size + 2 * PAD
+    slot = np.asarray(slot, dtype=np.intp)
+    return (slot // 3) * cell + PAD, (slot % 3) * cell + PAD
+
+
+def _cube_padding(face_size: int, convention: str) -> tuple[np.ndarray, np.ndarray]:
+    """Flat (src, dst) indices filling each atlas face's padding from neighbours."""
+    n, p = face_size, PAD
+    atlas_cols = 3 * (n + 2 * p)
+    idx = np.arange(-p, n + p)
+    j, i = np.meshgrid(idx, idx, indexing="ij")
+    outside = (i < 0) | (i >= n) | (j < 0) | (j >= n)
+    i, j = i[outside], j[outside]
+    src, dst = [], []
+    for slot in range(6):
+        u = 2.0 * (i + 0.5) / n - 1.0
+        v = 2.0 * (j + 0.5) / n - 1.0
+        direction = geometry.cube_uv_to_direction(slot, u, v, convention, fold=True)
+        s2, u2, v2 = geometry.direction_to_cube_uv(direction, convention)
+        c2, r2 = geometry.cube_uv_to_pixel(u2, v2, n)
+        c2 = np.clip(np.rint(c2), 0, n - 1).astype(np.intp)
+        r2 = np.clip(np.rint(r2), 0, n - 1).astype(np.intp)
+        orow, ocol = _atlas_origin(s2.astype(np.intp), n)
+        src.append((orow + r2) * atlas_cols + ocol + c2)
+        drow, dcol = _atlas_origin(slot, n)
+        dst.append((drow + j) * atlas_cols + dcol + i)
+    return np.concatenate(src), np.concatenate(dst)
+
+
+@functools.lru_cache(maxsize=4)
+def equirect_to_cube_table(
+    eye_width: int,
+    eye_height: int,
+    face_size: int,
+    layout: str = "strip",
+    convention: str = "gearvr",
+) -> RemapTable:
+    """Build (or fetch from the in-process cache) an equirect → cube table.
+
+    Parameters
+    ----------
+    eye_width, eye_height
+        Size of one equirect eye, pixels (2:1).
+    face_size
+        Output face edge ``N``, pixels.
+    layout
+        ``"strip"`` (also used for ``"faces"``) or ``"hstrip"``.
+    convention
+        One of :data:`~panoconv.geometry.CUBE_CONVENTIONS`.
+
+    Returns
+    -------
+    RemapTable
+        Output of one eye: ``(6N, N)`` for strip, ``(N, 6N)`` for hstrip.
+    """
+    n = _check_positive("face size", face_size)
+    w = _check_positive("equirect width", eye_width)
+    h = _check_positive("equirect height", eye_height)
+    if layout == "faces":
+        layout = "strip"
+    validate_choice("cube layout", layout, ("strip", "hstrip"))
+    validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
+    if max(w, h) + 2 * PAD >= _CV_LIMIT:
+        raise OptionError(f"equirect eyes up to {_CV_LIMIT - 2 * PAD - 1} pixels wide are supported, got {w}")
+    shape = (6 * n, n) if layout == "strip" else (n, 6 * n)
+    map_x = np.empty(shape, np.float32)
+    map_y = np.empty(shape, np.float32)
+    centres = (np.arange(n, dtype=np.float32) + 0.5) * np.float32(2.0 / n) - np.float32(1.0)
+    u, v = np.meshgrid(centres, centres)
+    for slot, (rows, cols) in enumerate(cube_face_slices(n, layout)):
+        direction = geometry.cube_uv_to_direction(slot, u, v, convention)
+        col, row = geometry.lonlat_to_pixel(*geometry.direction_to_lonlat(direction), w, h)
+        map_x[rows, cols] = col + PAD
+        map_y[rows, cols] = row + PAD
+    pad_src, pad_dst = _equirect_padding(h, w)
+    return RemapTable(
+        map_x=map_x,
+        map_y=map_y,
+        source="equirect",
+        source_size=(h, w),
+        target=layout,
+        convention=convention,
+        padded_shape=(h + 2 * PAD, w + 2 * PAD),
+        pad_src=pad_src,
+        pad_dst=pad_dst,
+    )
+
+
+@functools.lru_cache(maxsize=4)
+def cube_to_equirect_table(
+    face_size: int, eye_width: int, eye_height: int, convention: str = "gearvr"
+) -> RemapTable:
+    """Build (or fetch from the in-process cache) a cube → equirect table.
+
+    Parameters
+    ----------
+    face_size
+        Source face edge ``N``, pixels.
+    eye_width, eye_height
+        Size of one output equirect eye, pixels.
+    convention
+        One of :data:`~panoconv.geometry.CUBE_CONVENTIONS`.
+
+    Returns
+    -------
+    RemapTable
+        Output of one eye, ``(eye_height, eye_width)``; the maps index the
+        padded 3 × 2 face atlas.
+    """
+    n = _check_positive("face size", face_size)
+    w = _check_positive("equirect width", eye_width)
+    h = _check_positive("equirect height", eye_height)
+    validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
+    cell = n + 2 * PAD
+    if 3 * cell >= _CV_LIMIT:
+        raise OptionError(f"cube faces up to {(_CV_LIMIT - 1) // 3 - 2 * PAD} pixels are supported, got {n}")
+    map_x = np.empty((h, w), np.float32)
+    map_y = np.empty((h, w), np.float32)
+    lon, _ = geometry.pixel_to_lonlat(np.arange(w, dtype=np.float32), np.float32(0), w, h)
+    band = max(1, (1 << 21) // w)  # bound the temporaries to ~2 M directions
+    for r0 in range(0, h, band):
+        rows = np.arange(r0, min(h, r0 + band), dtype=np.float32)
+        _, lat = geometry.pixel_to_lonlat(np.float32(0), rows, w, h)
+        direction = geometry.lonlat_to_direction(lon[None, :], lat[:, None])
+        slot, u, v = geometry.direction_to_cube_uv(direction, convention)
+        col, row = geometry.cube_uv_to_pixel(u, v, n)
+        orow, ocol = _atlas_origin(slot, n)
+        map_x[r0 : r0 + len(rows)] = col + ocol
+        map_y[r0 : r0 + len(rows)] = row + orow
+    pad_src, pad_dst = _cube_padding(n, convention)
+    return RemapTable(
+        map_x=map_x,
+        map_y=map_y,
+        source="cube",
+        source_size=(n, n),
+        target="equirect",
+        convention=convention,
+        padded_shape=(2 * cell, 3 * cell),
+        pad_src=pad_src,
+        pad_dst=pad_dst,
+    )

@@ -1,0 +1,222 @@
+"""Whole reprojections of arrays: equirect ⇄ cube, composing layouts, remap and sampling."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._typing import Image
+from .errors import OptionError, ShapeError, validate_choice
+from .geometry import CUBE_CONVENTIONS
+from .layouts import (
+    CUBE_EYE_ORDER,
+    CUBE_LAYOUTS,
+    STEREO_PACKINGS,
+    cube_eye_slices,
+    cube_face_slices,
+    cube_shape,
+    detect_cube_layout,
+    detect_equirect_packing,
+    equirect_eye_slices,
+    equirect_shape,
+)
+from .remap import cube_to_equirect_table, equirect_to_cube_table
+from .sampling import INTERPOLATIONS, apply_remap, pad_cube, pad_equirect, working_dtype
+
+__all__ = ["cube2equi", "equi2cube"]
+
+
+def _check_image(image: Image, ndims: tuple[int, ...] = (2, 3)) -> np.ndarray:
+    image = np.asarray(image)
+    if image.ndim not in ndims or 0 in image.shape:
+        raise ShapeError(
+            f"image must be an array of shape (H, W) or (H, W, C), got {image.shape}",
+            expected="(H, W[, C])",
+            actual=image.shape,
+        )
+    working_dtype(image.dtype)
+    return image
+
+
+def _check_face_size(face_size: int) -> int:
+    if isinstance(face_size, bool) or int(face_size) != face_size or face_size <= 0:
+        raise OptionError(f"face size must be a positive integer, got {face_size!r}")
+    return int(face_size)
+
+
+def equi2cube(
+    image: Image,
+    *,
+    stereo: str | None = None,
+    face_size: int = 1536,
+    layout: str = "strip",
+    convention: str = "gearvr",
+    interp: str = "bilinear",
+) -> np.ndarray:
+    """Convert an equirect panorama (mono or stereo) to a packed cube.
+
+    Parameters
+    ----------
+    image
+        ``(H, W[, C])`` equirect: 2:1 mono, or two 2:1 eyes packed as ``stereo``
+        says. uint8, uint16, float16, float32 or float64; values are resampled
+        as they are (no colour conversion).
+    stereo
+        ``None`` for mono, else the packing: ``"tb"`` (left eye on top),
+        ``"bt"``, ``"lr"`` (left eye on the left) or ``"rl"``.
+    face_size
+        Face edge ``N``, pixels (the Gear VR app wants 1536).
+    layout
+        ``"strip"`` (vertical, N × 6N per eye), ``"hstrip"`` (6N × N per eye) or
+        ``"faces"``.
+    convention
+        ``"gearvr"`` (default), ``"lefthanded"`` or ``"kartavr"``; see
+        CONVENTIONS.md.
+    interp
+        ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
+
+    Returns
+    -------
+    ndarray
+        Same dtype and channels as ``image``. Strip: ``(6N·e, N[, C])``; hstrip:
+        ``(N, 6N·e[, C])``; faces: ``(6e, N, N[, C])``; e = 2 for stereo, with the
+        right eye's six faces first whatever the input's eye order.
+
+    Raises
+    ------
+    LayoutError
+        If the shape does not fit the packing (or mono 2:1 when ``stereo`` is None).
+    OptionError
+        For unknown option values or a face size ≤ 0.
+
+    Examples
+    --------
+    >>> equi = np.zeros((8, 16, 3), np.float32)
+    >>> equi2cube(equi, face_size=4).shape
+    (24, 4, 3)
+    """
+    image = _check_image(image)
+    n = _check_face_size(face_size)
+    validate_choice("cube layout", layout, CUBE_LAYOUTS)
+    validate_choice("cube convention", convention, tuple(CUBE_CONVENTIONS))
+    validate_choice("interpolation", interp, tuple(INTERPOLATIONS))
+    if stereo is not None:
+        validate_choice("stereo packing", stereo, STEREO_PACKINGS)
+    height, width = image.shape[:2]
+    packing = detect_equirect_packing(
+        height, width, stereo=stereo is not None, packing=stereo
+    )
+    eyes = equirect_eye_slices(height, width, packing)
+    rows, cols = next(iter(eyes.values()))
+    eye_h, eye_w = rows.stop - rows.start, cols.stop - cols.start
+    packed_layout = "strip" if layout == "faces" else layout
+    table = equirect_to_cube_table(eye_w, eye_h, n, packed_layout, convention)
+    is_stereo = packing is not None
+    dtype = working_dtype(image.dtype)
+    out = np.empty(cube_shape(n, packed_layout, is_stereo) + image.shape[2:], dtype)
+    blocks = cube_eye_slices(n, packed_layout, is_stereo)
+    for eye, block in blocks.items():
+        padded = pad_equirect(image[eyes[eye]], table)
+        apply_remap(padded, table, interp, out=out[block])
+        del padded
+    if layout == "faces":
+        out = out.reshape((6 * len(blocks), n, n) + image.shape[2:])
+    return out.astype(image.dtype, copy=False)
+
+
+def _cube_faces(
+    image: np.ndarray, layout: str, stereo: bool | None
+) -> tuple[dict[str, list[np.ndarray]], int]:
+    """Split a packed cube into per-eye lists of six face views."""
+    if layout == "faces":
+        if image.ndim not in (3, 4) or image.shape[0] not in (6, 12) or (
+            image.shape[1] != image.shape[2]
+        ):
+            raise ShapeError(
+                f"a face set must be (6 or 12, N, N[, C]), got {image.shape}",
+                expected="(6e, N, N[, C])",
+                actual=image.shape,
+            )
+        is_stereo = image.shape[0] == 12
+        if stereo is not None and stereo != is_stereo:
+            want = "12 faces (stereo)" if stereo else "6 faces (mono)"
+            raise ShapeError(f"{want} expected, got {image.shape[0]}", actual=image.shape)
+        n = image.shape[1]
+        eyes = CUBE_EYE_ORDER if is_stereo else ("mono",)
+        return {e: [image[6 * k + s] for s in range(6)] for k, e in enumerate(eyes)}, n
+    image = _check_image(image)
+    found = detect_cube_layout(image.shape[0], image.shape[1], layout=layout, stereo=stereo)
+    n = found.face_size
+    faces = {}
+    for eye, block in cube_eye_slices(n, found.layout, found.stereo).items():
+        eye_block = image[block]
+        faces[eye] = [eye_block[s] for s in cube_face_slices(n, found.layout)]
+    return faces, n
+
+
+def cube2equi(
+    image: Image,
+    *,
+    stereo: bool | None = None,
+    out_stereo: str = "tb",
+    width: int | None = None,
+    layout: str = "strip",
+    convention: str = "gearvr",
+    interp: str = "bilinear",
+) -> np.ndarray:
+    """Convert a packed cube (mono or stereo) back to an equirect panorama.
+
+    Parameters
+    ----------
+    image
+        Strip ``(6N·e, N[, C])``, hstrip ``(N, 6N·e[, C])`` or face set
+        ``(6e, N, N[, C])``; a stereo cube holds the right eye's faces first.
+    stereo
+        ``None`` to infer from the shape (12 faces = stereo), or ``True`` /
+        ``False`` to require it.
+    out_stereo
+        Packing of a stereo output: ``"tb"`` (default, left eye on top), ``"bt"``,
+        ``"lr"`` or ``"rl"``. Ignored for mono.
+    width
+        Width of one output eye, pixels, even; default ``4N``. Height is width/2.
+    layout
+        ``"strip"``, ``"hstrip"`` or ``"faces"`` (how ``image`` is packed).
+    convention
+        Cube convention of ``image``.
+    interp
+        ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
+
+    Returns
+    -------
+    ndarray
+        Equirect of the input's dtype and channels: ``(W/2, W[, C])`` mono, or two
+        eyes packed as ``out_stereo`` says.
+
+    Examples
+    --------
+    >>> strip = np.zeros((24, 4), np.uint8)
+    >>> cube2equi(strip).shape
+    (8, 16)
+    """
+    image = np.asarray(image)
+    validate_choice("cube layout", layout, CUBE_LAYOUTS)
+    validate_choice("cube convention", convention, tuple(CUBE_CONVENTIONS))
+    validate_choice("interpolation", interp, tuple(INTERPOLATIONS))
+    validate_choice("output stereo packing", out_stereo, STEREO_PACKINGS)
+    working_dtype(image.dtype)
+    faces, n = _cube_faces(image, layout, stereo)
+    eye_w = 4 * n if width is None else width
+    if isinstance(eye_w, bool) or int(eye_w) != eye_w or eye_w < 2 or eye_w % 2:
+        raise OptionError(f"equirect width must be a positive even integer, got {width!r}")
+    eye_w = int(eye_w)
+    eye_h = eye_w // 2
+    table = cube_to_equirect_table(n, eye_w, eye_h, convention)
+    packing = out_stereo if "mono" not in faces else None
+    channels = faces[next(iter(faces))][0].shape[2:]
+    out_h, out_w = equirect_shape(eye_h, eye_w, packing)
+    out = np.empty((out_h, out_w) + channels, working_dtype(image.dtype))
+    slices = equirect_eye_slices(out_h, out_w, packing)
+    for eye, eye_faces in faces.items():
+        atlas = pad_cube(eye_faces, table)
+        apply_remap(atlas, table, interp, out=out[slices[eye]])
+        del atlas
+    return out.astype(image.dtype, copy=False)

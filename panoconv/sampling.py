@@ -1,0 +1,199 @@
+"""Apply a :class:`~panoconv.remap.RemapTable` to pixels with OpenCV.
+
+Two steps per eye: build the padded source (an equirect eye padded across the
+seam and poles, or the 3 × 2 face atlas padded with neighbouring texels), then
+one ``cv2.remap`` with the table's cached fixed-point maps. All channels are
+remapped together.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
+
+import cv2
+import numpy as np
+
+from ._typing import Image
+from .errors import ShapeError, validate_choice
+from .remap import PAD, RemapTable, _atlas_origin
+
+__all__ = [
+    "INTERPOLATIONS",
+    "apply_remap",
+    "pad_cube",
+    "pad_equirect",
+    "working_dtype",
+]
+
+INTERPOLATIONS: Mapping[str, int] = MappingProxyType(
+    {
+        "nearest": cv2.INTER_NEAREST,
+        "bilinear": cv2.INTER_LINEAR,
+        "bicubic": cv2.INTER_CUBIC,
+        "lanczos": cv2.INTER_LANCZOS4,
+    }
+)
+"""Interpolation names and the OpenCV flags they stand for."""
+
+_CV_DTYPES = (np.uint8, np.uint16, np.int16, np.float32, np.float64)
+_TILE = 16384  # OpenCV's remap needs output sides below SHRT_MAX; tile beyond this
+_MAX_CHANNELS = 4
+
+
+def working_dtype(dtype: np.dtype) -> np.dtype:
+    """Return the dtype pixels are remapped in: the input's, or float32 for half.
+
+    Raises
+    ------
+    ShapeError
+        For dtypes panoconv cannot sample (bool, complex, 32/64-bit integers).
+    """
+    dtype = np.dtype(dtype)
+    if dtype == np.float16:
+        return np.dtype(np.float32)
+    if dtype.type not in _CV_DTYPES:
+        raise ShapeError(
+            f"pixel type {dtype} is not supported; use uint8, uint16, float16, "
+            "float32 or float64"
+        )
+    return dtype
+
+
+def _padded_empty(shape: tuple[int, int], like: np.ndarray) -> np.ndarray:
+    dtype = working_dtype(like.dtype)
+    return np.empty(shape + like.shape[2:], dtype)
+
+
+def _fill_padding(padded: np.ndarray, table: RemapTable) -> np.ndarray:
+    flat = padded.reshape(padded.shape[0] * padded.shape[1], -1)
+    flat[table.pad_dst] = flat[table.pad_src]
+    return padded
+
+
+def pad_equirect(eye: Image, table: RemapTable) -> np.ndarray:
+    """Copy one equirect eye into a buffer padded across the seam and the poles.
+
+    Parameters
+    ----------
+    eye
+        ``(H, W[, C])`` equirect eye, ``(H, W)`` = ``table.source_size``.
+    table
+        An equirect-source table.
+
+    Returns
+    -------
+    ndarray
+        ``(H + 2·PAD, W + 2·PAD[, C])`` in the working dtype.
+    """
+    if table.source != "equirect" or eye.shape[:2] != table.source_size:
+        raise ShapeError(
+            f"equirect eye of shape {table.source_size} expected, got {eye.shape[:2]}",
+            expected=str(table.source_size),
+            actual=eye.shape,
+        )
+    h, w = table.source_size
+    padded = _padded_empty(table.padded_shape, eye)
+    padded[PAD : PAD + h, PAD : PAD + w] = eye
+    return _fill_padding(padded, table)
+
+
+def pad_cube(faces: Sequence[Image], table: RemapTable) -> np.ndarray:
+    """Lay out six faces as a 3 × 2 atlas, each face padded with its neighbours.
+
+    Parameters
+    ----------
+    faces
+        Six ``(N, N[, C])`` faces in slot order (views are fine).
+    table
+        A cube-source table.
+
+    Returns
+    -------
+    ndarray
+        The padded atlas, ``table.padded_shape`` plus channels, working dtype.
+    """
+    n = table.source_size[0]
+    if table.source != "cube" or len(faces) != 6 or any(
+        f.shape[:2] != (n, n) for f in faces
+    ):
+        raise ShapeError(
+            f"six {n}×{n} faces expected, got {[f.shape[:2] for f in faces]}",
+            expected=f"6 × ({n}, {n})",
+        )
+    atlas = _padded_empty(table.padded_shape, faces[0])
+    for slot, face in enumerate(faces):
+        row, col = _atlas_origin(slot, n)
+        atlas[row : row + n, col : col + n] = face
+    # The atlas cells' unused gaps stay uninitialised; no map points there.
+    return _fill_padding(atlas, table)
+
+
+def _remap(src: np.ndarray, m1: np.ndarray, m2: np.ndarray, flag: int, dst: np.ndarray) -> None:
+    """cv2.remap in tiles of at most _TILE per side, channels in groups of four."""
+    rows, cols = m1.shape[:2]
+    whole_m2 = m2.size == 0
+    channels = 1 if src.ndim == 2 else src.shape[2]
+    for r0 in range(0, rows, _TILE):
+        for c0 in range(0, cols, _TILE):
+            tile = (slice(r0, r0 + _TILE), slice(c0, c0 + _TILE))
+            if channels <= _MAX_CHANNELS:
+                out = dst[tile]
+                res = cv2.remap(src, m1[tile], None if whole_m2 else m2[tile], flag, dst=out,
+                                borderMode=cv2.BORDER_REPLICATE)
+                if res is not out:  # OpenCV made a new array: copy it in
+                    out[...] = res.reshape(out.shape)
+                continue
+            for k in range(0, channels, _MAX_CHANNELS):
+                part = np.ascontiguousarray(src[..., k : k + _MAX_CHANNELS])
+                res = cv2.remap(part, m1[tile], None if whole_m2 else m2[tile], flag,
+                                borderMode=cv2.BORDER_REPLICATE)
+                dst[tile + (slice(k, k + _MAX_CHANNELS),)] = res.reshape(
+                    dst[tile + (slice(k, k + _MAX_CHANNELS),)].shape
+                )
+
+
+def apply_remap(
+    padded: np.ndarray,
+    table: RemapTable,
+    interp: str = "bilinear",
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Sample a padded source at the table's coordinates.
+
+    Parameters
+    ----------
+    padded
+        Output of :func:`pad_equirect` or :func:`pad_cube` for this table.
+    table
+        The remap table.
+    interp
+        One of :data:`INTERPOLATIONS`.
+    out
+        Optional ``table.shape`` (+ channels) array of the padded dtype to write
+        into (a view into a larger image is fine).
+
+    Returns
+    -------
+    ndarray
+        ``table.shape`` plus the source's channel axis, the source's dtype.
+    """
+    validate_choice("interpolation", interp, tuple(INTERPOLATIONS))
+    if padded.shape[:2] != table.padded_shape:
+        raise ShapeError(
+            f"padded source of shape {table.padded_shape} expected, got {padded.shape[:2]}",
+            expected=str(table.padded_shape),
+            actual=padded.shape,
+        )
+    shape = table.shape + padded.shape[2:]
+    if out is None:
+        out = np.empty(shape, padded.dtype)
+    elif out.shape != shape or out.dtype != padded.dtype:
+        raise ShapeError(
+            f"out must be {shape} {padded.dtype}, got {out.shape} {out.dtype}",
+            expected=str(shape),
+            actual=out.shape,
+        )
+    m1, m2 = table.fixed_point_maps(nearest=interp == "nearest")
+    _remap(padded, m1, m2, INTERPOLATIONS[interp], out)
+    return out

@@ -1,0 +1,65 @@
+"""Shared test helpers: analytic test panoramas, quality measures, the CLI runner."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from panoconv import geometry
+from panoconv.layouts import cube_face_slices
+
+
+def detailed_field(direction: np.ndarray, detail: float = 1.0) -> np.ndarray:
+    """A smooth but detailed RGB function on the sphere, ~0.05..0.95.
+
+    Sums of sinusoids of the unit direction with up to ``24·detail`` cycles per
+    radian-ish; continuous everywhere (no seam, no pole singularity), so any
+    seam or pole defect of a conversion shows as error.
+    """
+    d = direction / np.linalg.norm(direction, axis=-1, keepdims=True)
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    f = detail
+    r = 0.5 + 0.22 * np.sin(23 * f * x + 5 * y) * np.cos(17 * f * z) + 0.2 * np.sin(9 * f * y)
+    g = 0.5 + 0.3 * np.sin(19 * f * (x * z) + 11 * f * y) + 0.1 * np.cos(13 * f * x)
+    b = 0.5 + 0.25 * np.cos(21 * f * z + 7 * f * x * y) + 0.15 * np.sin(15 * f * x)
+    return np.stack([r, g, b], axis=-1).astype(np.float32)
+
+
+def field_equirect(width: int, detail: float = 1.0, eye_shift: float = 0.0) -> np.ndarray:
+    """Equirect (W/2, W, 3) float32 of :func:`detailed_field` at pixel centres."""
+    height = width // 2
+    row, col = np.mgrid[0:height, 0:width]
+    d = geometry.equirect_pixel_to_direction(col, row, width, height)
+    return detailed_field(d, detail) * np.float32(1.0 - eye_shift)
+
+
+def field_cube(face_size: int, convention: str = "gearvr", detail: float = 1.0,
+               layout: str = "strip", eye_shift: float = 0.0) -> np.ndarray:
+    """Ground-truth cube (one eye) of :func:`detailed_field` at texel centres."""
+    n = face_size
+    row, col = np.mgrid[0:n, 0:n]
+    shape = (6 * n, n, 3) if layout == "strip" else (n, 6 * n, 3)
+    out = np.empty(shape, np.float32)
+    for slot, (rows, cols) in enumerate(cube_face_slices(n, layout)):
+        d = geometry.cube_pixel_to_direction(slot, col, row, n, convention)
+        out[rows, cols] = detailed_field(d, detail)
+    return out * np.float32(1.0 - eye_shift)
+
+
+def psnr(a: np.ndarray, b: np.ndarray, peak: float = 1.0) -> float:
+    """Peak signal-to-noise ratio in dB."""
+    mse = float(np.mean((np.asarray(a, np.float64) - np.asarray(b, np.float64)) ** 2))
+    return float("inf") if mse == 0 else 10 * np.log10(peak**2 / mse)
+
+
+@pytest.fixture
+def run_cli(capsys):
+    """Run the CLI in-process: returns (exit_code, stdout, stderr)."""
+    from panoconv_cli.main import main
+
+    def run(*args: str) -> tuple[int, str, str]:
+        code = main([str(a) for a in args])
+        captured = capsys.readouterr()
+        return code, captured.out, captured.err
+
+    return run

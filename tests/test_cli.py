@@ -1,0 +1,186 @@
+"""The command line, driven in-process (and once as a real process)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import field_equirect
+
+import panoconv
+
+W = 128
+
+
+def _files(folder) -> list[str]:
+    return sorted(p.name for p in folder.iterdir())
+
+
+@pytest.fixture
+def equi_tb(tmp_path):
+    path = tmp_path / "in.exr"
+    panoconv.write_image(path, np.concatenate([field_equirect(W), field_equirect(W, eye_shift=0.4)]))
+    return path
+
+
+class TestEqui2cube:
+    def test_stereo_strip(self, run_cli, equi_tb, tmp_path) -> None:
+        code, out, err = run_cli("equi2cube", equi_tb, tmp_path / "o.jpg", "--stereo",
+                                 "--face-size", 32)
+        assert code == 0 and err == ""
+        assert "wrote" in out and "32×384" in out and "tb" in out
+        assert panoconv.read_image(tmp_path / "o.jpg").shape == (384, 32, 3)
+
+    @pytest.mark.parametrize(("name", "shape", "packing"), [
+        ("a.png", (W // 2, W), "mono"), ("a.png", (W, W), "tb"),
+        ("a.png", (W // 2, 2 * W), "lr"), ("a_BT.png", (W, W), "bt"),
+        ("a_RL.png", (W // 2, 2 * W), "rl"), ("a_TB.png", (W, W), "tb"),
+        ("a_LR.png", (W // 2, 2 * W), "lr"),
+    ])
+    def test_auto_detection(self, run_cli, tmp_path, name, shape, packing) -> None:
+        panoconv.write_image(tmp_path / name, np.zeros(shape + (3,), np.uint8))
+        code, out, _ = run_cli("equi2cube", tmp_path / name, tmp_path / "o.png",
+                               "--face-size", 8)
+        assert code == 0 and f"equirect {packing} " in out
+        faces = 6 if packing == "mono" else 12
+        assert panoconv.read_image(tmp_path / "o.png").shape == (8 * faces, 8, 3)
+
+    def test_explicit_in_stereo(self, run_cli, equi_tb, tmp_path) -> None:
+        code, out, _ = run_cli("equi2cube", equi_tb, tmp_path / "o.exr", "--in-stereo", "bt",
+                               "--face-size", 8, "--layout", "hstrip", "--convention",
+                               "lefthanded", "--interp", "lanczos", "-q")
+        assert code == 0 and out == ""
+        assert panoconv.read_image(tmp_path / "o.exr").shape == (8, 96, 3)
+
+    def test_faces_layout(self, run_cli, equi_tb, tmp_path) -> None:
+        code, out, _ = run_cli("equi2cube", equi_tb, tmp_path / "f.jpg", "--layout", "faces",
+                               "--face-size", 8)
+        assert code == 0 and "12 files" in out
+        assert "f_r_px.jpg" in _files(tmp_path) and "f_l_nz.jpg" in _files(tmp_path)
+
+
+class TestBadInput:
+    """Each: one line on stderr, non-zero exit, nothing written."""
+
+    def _check(self, run_cli, tmp_path, args, code_expected, message) -> None:
+        before = _files(tmp_path)
+        code, out, err = run_cli(*args)
+        assert code == code_expected
+        assert err.count("\n") == 1 and message in err, err
+        assert "Traceback" not in err
+        assert _files(tmp_path) == before
+
+    def test_missing_file(self, run_cli, tmp_path) -> None:
+        self._check(run_cli, tmp_path, ["equi2cube", tmp_path / "nope.exr", tmp_path / "o.jpg"],
+                    1, "no such file")
+
+    def test_not_an_image(self, run_cli, tmp_path) -> None:
+        (tmp_path / "t.exr").write_text("not an image")
+        self._check(run_cli, tmp_path, ["equi2cube", tmp_path / "t.exr", tmp_path / "o.jpg"],
+                    1, "cannot read")
+
+    def test_truncated_exr(self, run_cli, tmp_path) -> None:
+        panoconv.write_image(tmp_path / "f.exr", field_equirect(512))
+        data = (tmp_path / "f.exr").read_bytes()
+        (tmp_path / "f.exr").write_bytes(data[: len(data) // 3])
+        self._check(run_cli, tmp_path, ["equi2cube", tmp_path / "f.exr", tmp_path / "o.jpg"],
+                    1, "cannot read")
+
+    def test_aspect_fits_nothing(self, run_cli, tmp_path) -> None:
+        panoconv.write_image(tmp_path / "a.png", np.zeros((100, 300, 3), np.uint8))
+        self._check(run_cli, tmp_path, ["equi2cube", tmp_path / "a.png", tmp_path / "o.jpg"],
+                    1, "expected 2:1 mono, 1:1 over/under or 4:1")
+        self._check(run_cli, tmp_path, ["cube2equi", tmp_path / "a.png", tmp_path / "o.jpg"],
+                    1, "square faces expected")
+
+    def test_stereo_on_mono(self, run_cli, tmp_path) -> None:
+        panoconv.write_image(tmp_path / "m.png", np.zeros((64, 128, 3), np.uint8))
+        self._check(run_cli, tmp_path, ["equi2cube", tmp_path / "m.png", tmp_path / "o.jpg",
+                                        "--stereo"], 1, "mono equirect")
+
+    @pytest.mark.parametrize("size", ["0", "-5"])
+    def test_face_size(self, run_cli, equi_tb, tmp_path, size) -> None:
+        self._check(run_cli, tmp_path, ["equi2cube", equi_tb, tmp_path / "o.jpg",
+                                        "--face-size", size], 2, "--face-size")
+
+    def test_output_folder_missing(self, run_cli, equi_tb, tmp_path) -> None:
+        self._check(run_cli, tmp_path, ["equi2cube", equi_tb, tmp_path / "no" / "o.jpg"],
+                    1, "folder does not exist")
+
+    def test_unknown_extension(self, run_cli, equi_tb, tmp_path) -> None:
+        self._check(run_cli, tmp_path, ["equi2cube", equi_tb, tmp_path / "o.qqq"],
+                    1, "no image writer")
+
+    def test_output_is_input(self, run_cli, equi_tb, tmp_path) -> None:
+        before = equi_tb.read_bytes()
+        self._check(run_cli, tmp_path, ["equi2cube", equi_tb, tmp_path / "." / "in.exr"],
+                    1, "overwrite the input")
+        assert equi_tb.read_bytes() == before
+
+    def test_unknown_option_value(self, run_cli, equi_tb, tmp_path) -> None:
+        self._check(run_cli, tmp_path, ["equi2cube", equi_tb, tmp_path / "o.jpg",
+                                        "--convention", "opengl"], 2, "--convention")
+
+    def test_debug_raises(self, run_cli, tmp_path) -> None:
+        with pytest.raises(panoconv.ImageIOError):
+            run_cli("equi2cube", tmp_path / "nope.exr", tmp_path / "o.jpg", "--debug")
+
+
+class TestCube2equi:
+    def test_round_trip(self, run_cli, equi_tb, tmp_path) -> None:
+        assert run_cli("equi2cube", equi_tb, tmp_path / "s.exr", "--face-size", 32)[0] == 0
+        code, out, _ = run_cli("cube2equi", tmp_path / "s.exr", tmp_path / "e.exr",
+                               "--out-stereo", "lr", "--width", 64)
+        assert code == 0 and "cube strip stereo" in out
+        assert panoconv.read_image(tmp_path / "e.exr").shape == (32, 128, 3)
+
+    def test_mono_flag_on_stereo_strip(self, run_cli, tmp_path) -> None:
+        panoconv.write_image(tmp_path / "s.png", np.zeros((96, 8, 3), np.uint8))
+        code, _, err = run_cli("cube2equi", tmp_path / "s.png", tmp_path / "e.png", "--mono")
+        assert code == 1 and "6 square faces" in err
+
+    def test_odd_width(self, run_cli, tmp_path) -> None:
+        panoconv.write_image(tmp_path / "s.png", np.zeros((48, 8, 3), np.uint8))
+        code, _, err = run_cli("cube2equi", tmp_path / "s.png", tmp_path / "e.png",
+                               "--width", 33)
+        assert code == 1 and "even" in err
+
+
+class TestInfo:
+    def test_fields(self, run_cli, equi_tb) -> None:
+        code, out, _ = run_cli("info", equi_tb)
+        assert code == 0
+        assert "128×128" in out and "R,G,B" in out and "float" in out and "tb" in out
+
+    def test_json(self, run_cli, tmp_path) -> None:
+        panoconv.write_image(tmp_path / "s.jpg", np.zeros((18432 // 16, 96, 3), np.uint8))
+        code, out, _ = run_cli("info", tmp_path / "s.jpg", "--json")
+        fields = json.loads(out)
+        assert code == 0 and fields["layout"] == "cube strip, stereo, face 96"
+        assert fields["pixel_type"] == "uint8"
+
+    def test_missing(self, run_cli, tmp_path) -> None:
+        code, _, err = run_cli("info", tmp_path / "x.exr")
+        assert code == 1 and "no such file" in err
+
+
+class TestProcess:
+    def test_python_m_and_exit_codes(self, equi_tb, tmp_path) -> None:
+        ok = subprocess.run([sys.executable, "-m", "panoconv", "equi2cube", str(equi_tb),
+                             str(tmp_path / "o.png"), "--face-size", "8"],
+                            capture_output=True, text=True)
+        assert ok.returncode == 0 and "wrote" in ok.stdout
+        bad = subprocess.run([sys.executable, "-m", "panoconv", "equi2cube",
+                              str(tmp_path / "missing.exr"), str(tmp_path / "x.png")],
+                             capture_output=True, text=True)
+        assert bad.returncode == 1 and bad.stderr.count("\n") == 1
+        debug = subprocess.run([sys.executable, "-m", "panoconv", "info",
+                                str(tmp_path / "missing.exr"), "--debug"],
+                               capture_output=True, text=True)
+        assert debug.returncode == 1 and "Traceback" in debug.stderr
+        usage = subprocess.run([sys.executable, "-m", "panoconv", "equi2cube"],
+                               capture_output=True, text=True)
+        assert usage.returncode == 2

@@ -1,0 +1,135 @@
+"""Tests of panoconv.convert: real files in, real files out."""
+
+from __future__ import annotations
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+from conftest import field_cube, field_equirect, psnr
+
+import panoconv
+from panoconv.colour import convert_pixels
+from panoconv.errors import ImageIOError, LayoutError, OptionError
+from panoconv.layouts import face_paths
+
+W = 256
+N = W // 4
+
+
+def _stereo_tb() -> np.ndarray:
+    return np.concatenate([field_equirect(W), field_equirect(W, eye_shift=0.4)])
+
+
+@pytest.fixture
+def tb_exr(tmp_path):
+    path = tmp_path / "render_TB.exr"
+    panoconv.write_image(path, _stereo_tb().astype(np.float16),
+                         attributes={"Artist": "lighter", "Copyright": "studio"})
+    return path
+
+
+class TestConvert:
+    def test_exr_to_jpeg_strip(self, tb_exr, tmp_path) -> None:
+        out = tmp_path / "strip.jpg"
+        result = panoconv.convert(tb_exr, out, face_size=N)
+        assert result.outputs == (str(out),) and result.shape == (12 * N, N, 3)
+        strip = panoconv.read_image(out)
+        truth = np.concatenate([field_cube(N, eye_shift=0.4), field_cube(N)])
+        expected = convert_pixels(truth, np.uint8).astype(np.float64)
+        assert psnr(strip.astype(np.float64), expected, peak=255) > 38  # JPEG q95
+
+    def test_exr_to_exr_stays_float(self, tb_exr, tmp_path) -> None:
+        out = tmp_path / "strip.exr"
+        panoconv.convert(tb_exr, out, face_size=N)
+        info = panoconv.read_image_info(out)
+        assert info.pixel_type == "half"
+        truth = np.concatenate([field_cube(N, eye_shift=0.4), field_cube(N)])
+        assert psnr(panoconv.read_image(out), truth) > 48  # measured 52.9 dB (half)
+
+    def test_metadata_carried(self, tb_exr, tmp_path) -> None:
+        out = tmp_path / "strip.exr"
+        panoconv.convert(tb_exr, out, face_size=N)
+        attrs = panoconv.read_image_info(out).attributes
+        assert attrs["Artist"] == "lighter" and attrs["Copyright"] == "studio"
+        assert attrs["panoconv:layout"] == "strip" and attrs["panoconv:stereo"] == "right-first"
+        assert attrs["Software"].startswith("panoconv")
+
+    def test_hdr_values_clip_in_jpeg(self, tmp_path) -> None:
+        equi = np.full((64, 128, 3), 8.0, np.float32)
+        equi[:, :64] = 0.18
+        panoconv.write_image(tmp_path / "hdr.exr", equi)
+        panoconv.convert(tmp_path / "hdr.exr", tmp_path / "c.png", face_size=16)
+        strip = panoconv.read_image(tmp_path / "c.png")
+        assert strip.max() == 255 and (strip == 118).any()
+
+    def test_8bit_passthrough(self, tmp_path) -> None:
+        equi = np.full((64, 128, 3), 77, np.uint8)
+        panoconv.write_image(tmp_path / "e.png", equi)
+        panoconv.convert(tmp_path / "e.png", tmp_path / "c.png", face_size=16)
+        assert (panoconv.read_image(tmp_path / "c.png") == 77).all()
+
+    def test_8bit_to_exr_is_linear(self, tmp_path) -> None:
+        panoconv.write_image(tmp_path / "e.png", np.full((64, 128, 3), 128, np.uint8))
+        panoconv.convert(tmp_path / "e.png", tmp_path / "c.exr", face_size=16)
+        assert np.allclose(panoconv.read_image(tmp_path / "c.exr"), 0.2158, atol=1e-3)
+
+    def test_faces_out_and_back(self, tb_exr, tmp_path) -> None:
+        out = tmp_path / "pano.png"
+        result = panoconv.convert(tb_exr, out, face_size=N, layout="faces")
+        names = face_paths(out, stereo=True)
+        assert result.outputs == tuple(names)
+        assert all((tmp_path / n.split("/")[-1]).exists() for n in names)
+        back = tmp_path / "back.exr"
+        panoconv.convert(names[3], back, to="equirect")  # any member names the set
+        assert panoconv.read_image(back).shape == (W, W, 3)
+        # A mono face set by its base name.
+        panoconv.convert(tmp_path / "render_TB.exr", tmp_path / "m.png", face_size=8,
+                         layout="faces", stereo=True)
+        (tmp_path / "m_r_px.png").unlink()
+        with pytest.raises(LayoutError, match="incomplete"):
+            panoconv.convert(tmp_path / "m_l_px.png", tmp_path / "x.exr", to="equirect")
+
+    def test_cube_to_equirect_packings(self, tb_exr, tmp_path) -> None:
+        strip = tmp_path / "s.exr"
+        panoconv.convert(tb_exr, strip, face_size=N)
+        for packing in ("tb", "bt", "lr", "rl"):
+            out = tmp_path / f"e_{packing}.exr"
+            result = panoconv.convert(strip, out, to="equirect", out_stereo=packing)
+            img = panoconv.read_image(out)
+            expected = {"tb": (W, W), "bt": (W, W), "lr": (W // 2, 2 * W),
+                        "rl": (W // 2, 2 * W)}[packing]
+            assert img.shape[:2] == expected and packing in result.target_layout
+        left_top = panoconv.read_image(tmp_path / "e_tb.exr")[: W // 2]
+        assert psnr(left_top, field_equirect(W)) > 40  # two trips, half: 43.6 dB
+
+    def test_hstrip_input(self, tb_exr, tmp_path) -> None:
+        panoconv.convert(tb_exr, tmp_path / "h.exr", face_size=N, layout="hstrip")
+        res = panoconv.convert(tmp_path / "h.exr", tmp_path / "e.exr", to="equirect", width=128)
+        assert res.shape == (128, 128, 3) and "hstrip" in res.source_layout
+
+    def test_errors_leave_no_output(self, tb_exr, tmp_path) -> None:
+        out = tmp_path / "o.jpg"
+        with pytest.raises(LayoutError):
+            panoconv.convert(tb_exr, out, stereo=False)
+        with pytest.raises(OptionError):
+            panoconv.convert(tb_exr, out, face_size=0)
+        with pytest.raises(ImageIOError):
+            panoconv.convert(tb_exr, tb_exr)
+        with pytest.raises(OptionError):
+            panoconv.convert(tb_exr, out, quality=0)
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["render_TB.exr"]
+
+    def test_jpeg_drops_alpha(self, tmp_path) -> None:
+        rgba = np.concatenate([field_equirect(128), np.ones((64, 128, 1), np.float32)], -1)
+        panoconv.write_image(tmp_path / "a.exr", rgba, channel_names=("R", "G", "B", "A"))
+        res = panoconv.convert(tmp_path / "a.exr", tmp_path / "a.jpg", face_size=16)
+        assert res.shape == (96, 16, 3)
+        res = panoconv.convert(tmp_path / "a.exr", tmp_path / "a.png", face_size=16)
+        assert res.shape == (96, 16, 4)
+        assert (panoconv.read_image(tmp_path / "a.png")[..., 3] == 255).all()
+
+    def test_jpeg_written_444(self, tb_exr, tmp_path) -> None:
+        panoconv.convert(tb_exr, tmp_path / "o.jpg", face_size=N)
+        inp = oiio.ImageInput.open(str(tmp_path / "o.jpg"))
+        assert inp.spec().get_string_attribute("jpeg:subsampling") == "4:4:4"
+        inp.close()

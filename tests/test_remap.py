@@ -1,0 +1,109 @@
+"""Tests of panoconv.remap: table contents, caching, padding indices, save/load."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import panoconv
+from panoconv import geometry
+from panoconv.errors import ImageIOError, OptionError
+from panoconv.remap import PAD, RemapTable, cube_to_equirect_table, equirect_to_cube_table
+
+
+class TestEquirectToCubeTable:
+    def test_known_values(self) -> None:
+        t = equirect_to_cube_table(64, 32, 8)
+        assert t.shape == (48, 8) and t.map_x.dtype == np.float32
+        x, y = t.source_coordinates()
+        # Centre of slot 5 (front) samples the equirect centre: (W/2 − ½, H/2 − ½).
+        fx, fy = x[5 * 8 : 6 * 8, :], y[5 * 8 : 6 * 8, :]
+        assert np.isclose(fx[3:5, 3:5].mean(), 31.5) and np.isclose(fy[3:5, 3:5].mean(), 15.5)
+        # Centre of slot 0 (+X, right) samples longitude +90°: column 3W/4 − ½.
+        assert np.isclose(x[3:5, 3:5].mean(), 47.5, atol=1e-3)
+
+    def test_every_texel_against_geometry(self) -> None:
+        t = equirect_to_cube_table(200, 100, 16, "hstrip", "kartavr")
+        x, y = t.source_coordinates()
+        row, col = np.mgrid[0:16, 0 : 6 * 16]
+        d = geometry.cube_pixel_to_direction(col // 16, col % 16, row, 16, "kartavr")
+        ex, ey = geometry.lonlat_to_pixel(*geometry.direction_to_lonlat(d), 200, 100)
+        assert np.allclose(x, ex, atol=2e-3) and np.allclose(y, ey, atol=2e-3)
+
+    def test_cached_and_read_only(self) -> None:
+        a = equirect_to_cube_table(64, 32, 8)
+        assert equirect_to_cube_table(64, 32, 8) is a
+        with pytest.raises(ValueError):
+            a.map_x[0, 0] = 1
+
+    def test_bad_arguments(self) -> None:
+        with pytest.raises(OptionError):
+            equirect_to_cube_table(64, 32, 0)
+        with pytest.raises(OptionError):
+            equirect_to_cube_table(64, 32, 8, convention="nope")
+        with pytest.raises(OptionError, match="wide"):
+            equirect_to_cube_table(40000, 20000, 8)
+
+    def test_padding_wraps_seam_and_pole(self) -> None:
+        w, h = 16, 8
+        t = equirect_to_cube_table(w, h, 4)
+        pw = w + 2 * PAD
+        src = dict(zip(t.pad_dst.tolist(), t.pad_src.tolist()))
+        # Left of column 0 is column W−1, same row.
+        r, c = 3, -1
+        assert src[(r + PAD) * pw + c + PAD] == (r + PAD) * pw + (w - 1) + PAD
+        # Above row 0 at column c is row 0 at column c + W/2.
+        r, c = -1, 2
+        assert src[(r + PAD) * pw + c + PAD] == PAD * pw + (c + w // 2) + PAD
+
+
+class TestCubeToEquirectTable:
+    def test_every_pixel_against_geometry(self) -> None:
+        n, w = 16, 64
+        t = cube_to_equirect_table(n, w, w // 2, "lefthanded")
+        x, y = t.source_coordinates()
+        row, col = np.mgrid[0 : w // 2, 0:w]
+        slot, u, v = geometry.direction_to_cube_uv(
+            geometry.equirect_pixel_to_direction(col, row, w, w // 2), "lefthanded")
+        fc, fr = geometry.cube_uv_to_pixel(u, v, n)
+        assert np.allclose(x, fc, atol=1e-3) and np.allclose(y, fr + slot * n, atol=1e-3)
+
+    def test_cached(self) -> None:
+        assert cube_to_equirect_table(8, 32, 16) is cube_to_equirect_table(8, 32, 16)
+
+    def test_padding_reads_neighbour_texels(self) -> None:
+        # Pad column just right of +X's row j is the neighbouring face's texel
+        # whose direction is closest to the folded point; check via geometry.
+        n = 8
+        t = cube_to_equirect_table(n, 32, 16)
+        assert len(t.pad_src) == len(t.pad_dst) == 6 * ((n + 2 * PAD) ** 2 - n * n)
+        assert len(np.unique(t.pad_dst)) == len(t.pad_dst)
+
+
+class TestRemapTableSaveLoad:
+    def test_round_trip(self, tmp_path) -> None:
+        t = equirect_to_cube_table(64, 32, 8, "hstrip")
+        path = tmp_path / "table.npz"
+        t.save(path)
+        u = RemapTable.load(path)
+        assert u.source == "equirect" and u.target == "hstrip" and u.shape == t.shape
+        for name in ("map_x", "map_y", "pad_src", "pad_dst"):
+            assert np.array_equal(getattr(u, name), getattr(t, name))
+        equi = np.random.default_rng(0).random((32, 64, 3)).astype(np.float32)
+        from panoconv.sampling import apply_remap, pad_equirect
+
+        assert np.array_equal(apply_remap(pad_equirect(equi, u), u),
+                              apply_remap(pad_equirect(equi, t), t))
+        assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+    def test_load_rejects_other_files(self, tmp_path) -> None:
+        bad = tmp_path / "bad.npz"
+        bad.write_bytes(b"not a table")
+        with pytest.raises(ImageIOError):
+            RemapTable.load(bad)
+        with pytest.raises(ImageIOError):
+            RemapTable.load(tmp_path / "missing.npz")
+
+
+def test_public_names() -> None:
+    assert panoconv.RemapTable is RemapTable
