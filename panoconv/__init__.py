@@ -20,6 +20,9 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from .errors import (
     ColourSpaceError,
     ImageIOError,
@@ -28,10 +31,42 @@ from .errors import (
     PanoconvError,
     ShapeError,
 )
-from .io import ImageInfo, read_image, read_image_info, write_image
-from .pipeline import ConvertResult, convert
-from .remap import RemapTable, cube_to_equirect_table, equirect_to_cube_table
-from .reproject import cube2equi, equi2cube
+
+# Public names load their module on first use (PEP 562, as scikit-image does):
+# a farm task that only converts one file then imports OpenImageIO and starts
+# decoding before OpenCV and the remap code are even imported.
+_LAZY = {
+    "ImageInfo": "io",
+    "read_image": "io",
+    "read_image_info": "io",
+    "write_image": "io",
+    "ConvertResult": "pipeline",
+    "convert": "pipeline",
+    "RemapTable": "remap",
+    "cube_to_equirect_table": "remap",
+    "equirect_to_cube_table": "remap",
+    "cube2equi": "reproject",
+    "equi2cube": "reproject",
+}
+
+if TYPE_CHECKING:
+    from .io import ImageInfo, read_image, read_image_info, write_image
+    from .pipeline import ConvertResult, convert
+    from .remap import RemapTable, cube_to_equirect_table, equirect_to_cube_table
+    from .reproject import cube2equi, equi2cube
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'panoconv' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __all__ = [
     "ColourSpaceError",

@@ -73,6 +73,8 @@ _U_AXIS = np.argmax(np.abs(_FACE_FRAMES[:, 1]), axis=1)
 _V_AXIS = np.argmax(np.abs(_FACE_FRAMES[:, 2]), axis=1)
 _U_SIGN = _FACE_FRAMES[np.arange(6), 1, _U_AXIS].astype(np.int8)
 _V_SIGN = _FACE_FRAMES[np.arange(6), 2, _V_AXIS].astype(np.int8)
+# direction_to_cube_uv relies on this axis pattern; fail loudly if the table changes.
+assert _U_AXIS.tolist() == [2, 2, 0, 0, 0, 0] and _V_AXIS.tolist() == [1, 1, 2, 2, 1, 1]
 
 CUBE_CONVENTIONS: Mapping[str, tuple[int, int, int]] = MappingProxyType(
     {
@@ -173,13 +175,15 @@ def lonlat_to_direction(lon: FloatArray, lat: FloatArray) -> FloatArray:
     ndarray
         ``(..., 3)`` unit vectors ``(cos φ sin λ, sin φ, −cos φ cos λ)``.
     """
+    return np.stack(np.broadcast_arrays(*_lonlat_to_xyz(lon, lat)), axis=-1)
+
+
+def _lonlat_to_xyz(lon: FloatArray, lat: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`lonlat_to_direction` as separate components; y keeps lat's shape."""
     lon = np.asarray(lon)
     lat = np.asarray(lat)
     cos_lat = np.cos(lat)
-    return np.stack(
-        np.broadcast_arrays(cos_lat * np.sin(lon), np.sin(lat), -cos_lat * np.cos(lon)),
-        axis=-1,
-    )
+    return cos_lat * np.sin(lon), np.sin(lat), -cos_lat * np.cos(lon)
 
 
 def direction_to_lonlat(direction: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -197,10 +201,12 @@ def direction_to_lonlat(direction: FloatArray) -> tuple[FloatArray, FloatArray]:
     """
     direction = np.asarray(direction)
     _check_last_axis_3(direction)
-    x, y, z = direction[..., 0], direction[..., 1], direction[..., 2]
-    lon = np.arctan2(x, -z)
-    lat = np.arctan2(y, np.hypot(x, z))
-    return lon, lat
+    return _xyz_to_lonlat(direction[..., 0], direction[..., 1], direction[..., 2])
+
+
+def _xyz_to_lonlat(x: FloatArray, y: FloatArray, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """:func:`direction_to_lonlat` on separate components (they may broadcast)."""
+    return np.arctan2(x, -z), np.arctan2(y, np.hypot(x, z))
 
 
 def equirect_pixel_to_direction(
@@ -260,6 +266,9 @@ def cube_uv_to_direction(
     """
     dtype = np.result_type(np.asarray(u), np.asarray(v), np.float32)
     signs = np.asarray(_signs(convention), dtype=dtype)
+    if np.ndim(slot) == 0 and not fold:  # one face: no (…, 6, 3, 3) frame gather
+        xyz = _cube_uv_to_xyz(int(slot), np.asarray(u, dtype), np.asarray(v, dtype), convention)
+        return np.stack(np.broadcast_arrays(*xyz), axis=-1).astype(dtype, copy=False)
     frames = _FACE_FRAMES.astype(dtype)[np.asarray(slot)]
     u = np.asarray(u, dtype=dtype)[..., None]
     v = np.asarray(v, dtype=dtype)[..., None]
@@ -271,6 +280,28 @@ def cube_uv_to_direction(
         u, v = uc, vc
     d = centre + u * frames[..., 1, :] + v * frames[..., 2, :]
     return d * signs
+
+
+def _cube_uv_to_xyz(
+    slot: int, u: FloatArray, v: FloatArray, convention: str = "gearvr"
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`cube_uv_to_direction` for one face, as separate components.
+
+    Each component only involves the face coordinates it depends on, so with
+    ``u`` of shape (1, N) and ``v`` of shape (N, 1) a side face's x and z stay
+    (1, N) rows: table builders exploit this to skip most of the work.
+    """
+    dtype = np.result_type(u, v, np.float32)
+    centre, ua, va = _FACE_FRAMES[slot] * np.asarray(_signs(convention))
+    out = []
+    for axis in range(3):
+        value: FloatArray = np.asarray(centre[axis], dtype)
+        if ua[axis]:
+            value = value + np.asarray(ua[axis], dtype) * u
+        if va[axis]:
+            value = value + np.asarray(va[axis], dtype) * v
+        out.append(value)
+    return out[0], out[1], out[2]
 
 
 def direction_to_cube_uv(
@@ -295,25 +326,31 @@ def direction_to_cube_uv(
     """
     direction = np.asarray(direction)
     _check_last_axis_3(direction)
+    return _xyz_to_cube_uv(direction[..., 0], direction[..., 1], direction[..., 2], convention)
+
+
+def _xyz_to_cube_uv(
+    x: FloatArray, y: FloatArray, z: FloatArray, convention: str = "gearvr"
+) -> tuple[np.ndarray, FloatArray, FloatArray]:
+    """:func:`direction_to_cube_uv` on separate components (they may broadcast)."""
     sx, sy, sz = _signs(convention)
     # Into the table's frame (the sign flips are their own inverse).
-    x = direction[..., 0] * sx
-    y = direction[..., 1] * sy
-    z = direction[..., 2] * sz
+    x, y, z = np.broadcast_arrays(x * sx, y * sy, z * sz)
     ax, ay, az = np.abs(x), np.abs(y), np.abs(z)
     on_x = (ax >= ay) & (ax >= az)
     on_y = ~on_x & (ay >= az)
-    on_z = ~on_x & ~on_y
     major = np.where(on_x, x, np.where(on_y, y, z))
     slot = np.where(on_x, 0, np.where(on_y, 2, 4)).astype(np.int8)
-    slot += (major < 0).astype(np.int8)
+    slot += major < 0
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = np.where(major != 0, 1.0 / np.abs(major), 0.0).astype(major.dtype)
-    # U and V of every face are signed unit axes, so u = ±d[axis_u] / |major|.
-    comps = np.stack(np.broadcast_arrays(x, y, z))
-    u = np.take_along_axis(comps, _U_AXIS[slot][None], 0)[0] * _U_SIGN[slot] * inv
-    v = np.take_along_axis(comps, _V_AXIS[slot][None], 0)[0] * _V_SIGN[slot] * inv
-    return slot, u.astype(major.dtype, copy=False), v.astype(major.dtype, copy=False)
+    # U and V of every face are signed unit axes (checked at import): U is z on
+    # the X faces and x elsewhere, V is z on the Y faces and y elsewhere.
+    u = np.where(on_x, z, x) * inv
+    v = np.where(on_y, z, y) * inv
+    u *= np.take(_U_SIGN.astype(u.dtype), slot)
+    v *= np.take(_V_SIGN.astype(v.dtype), slot)
+    return slot, u, v
 
 
 def cube_pixel_to_direction(

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import os
 import secrets
+import threading
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,8 +24,11 @@ from .errors import ImageIOError
 
 __all__ = [
     "ImageInfo",
+    "ImageReader",
+    "ImageWriter",
     "atomic_path",
     "check_output_path",
+    "output_format",
     "read_image",
     "read_image_info",
     "write_image",
@@ -151,25 +155,119 @@ def read_image_info(path: str | os.PathLike[str]) -> ImageInfo:
         inp.close()
 
 
-def _read(path: str | os.PathLike[str]) -> tuple[np.ndarray, ImageInfo]:
-    inp = _open(path)
-    try:
-        info = _info(os.fspath(path), inp)
-        spec = inp.spec()
-        stored = _FORMAT_DTYPES.get(info.pixel_type)
+class ImageReader:
+    """Read an image's scanlines into one array, optionally in a background thread.
+
+    Lets a caller start on the top of an image (e.g. the left eye of an
+    over/under frame) while the bottom is still being decoded. OpenImageIO
+    releases the GIL while it decodes.
+
+    Parameters
+    ----------
+    path
+        The image file (first subimage).
+    chunk_rows
+        Rows decoded per step.
+
+    Attributes
+    ----------
+    info : ImageInfo
+    pixels : ndarray
+        ``(H, W, C)`` array being filled (uint8/uint16 for integer files,
+        float32 otherwise); rows are valid once :meth:`wait_rows` returned.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], chunk_rows: int = 256) -> None:
+        self._path = os.fspath(path)
+        self._inp = _open(path)
+        self.info = _info(self._path, self._inp)
+        stored = _FORMAT_DTYPES.get(self.info.pixel_type)
         # Integers stay integers; every float type is read as float32 (the type
         # OpenCV resamples); anything else is converted to float32.
-        fmt = info.pixel_type if stored in (np.uint8, np.uint16) else "float"
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, fmt)
-        if pixels is None:
-            reason = (inp.geterror() or _clear_oiio_error() or "read failed").splitlines()[0]
-            raise ImageIOError(f"cannot read pixels of {os.fspath(path)}: {reason}")
-    finally:
-        inp.close()
-    pixels = np.asarray(pixels)
-    if pixels.ndim == 2:
-        pixels = pixels[:, :, None]
-    return pixels, info
+        self._fmt = self.info.pixel_type if stored in (np.uint8, np.uint16) else "float"
+        dtype = np.uint8 if self._fmt == "uint8" else np.uint16 if self._fmt == "uint16" else np.float32
+        spec = self._inp.spec()
+        self._origin = (int(spec.y), int(spec.z))
+        self.pixels = np.empty((self.info.height, self.info.width, spec.nchannels), dtype)
+        # Tiled files are read whole (scanline access is refused for them).
+        self._chunk = self.info.height if spec.tile_width else max(1, int(chunk_rows))
+        self._tiled = bool(spec.tile_width)
+        self._done = 0
+        self._error: ImageIOError | None = None
+        self._cancelled = False
+        self._cond = threading.Condition()
+        self._thread: threading.Thread | None = None
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """``(H, W, C)`` of the image."""
+        return self.pixels.shape  # type: ignore[return-value]
+
+    def _run(self) -> None:
+        h, nch = self.pixels.shape[0], self.pixels.shape[2]
+        y0, z = self._origin
+        try:
+            for r0 in range(0, h, self._chunk):
+                if self._cancelled:
+                    raise ImageIOError(f"reading {self._path} was cancelled")
+                r1 = min(h, r0 + self._chunk)
+                if self._tiled:
+                    rows = self._inp.read_image(0, 0, 0, nch, self._fmt)
+                else:
+                    rows = self._inp.read_scanlines(0, 0, y0 + r0, y0 + r1, z, 0, nch, self._fmt)
+                if rows is None:
+                    reason = (self._inp.geterror() or _clear_oiio_error() or "read failed")
+                    raise ImageIOError(
+                        f"cannot read pixels of {self._path}: {reason.splitlines()[0]}"
+                    )
+                self.pixels[r0:r1] = np.asarray(rows).reshape(r1 - r0, -1, nch)
+                with self._cond:
+                    self._done = r1
+                    self._cond.notify_all()
+        except ImageIOError as exc:
+            with self._cond:
+                self._error = exc
+                self._cond.notify_all()
+        finally:
+            self._inp.close()
+
+    def start(self) -> ImageReader:
+        """Start decoding in a background thread; returns self."""
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._run, name="panoconv-read", daemon=True)
+            self._thread.start()
+        return self
+
+    def wait_rows(self, stop: int) -> None:
+        """Block until rows ``[0, stop)`` are decoded.
+
+        Raises
+        ------
+        ImageIOError
+            If decoding failed (e.g. a truncated file).
+        """
+        if self._thread is None:  # not started: decode here, synchronously
+            self._thread = threading.current_thread()
+            self._run()
+        with self._cond:
+            while self._done < stop and self._error is None:
+                self._cond.wait()
+            if self._error is not None:
+                raise self._error
+
+    def cancel(self) -> None:
+        """Stop decoding at the next chunk (rows already decoded stay valid)."""
+        self._cancelled = True
+
+    def result(self) -> np.ndarray:
+        """Wait for the whole image and return it."""
+        self.wait_rows(self.pixels.shape[0])
+        return self.pixels
+
+
+def _read(path: str | os.PathLike[str]) -> tuple[np.ndarray, ImageInfo]:
+    reader = ImageReader(path)
+    return reader.result(), reader.info
 
 
 def read_image(path: str | os.PathLike[str]) -> np.ndarray:
@@ -250,20 +348,29 @@ def check_output_path(
     return path
 
 
+def output_format(path: str | os.PathLike[str]) -> str:
+    """OpenImageIO's format name for writing ``path`` (``"jpeg"``, ``"openexr"`` …), or ``""``."""
+    out = oiio.ImageOutput.create(os.fspath(path))
+    if out is None:
+        _clear_oiio_error()
+        return ""
+    return str(out.format_name())
+
+
 def _spec_for(
-    image: np.ndarray,
+    shape: tuple[int, ...],
+    dtype: np.dtype,
     format_name: str,
     quality: int,
     attributes: Mapping[str, Any],
     channel_names: Sequence[str] | None,
 ) -> Any:
-    height, width = image.shape[:2]
-    channels = 1 if image.ndim == 2 else image.shape[2]
+    height, width, channels = shape
     type_names = {np.uint8: "uint8", np.uint16: "uint16", np.float16: "half",
                   np.float32: "float", np.float64: "double"}
-    type_name = type_names.get(image.dtype.type)
+    type_name = type_names.get(dtype.type)
     if type_name is None:
-        raise ImageIOError(f"cannot write pixel type {image.dtype}")
+        raise ImageIOError(f"cannot write pixel type {dtype}")
     spec = oiio.ImageSpec(width, height, channels, type_name)
     if channel_names is not None and len(channel_names) == channels:
         spec.channelnames = tuple(channel_names)
@@ -277,28 +384,121 @@ def _spec_for(
     return spec
 
 
-def _write_to(
-    tmp: str,
-    target: str,
-    image: np.ndarray,
-    quality: int,
-    attributes: Mapping[str, Any],
-    channel_names: Sequence[str] | None,
-) -> None:
-    out = oiio.ImageOutput.create(target)
-    if out is None:
-        _clear_oiio_error()
-        raise ImageIOError(f"no image writer for {target}")
-    fmt = str(out.format_name())
-    if fmt == "jpeg" and image.dtype != np.uint8:
-        raise ImageIOError(f"JPEG stores 8-bit pixels; got {image.dtype} for {target}")
-    spec = _spec_for(image, fmt, quality, attributes, channel_names)
-    if not out.open(tmp, spec):
-        raise ImageIOError(f"cannot write {target}: {out.geterror() or _clear_oiio_error()}")
-    ok = out.write_image(np.ascontiguousarray(image))
-    ok = out.close() and ok
-    if not ok:
-        raise ImageIOError(f"cannot write {target}: {out.geterror() or _clear_oiio_error()}")
+class ImageWriter:
+    """Write an image row band by row band into a temporary file; commit renames it.
+
+    Rows must come in order, top to bottom. Nothing appears under ``path``
+    until :meth:`commit`; :meth:`abort` (or leaving a ``with`` block by an
+    exception) removes the temporary file.
+
+    Parameters
+    ----------
+    path
+        Target file; the extension picks the format.
+    shape
+        ``(H, W, C)`` of the whole image.
+    dtype
+        Stored type: uint8, uint16, float16 (half), float32, float64.
+    quality
+        JPEG quality 1–100 (JPEGs are written with 4:4:4 chroma).
+    attributes
+        Metadata attributes to set, name → value.
+    channel_names
+        Channel names for formats that store them (EXR).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        shape: tuple[int, int, int],
+        dtype: np.dtype | type,
+        *,
+        quality: int = 95,
+        attributes: Mapping[str, Any] | None = None,
+        channel_names: Sequence[str] | None = None,
+    ) -> None:
+        self.path = os.fspath(path)
+        self.shape = tuple(int(v) for v in shape)
+        self.dtype = np.dtype(dtype)
+        self._tmp = _tmp_name(self.path)
+        self._row = 0
+        self._closed = False
+        self._committed = False
+        out = oiio.ImageOutput.create(self.path)
+        if out is None:
+            _clear_oiio_error()
+            raise ImageIOError(f"no image writer for {self.path}")
+        fmt = str(out.format_name())
+        if fmt == "jpeg" and self.dtype != np.uint8:
+            raise ImageIOError(f"JPEG stores 8-bit pixels; got {self.dtype} for {self.path}")
+        spec = _spec_for(self.shape, self.dtype, fmt, quality, attributes or {}, channel_names)
+        if not out.open(self._tmp, spec):
+            reason = out.geterror() or _clear_oiio_error()
+            with contextlib.suppress(FileNotFoundError):
+                os.remove(self._tmp)
+            raise ImageIOError(f"cannot write {self.path}: {reason}")
+        self._out = out
+
+    def write_rows(self, rows: Image) -> None:
+        """Append the next ``(n, W[, C])`` rows."""
+        if self._closed:
+            raise ImageIOError(f"{self.path}: writer already closed")
+        rows = np.asarray(rows)
+        if rows.ndim == 2:
+            rows = rows[:, :, None]
+        n = rows.shape[0]
+        if rows.shape[1:] != self.shape[1:] or rows.dtype != self.dtype or (
+            self._row + n > self.shape[0]
+        ):
+            self.abort()
+            raise ImageIOError(
+                f"rows {rows.shape} {rows.dtype} do not fit {self.path} "
+                f"({self.shape} {self.dtype}, {self._row} rows written)"
+            )
+        if not self._out.write_scanlines(self._row, self._row + n, 0,
+                                         np.ascontiguousarray(rows)):
+            reason = self._out.geterror() or _clear_oiio_error()
+            self.abort()
+            raise ImageIOError(f"cannot write {self.path}: {reason}")
+        self._row += n
+
+    def finish(self) -> None:
+        """Close the temporary file (all rows must be written); the target is untouched."""
+        if self._closed:
+            return
+        if self._row != self.shape[0]:
+            self.abort()
+            raise ImageIOError(f"{self.path}: {self._row} of {self.shape[0]} rows written")
+        ok = self._out.close()
+        self._closed = True
+        if not ok:
+            reason = self._out.geterror() or _clear_oiio_error()
+            self.abort()
+            raise ImageIOError(f"cannot write {self.path}: {reason}")
+
+    def commit(self) -> None:
+        """Finish, then move the complete file into place (atomic rename)."""
+        self.finish()
+        os.replace(self._tmp, self.path)
+        self._committed = True
+
+    def abort(self) -> None:
+        """Discard everything written so far (no effect after :meth:`commit`)."""
+        if self._committed:
+            return
+        if not self._closed:
+            self._closed = True
+            with contextlib.suppress(Exception):
+                self._out.close()
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(self._tmp)
+
+    def __enter__(self) -> ImageWriter:
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        if not self._committed:  # an exception, or no commit: discard
+            self.abort()
 
 
 def write_images(
@@ -333,20 +533,22 @@ def write_images(
     """
     if len(paths) != len(images):
         raise ValueError("one image per path")
-    attributes = dict(attributes or {})
-    targets = [os.fspath(p) for p in paths]
-    temps: list[str] = []
+    writers: list[ImageWriter] = []
     try:
-        for target, image in zip(targets, images):
-            tmp = _tmp_name(target)
-            temps.append(tmp)
-            _write_to(tmp, target, np.asarray(image), quality, attributes, channel_names)
-        for tmp, target in zip(temps, targets):
-            os.replace(tmp, target)
-    finally:
-        for tmp in temps:
-            with contextlib.suppress(FileNotFoundError):
-                os.remove(tmp)
+        for path, image in zip(paths, images):
+            image = np.asarray(image)
+            shape = image.shape if image.ndim == 3 else image.shape + (1,)
+            writer = ImageWriter(path, shape, image.dtype, quality=quality,
+                                 attributes=attributes, channel_names=channel_names)
+            writers.append(writer)
+            writer.write_rows(image)
+            writer.finish()
+        for writer in writers:
+            writer.commit()
+    except BaseException:
+        for writer in writers:
+            writer.abort()
+        raise
 
 
 def write_image(

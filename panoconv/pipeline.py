@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,15 +17,24 @@ import numpy as np
 from . import __version__
 from .colour import convert_pixels
 from .errors import LayoutError, OptionError, validate_choice
-from .io import ImageInfo, _read, check_output_path, write_images
+from .io import (
+    ImageInfo,
+    ImageReader,
+    ImageWriter,
+    _read,
+    check_output_path,
+    output_format,
+    write_images,
+)
 from .layouts import (
     STEREO_PACKINGS,
+    CubeLayout,
+    cube_shape,
     detect_cube_layout,
     detect_equirect_packing,
     face_paths,
     parse_face_path,
 )
-from .reproject import cube2equi, equi2cube
 
 __all__ = ["ConvertResult", "convert", "output_dtype"]
 
@@ -84,23 +94,6 @@ def _alpha_index(info: ImageInfo, channels: int) -> int | None:
     if "A" in names:
         return names.index("A")
     return channels - 1 if channels in (2, 4) else None
-
-
-def _format_name(path: str) -> str:
-    import OpenImageIO as oiio
-
-    out = oiio.ImageOutput.create(path)
-    return str(out.format_name()) if out is not None else ""
-
-
-def _encode(pixels: np.ndarray, info: ImageInfo, out_path: str) -> np.ndarray:
-    fmt = _format_name(out_path)
-    if fmt == "jpeg" and pixels.shape[2] > 3:  # JPEG has no alpha: keep colour
-        pixels = pixels[..., :3]
-    elif fmt == "jpeg" and pixels.shape[2] == 2:
-        pixels = pixels[..., :1]
-    alpha = _alpha_index(info, pixels.shape[2]) if pixels.shape[2] in (2, 4) else None
-    return convert_pixels(pixels, output_dtype(fmt, info), alpha=alpha)
 
 
 def _attributes(info: ImageInfo, **panoconv: str) -> dict[str, Any]:
@@ -208,61 +201,121 @@ def convert(
     out_stereo_guess = bool(stereo) if stereo is not None else False
     for candidate in _out_paths(out_path, layout if to == "cube" else "strip", out_stereo_guess):
         check_output_path(candidate, inputs)
+    options = dict(convention=convention, interp=interp, quality=quality)
+    if to == "cube":
+        packing = None if in_stereo == "auto" else in_stereo
+        done = _to_cube(in_path, out_path, stereo, packing, face_size, layout, **options)
+    else:
+        done = _to_equirect(inputs, out_path, in_layout, stereo, out_stereo, width, **options)
+    return ConvertResult(inputs=tuple(inputs), seconds=time.perf_counter() - start, **done)
+
+
+def _encoding(info: ImageInfo, channels: int, out_path: str) -> tuple[int, np.dtype, int | None]:
+    """(channels kept, stored dtype, alpha index) of an output file."""
+    fmt = output_format(out_path)
+    keep = channels
+    if fmt == "jpeg":  # JPEG has no alpha: keep the colour channels
+        keep = 1 if channels == 2 else min(channels, 3)
+    alpha = _alpha_index(info, keep) if keep in (2, 4) else None
+    return keep, output_dtype(fmt, info), alpha
+
+
+def _to_cube(in_path: str, out_path: str, stereo: bool | None, packing: str | None,
+             face_size: int, layout: str, *, convention: str, interp: str,
+             quality: int) -> dict[str, Any]:
+    reader = ImageReader(in_path).start()
+    try:
+
+        return _to_cube_from(reader, in_path, out_path, stereo, packing, face_size, layout,
+                             convention=convention, interp=interp, quality=quality)
+    finally:
+        reader.cancel()  # a no-op once decoded; stops the thread after an error
+
+
+def _to_cube_from(reader: ImageReader, in_path: str, out_path: str, stereo: bool | None,
+                  packing: str | None, face_size: int, layout: str, *, convention: str,
+                  interp: str, quality: int) -> dict[str, Any]:
+    # Imported once decoding runs: OpenCV's import overlaps the decode.
+    from .reproject import equi2cube, equi2cube_bands
+    from .sampling import working_dtype
+
+    info = reader.info
+    h, w, channels = reader.shape
+    packing = detect_equirect_packing(h, w, filename=in_path, stereo=stereo, packing=packing)
+    is_stereo = packing is not None
+    outputs = _out_paths(out_path, layout, is_stereo)
+    for candidate in outputs[1:]:  # the stereo names of a face set
+        check_output_path(candidate, [in_path])
+    keep, dtype, alpha = _encoding(info, channels, out_path)
+    meta = {"layout": layout, "convention": convention,
+            "stereo": "right-first" if is_stereo else "mono"}
+    attributes = _attributes(info, **meta)
+    names = info.channels[:keep]
+    if layout == "faces":
+        faces = equi2cube(reader.result(), stereo=packing, face_size=face_size, layout=layout,
+                          convention=convention, interp=interp)
+        encoded = [convert_pixels(f[..., :keep], dtype, alpha=alpha) for f in faces]
+        write_images(outputs, encoded, quality=quality, attributes=attributes,
+                     channel_names=names)
+        shape = encoded[0].shape
+    else:
+        # Stream: resample band by band (the left eye of a tb frame while its
+        # bottom half still decodes) and encode + write each band as it is done.
+        out = np.empty(cube_shape(face_size, layout, is_stereo) + (channels,),
+                       working_dtype(reader.pixels.dtype))
+        shape = out.shape[:2] + (keep,)
+        with ImageWriter(out_path, shape, dtype, quality=quality, attributes=attributes,
+                         channel_names=names) as writer, ThreadPoolExecutor(1) as pool:
+            def write(r0: int, r1: int) -> None:
+                writer.write_rows(convert_pixels(out[r0:r1, :, :keep], dtype, alpha=alpha))
+
+            pending = [pool.submit(write, r0, r1) for r0, r1 in equi2cube_bands(
+                reader.pixels, out, packing=packing, face_size=face_size, layout=layout,
+                convention=convention, interp=interp, ready=reader.wait_rows,
+                band_rows=face_size)]
+            for job in pending:
+                job.result()
+            writer.commit()
+    return dict(
+        outputs=tuple(outputs), shape=tuple(shape), dtype=str(dtype),
+        source_layout=f"equirect {packing or 'mono'} {w}×{h}",
+        target_layout=f"cube {layout} {'stereo' if is_stereo else 'mono'}, "
+                      f"face {face_size}, {convention}",
+    )
+
+
+def _to_equirect(inputs: list[str], out_path: str, in_layout: str, stereo: bool | None,
+                 out_stereo: str, width: int | None, *, convention: str, interp: str,
+                 quality: int) -> dict[str, Any]:
+    from .reproject import cube2equi
+
     images = [_read(p) for p in inputs]
     pixels, info = images[0]
-    if to == "cube":
-        h, w = pixels.shape[:2]
-        packing = detect_equirect_packing(
-            h, w, filename=in_path, stereo=stereo,
-            packing=None if in_stereo == "auto" else in_stereo,
-        )
-        result = equi2cube(pixels, stereo=packing, face_size=face_size, layout=layout,
-                           convention=convention, interp=interp)
-        source = f"equirect {packing or 'mono'} {w}×{h}"
-        is_stereo = packing is not None
-        target = f"cube {layout} {'stereo' if is_stereo else 'mono'}, face {face_size}, {convention}"
-        meta = {"layout": layout, "convention": convention,
-                "stereo": "right-first" if is_stereo else "mono"}
-        outputs = _out_paths(out_path, layout, is_stereo)
-        frames = list(result) if layout == "faces" else [result]
+    if in_layout == "faces":
+        shapes = {p.shape for p, _ in images}
+        if len(shapes) != 1:
+            raise LayoutError(f"faces of a set must share one size, got {sorted(shapes)}")
+        n, m = pixels.shape[:2]
+        if n != m:
+            raise LayoutError(f"cube faces must be square, got {m}×{n} in {inputs[0]}")
+        cube = np.stack([p for p, _ in images])
+        found = CubeLayout("faces", len(images) == 12, n)
     else:
-        if in_layout == "faces":
-            shapes = {p.shape for p, _ in images}
-            if len(shapes) != 1:
-                raise LayoutError(f"faces of a set must share one size, got {sorted(shapes)}")
-            n, m = pixels.shape[:2]
-            if n != m:
-                raise LayoutError(f"cube faces must be square, got {m}×{n} in {inputs[0]}")
-            cube = np.stack([p for p, _ in images])
-            layout_name = "faces"
-        else:
-            found = detect_cube_layout(pixels.shape[0], pixels.shape[1],
-                                       layout=None if in_layout == "auto" else in_layout,
-                                       stereo=stereo)
-            cube, layout_name = pixels, found.layout
-        result = cube2equi(cube, stereo=stereo, out_stereo=out_stereo, width=width,
-                           layout=layout_name, convention=convention, interp=interp)
-        n = cube.shape[1] if layout_name != "hstrip" else cube.shape[0]
-        is_stereo = (cube.shape[0] == 12) if layout_name == "faces" else (
-            max(cube.shape[:2]) == 12 * n
-        )
-        source = f"cube {layout_name} {'stereo' if is_stereo else 'mono'}, face {n}, {convention}"
-        target = f"equirect {out_stereo if is_stereo else 'mono'} {result.shape[1]}×{result.shape[0]}"
-        meta = {"layout": f"equirect-{out_stereo}" if is_stereo else "equirect"}
-        outputs = [out_path]
-        frames = [result]
-    if len(outputs) > 1:  # a stereo face set: check the names not checked above
-        for candidate in outputs:
-            check_output_path(candidate, inputs)
-    encoded = [_encode(f, info, outputs[0]) for f in frames]
-    write_images(outputs, encoded, quality=quality, attributes=_attributes(info, **meta),
-                 channel_names=info.channels[: encoded[0].shape[2]])
-    return ConvertResult(
-        inputs=tuple(inputs),
-        outputs=tuple(outputs),
-        source_layout=source,
-        target_layout=target,
-        shape=tuple(encoded[0].shape),
-        dtype=str(encoded[0].dtype),
-        seconds=time.perf_counter() - start,
+        found = detect_cube_layout(pixels.shape[0], pixels.shape[1],
+                                   layout=None if in_layout == "auto" else in_layout,
+                                   stereo=stereo)
+        cube = pixels
+    result = cube2equi(cube, stereo=stereo, out_stereo=out_stereo, width=width,
+                       layout=found.layout, convention=convention, interp=interp)
+    keep, dtype, alpha = _encoding(info, result.shape[2], out_path)
+    encoded = convert_pixels(result[..., :keep], dtype, alpha=alpha)
+    packing = out_stereo if found.stereo else None
+    write_images([out_path], [encoded], quality=quality,
+                 attributes=_attributes(info, layout=f"equirect-{packing or 'mono'}"),
+                 channel_names=info.channels[:keep])
+    kind = "stereo" if found.stereo else "mono"
+    return dict(
+        outputs=(out_path,), shape=tuple(encoded.shape), dtype=str(encoded.dtype),
+        source_layout=f"cube {found.layout} {kind}, face {found.face_size}, {convention}",
+        target_layout=f"equirect {packing or 'mono'} {encoded.shape[1]}×{encoded.shape[0]}",
     )

@@ -24,6 +24,7 @@ from __future__ import annotations
 import functools
 import json
 import os
+import shutil
 import threading
 from dataclasses import dataclass, field
 from typing import Any
@@ -40,6 +41,7 @@ __all__ = [
     "RemapTable",
     "cube_to_equirect_table",
     "equirect_to_cube_table",
+    "table_cache_dir",
 ]
 
 PAD = 4
@@ -151,6 +153,17 @@ class RemapTable:
         y = self.map_y - row * cell - PAD + slot * n
         return x.astype(np.float32), y.astype(np.float32)
 
+    def _meta(self) -> dict[str, Any]:
+        return {
+            "version": _FORMAT_VERSION,
+            "source": self.source,
+            "source_size": list(self.source_size),
+            "target": self.target,
+            "convention": self.convention,
+            "padded_shape": list(self.padded_shape),
+            "pad": PAD,
+        }
+
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the table to an ``.npz`` file (uncompressed, loads fast).
 
@@ -161,15 +174,7 @@ class RemapTable:
         """
         from .io import atomic_path
 
-        meta = {
-            "version": _FORMAT_VERSION,
-            "source": self.source,
-            "source_size": list(self.source_size),
-            "target": self.target,
-            "convention": self.convention,
-            "padded_shape": list(self.padded_shape),
-            "pad": PAD,
-        }
+        meta = self._meta()
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
                 np.savez(
@@ -211,6 +216,89 @@ class RemapTable:
         )
 
 
+def table_cache_dir() -> str | None:
+    """Folder of the on-disk table cache, or None when it is switched off.
+
+    ``$PANOCONV_CACHE_DIR`` names it (``off``, ``0`` or empty switch it off);
+    otherwise ``$XDG_CACHE_HOME/panoconv/tables`` or ``~/.cache/panoconv/tables``.
+    A fresh process (a farm task, a CLI run) then loads a table it has built
+    before instead of rebuilding it: the arrays are memory-mapped, so loading
+    costs milliseconds.
+    """
+    env = os.environ.get("PANOCONV_CACHE_DIR")
+    if env is not None:
+        return None if env.strip().lower() in ("", "0", "off", "none", "false") else env
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "panoconv", "tables")
+
+
+_DISK_MIN_PIXELS = 1 << 20  # smaller tables build faster than they load
+_DISK_ARRAYS = ("map_x", "map_y", "pad_src", "pad_dst", "fixed_m1", "fixed_m2")
+
+
+def _disk_key(kind: str, *args: object) -> str:
+    from . import __version__
+
+    return "-".join([kind, *map(str, args), f"v{_FORMAT_VERSION}", __version__])
+
+
+def _load_cached(key: str) -> RemapTable | None:
+    folder = table_cache_dir()
+    if folder is None:
+        return None
+    path = os.path.join(folder, key)
+    try:
+        with open(os.path.join(path, "meta.json"), encoding="utf-8") as fh:
+            meta = json.load(fh)
+        arrays = {
+            name: np.load(os.path.join(path, f"{name}.npy"), mmap_mode="r")
+            for name in _DISK_ARRAYS
+        }
+    except (OSError, ValueError):
+        return None
+    table = RemapTable(
+        map_x=arrays["map_x"], map_y=arrays["map_y"], source=meta["source"],
+        source_size=tuple(meta["source_size"]), target=meta["target"],  # type: ignore[arg-type]
+        convention=meta["convention"], padded_shape=tuple(meta["padded_shape"]),  # type: ignore[arg-type]
+        pad_src=arrays["pad_src"], pad_dst=arrays["pad_dst"],
+    )
+    table._fixed[False] = (arrays["fixed_m1"], arrays["fixed_m2"])
+    return table
+
+
+def _store_cached(key: str, table: RemapTable) -> None:
+    """Write a table into the disk cache; best effort (it is only a cache)."""
+    folder = table_cache_dir()
+    if folder is None or table.map_x.size < _DISK_MIN_PIXELS:
+        return
+    final = os.path.join(folder, key)
+    tmp = os.path.join(folder, f".{key}.{os.getpid()}-{threading.get_ident()}")
+    m1, m2 = table.fixed_point_maps()
+    arrays = dict(map_x=table.map_x, map_y=table.map_y, pad_src=table.pad_src,
+                  pad_dst=table.pad_dst, fixed_m1=m1, fixed_m2=m2)
+    try:
+        os.makedirs(tmp, exist_ok=True)
+        for name, array in arrays.items():
+            np.save(os.path.join(tmp, f"{name}.npy"), np.asarray(array))
+        with open(os.path.join(tmp, "meta.json"), "w", encoding="utf-8") as fh:
+            json.dump(table._meta(), fh)
+        os.rename(tmp, final)  # atomic; fails if another process got there first
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _cached(kind: str, build: Any, *args: object) -> RemapTable:
+    key = _disk_key(kind, *args)
+    table = _load_cached(key)
+    if table is None:
+        table = build(*args)
+        folder = table_cache_dir()
+        if folder is not None:  # replace a broken or partial entry, if any
+            shutil.rmtree(os.path.join(folder, key), ignore_errors=True)
+        _store_cached(key, table)
+    return table
+
+
 def _check_positive(name: str, value: int) -> int:
     if int(value) != value or value <= 0:
         raise OptionError(f"{name} must be a positive integer, got {value!r}")
@@ -221,11 +309,13 @@ def _equirect_padding(height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
     """Flat (src, dst) indices filling an equirect eye's padding from its interior."""
     p = PAD
     pw = width + 2 * p
-    rows = np.arange(-p, height + p)
-    cols = np.arange(-p, width + p)
-    r, c = np.meshgrid(rows, cols, indexing="ij")
-    outside = (r < 0) | (r >= height) | (c < 0) | (c >= width)
-    r, c = r[outside], c[outside]
+    # Only the border: full-width bands above and below, PAD columns either side.
+    band_r, band_c = np.mgrid[-p:0, -p : width + p]
+    side_r, side_c = np.mgrid[0:height, 0:p]
+    r = np.concatenate([band_r.ravel(), band_r.ravel() + height + p,
+                        side_r.ravel(), side_r.ravel()])
+    c = np.concatenate([band_c.ravel(), band_c.ravel(),
+                        side_c.ravel() - p, side_c.ravel() + width])
     # The equirect formula beyond its range crosses the seam and the poles.
     direction = geometry.equirect_pixel_to_direction(c, r, width, height)
     sc, sr = geometry.lonlat_to_pixel(*geometry.direction_to_lonlat(direction), width, height)
@@ -237,8 +327,11 @@ def _equirect_padding(height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
 def _atlas_origin(slot: np.ndarray | int, face_size: int) -> tuple[Any, Any]:
     """(row, col) of a face's first interior texel in the 3 × 2 atlas."""
     cell = face_size + 2 * PAD
-    slot = np.asarray(slot, dtype=np.intp)
-    return (slot // 3) * cell + PAD, (slot % 3) * cell + PAD
+    rows = np.array([0, 0, 0, 1, 1, 1], np.float32) * cell + PAD
+    cols = np.array([0, 1, 2, 0, 1, 2], np.float32) * cell + PAD
+    if np.ndim(slot) == 0:
+        return int(rows[int(slot)]), int(cols[int(slot)])
+    return np.take(rows, slot), np.take(cols, slot)
 
 
 def _cube_padding(face_size: int, convention: str) -> tuple[np.ndarray, np.ndarray]:
@@ -258,8 +351,8 @@ def _cube_padding(face_size: int, convention: str) -> tuple[np.ndarray, np.ndarr
         c2, r2 = geometry.cube_uv_to_pixel(u2, v2, n)
         c2 = np.clip(np.rint(c2), 0, n - 1).astype(np.intp)
         r2 = np.clip(np.rint(r2), 0, n - 1).astype(np.intp)
-        orow, ocol = _atlas_origin(s2.astype(np.intp), n)
-        src.append((orow + r2) * atlas_cols + ocol + c2)
+        orow, ocol = _atlas_origin(s2, n)
+        src.append((orow.astype(np.intp) + r2) * atlas_cols + ocol.astype(np.intp) + c2)
         drow, dcol = _atlas_origin(slot, n)
         dst.append((drow + j) * atlas_cols + dcol + i)
     return np.concatenate(src), np.concatenate(dst)
@@ -273,7 +366,7 @@ def equirect_to_cube_table(
     layout: str = "strip",
     convention: str = "gearvr",
 ) -> RemapTable:
-    """Build (or fetch from the in-process cache) an equirect → cube table.
+    """Build, or fetch from the process or disk cache, an equirect → cube table.
 
     Parameters
     ----------
@@ -289,27 +382,42 @@ def equirect_to_cube_table(
     Returns
     -------
     RemapTable
-        Output of one eye: ``(6N, N)`` for strip, ``(N, 6N)`` for hstrip.
+        Output of one eye: ``(6N, N)`` for strip, ``(N, 6N)`` for hstrip. The
+        same object for the same arguments within a process; on disk across
+        processes (see :func:`table_cache_dir`).
     """
-    n = _check_positive("face size", face_size)
-    w = _check_positive("equirect width", eye_width)
-    h = _check_positive("equirect height", eye_height)
     if layout == "faces":
         layout = "strip"
+    _check_positive("face size", face_size)
+    _check_positive("equirect width", eye_width)
+    _check_positive("equirect height", eye_height)
     validate_choice("cube layout", layout, ("strip", "hstrip"))
     validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
+    return _cached("e2c", _build_equirect_to_cube, int(eye_width), int(eye_height),
+                   int(face_size), layout, convention)
+
+
+def _build_equirect_to_cube(
+    eye_width: int,
+    eye_height: int,
+    face_size: int,
+    layout: str = "strip",
+    convention: str = "gearvr",
+) -> RemapTable:
+    """Compute an equirect → cube table (see :func:`equirect_to_cube_table`)."""
+    n, w, h = face_size, eye_width, eye_height
     if max(w, h) + 2 * PAD >= _CV_LIMIT:
         raise OptionError(f"equirect eyes up to {_CV_LIMIT - 2 * PAD - 1} pixels wide are supported, got {w}")
     shape = (6 * n, n) if layout == "strip" else (n, 6 * n)
     map_x = np.empty(shape, np.float32)
     map_y = np.empty(shape, np.float32)
     centres = (np.arange(n, dtype=np.float32) + 0.5) * np.float32(2.0 / n) - np.float32(1.0)
-    u, v = np.meshgrid(centres, centres)
+    u, v = centres[None, :], centres[:, None]  # broadcast: side faces' lon is 1-D
     for slot, (rows, cols) in enumerate(cube_face_slices(n, layout)):
-        direction = geometry.cube_uv_to_direction(slot, u, v, convention)
-        col, row = geometry.lonlat_to_pixel(*geometry.direction_to_lonlat(direction), w, h)
-        map_x[rows, cols] = col + PAD
-        map_y[rows, cols] = row + PAD
+        xyz = geometry._cube_uv_to_xyz(slot, u, v, convention)
+        col, row = geometry.lonlat_to_pixel(*geometry._xyz_to_lonlat(*xyz), w, h)
+        map_x[rows, cols] = col + np.float32(PAD)
+        map_y[rows, cols] = row + np.float32(PAD)
     pad_src, pad_dst = _equirect_padding(h, w)
     return RemapTable(
         map_x=map_x,
@@ -328,7 +436,7 @@ def equirect_to_cube_table(
 def cube_to_equirect_table(
     face_size: int, eye_width: int, eye_height: int, convention: str = "gearvr"
 ) -> RemapTable:
-    """Build (or fetch from the in-process cache) a cube → equirect table.
+    """Build, or fetch from the process or disk cache, a cube → equirect table.
 
     Parameters
     ----------
@@ -345,10 +453,19 @@ def cube_to_equirect_table(
         Output of one eye, ``(eye_height, eye_width)``; the maps index the
         padded 3 × 2 face atlas.
     """
-    n = _check_positive("face size", face_size)
-    w = _check_positive("equirect width", eye_width)
-    h = _check_positive("equirect height", eye_height)
+    _check_positive("face size", face_size)
+    _check_positive("equirect width", eye_width)
+    _check_positive("equirect height", eye_height)
     validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
+    return _cached("c2e", _build_cube_to_equirect, int(face_size), int(eye_width),
+                   int(eye_height), convention)
+
+
+def _build_cube_to_equirect(
+    face_size: int, eye_width: int, eye_height: int, convention: str = "gearvr"
+) -> RemapTable:
+    """Compute a cube → equirect table (see :func:`cube_to_equirect_table`)."""
+    n, w, h = face_size, eye_width, eye_height
     cell = n + 2 * PAD
     if 3 * cell >= _CV_LIMIT:
         raise OptionError(f"cube faces up to {(_CV_LIMIT - 1) // 3 - 2 * PAD} pixels are supported, got {n}")
@@ -359,8 +476,8 @@ def cube_to_equirect_table(
     for r0 in range(0, h, band):
         rows = np.arange(r0, min(h, r0 + band), dtype=np.float32)
         _, lat = geometry.pixel_to_lonlat(np.float32(0), rows, w, h)
-        direction = geometry.lonlat_to_direction(lon[None, :], lat[:, None])
-        slot, u, v = geometry.direction_to_cube_uv(direction, convention)
+        xyz = geometry._lonlat_to_xyz(lon[None, :], lat[:, None])  # y is (rows, 1)
+        slot, u, v = geometry._xyz_to_cube_uv(*xyz, convention)
         col, row = geometry.cube_uv_to_pixel(u, v, n)
         orow, ocol = _atlas_origin(slot, n)
         map_x[r0 : r0 + len(rows)] = col + ocol

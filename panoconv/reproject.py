@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+
 import numpy as np
 
 from ._typing import Image
@@ -22,7 +24,7 @@ from .layouts import (
 from .remap import cube_to_equirect_table, equirect_to_cube_table
 from .sampling import INTERPOLATIONS, apply_remap, pad_cube, pad_equirect, working_dtype
 
-__all__ = ["cube2equi", "equi2cube"]
+__all__ = ["cube2equi", "equi2cube", "equi2cube_bands"]
 
 
 def _check_image(image: Image, ndims: tuple[int, ...] = (2, 3)) -> np.ndarray:
@@ -105,22 +107,86 @@ def equi2cube(
     packing = detect_equirect_packing(
         height, width, stereo=stereo is not None, packing=stereo
     )
+    packed_layout = "strip" if layout == "faces" else layout
+    out = np.empty(cube_shape(n, packed_layout, packing is not None) + image.shape[2:],
+                   working_dtype(image.dtype))
+    for _ in equi2cube_bands(image, out, packing=packing, face_size=n, layout=packed_layout,
+                             convention=convention, interp=interp):
+        pass
+    if layout == "faces":
+        out = out.reshape((6 * (2 if packing else 1), n, n) + image.shape[2:])
+    return out.astype(image.dtype, copy=False)
+
+
+def equi2cube_bands(
+    image: np.ndarray,
+    out: np.ndarray,
+    *,
+    packing: str | None,
+    face_size: int,
+    layout: str = "strip",
+    convention: str = "gearvr",
+    interp: str = "bilinear",
+    ready: Callable[[int], None] | None = None,
+    band_rows: int | None = None,
+) -> Iterator[tuple[int, int]]:
+    """Fill a packed cube band by band, yielding finished output rows in order.
+
+    The streaming core of :func:`equi2cube`: a caller can encode and write rows
+    ``[r0, r1)`` of ``out`` as soon as they are yielded, while later bands are
+    still being resampled. Eyes are processed in the order their source rows
+    become available, so with ``ready`` the left eye of an over/under frame is
+    resampled while its bottom half is still being decoded.
+
+    Parameters
+    ----------
+    image
+        ``(H, W[, C])`` equirect with the given ``packing`` (already checked).
+    out
+        ``cube_shape(face_size, layout, stereo)`` (+ channels) array of the
+        working dtype, filled in place.
+    packing, face_size, layout, convention, interp
+        As for :func:`equi2cube` (``layout`` is ``"strip"`` or ``"hstrip"``).
+    ready
+        ``ready(stop)`` blocks until rows ``[0, stop)`` of ``image`` are valid.
+    band_rows
+        Output rows per band; default one eye's whole block (fastest: OpenCV
+        parallelises large remaps better). Streaming callers pass smaller bands.
+
+    Yields
+    ------
+    tuple of int
+        ``(r0, r1)``: rows of ``out`` complete, contiguous and in order.
+    """
+    height, width = image.shape[:2]
     eyes = equirect_eye_slices(height, width, packing)
     rows, cols = next(iter(eyes.values()))
-    eye_h, eye_w = rows.stop - rows.start, cols.stop - cols.start
-    packed_layout = "strip" if layout == "faces" else layout
-    table = equirect_to_cube_table(eye_w, eye_h, n, packed_layout, convention)
-    is_stereo = packing is not None
-    dtype = working_dtype(image.dtype)
-    out = np.empty(cube_shape(n, packed_layout, is_stereo) + image.shape[2:], dtype)
-    blocks = cube_eye_slices(n, packed_layout, is_stereo)
-    for eye, block in blocks.items():
+    table = equirect_to_cube_table(cols.stop - cols.start, rows.stop - rows.start, face_size,
+                                   layout, convention)
+    blocks = cube_eye_slices(face_size, layout, packing is not None)
+    needed = np.zeros(out.shape[0], np.int16)  # eyes covering each output row
+    for block_rows, _ in blocks.values():
+        needed[block_rows] += 1
+    got = np.zeros_like(needed)
+    emitted = 0
+    band_rows = table.shape[0] if band_rows is None else max(1, int(band_rows))
+    for eye in sorted(blocks, key=lambda e: eyes[e][0].stop):
+        if ready is not None:
+            ready(eyes[eye][0].stop)
         padded = pad_equirect(image[eyes[eye]], table)
-        apply_remap(padded, table, interp, out=out[block])
+        block_rows, block_cols = blocks[eye]
+        for r0 in range(0, table.shape[0], band_rows):
+            band = slice(r0, min(table.shape[0], r0 + band_rows))
+            target = out[block_rows.start + band.start : block_rows.start + band.stop, block_cols]
+            apply_remap(padded, table, interp, out=target, rows=band)
+            got[block_rows.start + band.start : block_rows.start + band.stop] += 1
+            frontier = emitted
+            while frontier < len(got) and got[frontier] == needed[frontier]:
+                frontier += 1
+            if frontier > emitted:
+                yield emitted, frontier
+                emitted = frontier
         del padded
-    if layout == "faces":
-        out = out.reshape((6 * len(blocks), n, n) + image.shape[2:])
-    return out.astype(image.dtype, copy=False)
 
 
 def _cube_faces(

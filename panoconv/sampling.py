@@ -158,6 +158,7 @@ def apply_remap(
     table: RemapTable,
     interp: str = "bilinear",
     out: np.ndarray | None = None,
+    rows: slice | None = None,
 ) -> np.ndarray:
     """Sample a padded source at the table's coordinates.
 
@@ -170,13 +171,16 @@ def apply_remap(
     interp
         One of :data:`INTERPOLATIONS`.
     out
-        Optional ``table.shape`` (+ channels) array of the padded dtype to write
-        into (a view into a larger image is fine).
+        Optional array of the output's shape (+ channels) and the padded dtype to
+        write into (a view into a larger image is fine).
+    rows
+        Only compute this band of output rows (a slice with step 1).
 
     Returns
     -------
     ndarray
-        ``table.shape`` plus the source's channel axis, the source's dtype.
+        ``table.shape`` (or the band of it) plus the source's channel axis, the
+        source's dtype.
     """
     validate_choice("interpolation", interp, tuple(INTERPOLATIONS))
     if padded.shape[:2] != table.padded_shape:
@@ -185,7 +189,8 @@ def apply_remap(
             expected=str(table.padded_shape),
             actual=padded.shape,
         )
-    shape = table.shape + padded.shape[2:]
+    rows = slice(0, table.shape[0]) if rows is None else slice(*rows.indices(table.shape[0])[:2])
+    shape = (rows.stop - rows.start, table.shape[1]) + padded.shape[2:]
     if out is None:
         out = np.empty(shape, padded.dtype)
     elif out.shape != shape or out.dtype != padded.dtype:
@@ -195,5 +200,5 @@ def apply_remap(
             actual=out.shape,
         )
     m1, m2 = table.fixed_point_maps(nearest=interp == "nearest")
-    _remap(padded, m1, m2, INTERPOLATIONS[interp], out)
+    _remap(padded, m1[rows], m2[rows] if m2.size else m2, INTERPOLATIONS[interp], out)
     return out

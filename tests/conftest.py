@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
+import atexit
+import os
+import shutil
+import tempfile
+
 import numpy as np
 import pytest
 
 from panoconv import geometry
 from panoconv.layouts import cube_face_slices
+
+# Tests never touch the user's table cache: each test process gets its own.
+_CACHE = tempfile.mkdtemp(prefix="panoconv-test-cache-")
+os.environ["PANOCONV_CACHE_DIR"] = _CACHE
+atexit.register(shutil.rmtree, _CACHE, True)
 
 
 def detailed_field(direction: np.ndarray, detail: float = 1.0) -> np.ndarray:

@@ -8,7 +8,9 @@ import pytest
 import panoconv
 from panoconv import geometry
 from panoconv.errors import ImageIOError, OptionError
+from panoconv import remap
 from panoconv.remap import PAD, RemapTable, cube_to_equirect_table, equirect_to_cube_table
+from panoconv.sampling import apply_remap, pad_equirect
 
 
 class TestEquirectToCubeTable:
@@ -103,6 +105,47 @@ class TestRemapTableSaveLoad:
             RemapTable.load(bad)
         with pytest.raises(ImageIOError):
             RemapTable.load(tmp_path / "missing.npz")
+
+
+class TestTableCacheDir:
+    def test_fresh_process_loads_instead_of_building(self, tmp_path, monkeypatch) -> None:
+        monkeypatch.setenv("PANOCONV_CACHE_DIR", str(tmp_path))
+        remap.equirect_to_cube_table.cache_clear()
+        built = equirect_to_cube_table(2048, 1024, 512)  # 1.5 M texels: cached on disk
+        assert remap.table_cache_dir() == str(tmp_path)
+        entries = [p for p in tmp_path.iterdir() if not p.name.startswith(".")]
+        assert len(entries) == 1 and (entries[0] / "fixed_m1.npy").exists()
+        remap.equirect_to_cube_table.cache_clear()  # as a new process would start
+        loaded = equirect_to_cube_table(2048, 1024, 512)
+        assert loaded is not built and isinstance(loaded.map_x, np.memmap)
+        assert np.array_equal(loaded.map_x, built.map_x)
+        equi = np.random.default_rng(1).random((1024, 2048, 3)).astype(np.float32)
+        assert np.array_equal(apply_remap(pad_equirect(equi, loaded), loaded),
+                              apply_remap(pad_equirect(equi, built), built))
+        remap.equirect_to_cube_table.cache_clear()
+
+    def test_broken_entry_is_rebuilt(self, tmp_path, monkeypatch) -> None:
+        monkeypatch.setenv("PANOCONV_CACHE_DIR", str(tmp_path))
+        remap.cube_to_equirect_table.cache_clear()
+        first = cube_to_equirect_table(256, 2048, 1024)
+        (next(tmp_path.iterdir()) / "map_x.npy").write_bytes(b"garbage")
+        remap.cube_to_equirect_table.cache_clear()
+        again = cube_to_equirect_table(256, 2048, 1024)
+        assert np.array_equal(np.asarray(again.map_x), first.map_x)
+        remap.cube_to_equirect_table.cache_clear()
+        healed = cube_to_equirect_table(256, 2048, 1024)  # the entry was rewritten
+        assert isinstance(healed.map_x, np.memmap)
+        remap.cube_to_equirect_table.cache_clear()
+
+    def test_off(self, tmp_path, monkeypatch) -> None:
+        monkeypatch.setenv("PANOCONV_CACHE_DIR", "off")
+        assert remap.table_cache_dir() is None
+        remap.equirect_to_cube_table.cache_clear()
+        equirect_to_cube_table(2048, 1024, 512)
+        remap.equirect_to_cube_table.cache_clear()
+        monkeypatch.delenv("PANOCONV_CACHE_DIR")
+        monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+        assert remap.table_cache_dir() == str(tmp_path / "panoconv" / "tables")
 
 
 def test_public_names() -> None:
