@@ -14,6 +14,9 @@ read_image, read_image_info, write_image
     Image files through OpenImageIO.
 RemapTable, equirect_to_cube_table, cube_to_equirect_table
     Cached, reusable coordinate tables.
+synthesize
+    Render the reference ODS room or orientation probe (``panoconv.ods``,
+    ``panoconv.synth``) into a file with known ground truth.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ _LAZY = {
     "write_image": "io",
     "ConvertResult": "pipeline",
     "convert": "pipeline",
+    "synthesize": "pipeline",
     "RemapTable": "remap",
     "cube_to_equirect_table": "remap",
     "equirect_to_cube_table": "remap",
@@ -51,7 +55,7 @@ _LAZY = {
 
 if TYPE_CHECKING:
     from .io import ImageInfo, read_image, read_image_info, write_image
-    from .pipeline import ConvertResult, convert
+    from .pipeline import ConvertResult, convert, synthesize
     from .remap import RemapTable, cube_to_equirect_table, equirect_to_cube_table
     from .reproject import cube2equi, equi2cube
 
@@ -86,5 +90,6 @@ __all__ = [
     "equirect_to_cube_table",
     "read_image",
     "read_image_info",
+    "synthesize",
     "write_image",
 ]

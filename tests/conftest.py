@@ -12,6 +12,7 @@ import pytest
 
 from panoconv import geometry
 from panoconv.layouts import cube_face_slices
+from panoconv.metrics import psnr  # noqa: F401  (tests import it from here)
 
 # Tests never touch the user's table cache: each test process gets its own.
 _CACHE = tempfile.mkdtemp(prefix="panoconv-test-cache-")
@@ -54,12 +55,6 @@ def field_cube(face_size: int, convention: str = "gearvr", detail: float = 1.0,
         d = geometry.cube_pixel_to_direction(slot, col, row, n, convention)
         out[rows, cols] = detailed_field(d, detail)
     return out * np.float32(1.0 - eye_shift)
-
-
-def psnr(a: np.ndarray, b: np.ndarray, peak: float = 1.0) -> float:
-    """Peak signal-to-noise ratio in dB."""
-    mse = float(np.mean((np.asarray(a, np.float64) - np.asarray(b, np.float64)) ** 2))
-    return float("inf") if mse == 0 else 10 * np.log10(peak**2 / mse)
 
 
 @pytest.fixture

@@ -1,0 +1,194 @@
+"""Tests of panoconv.ods: ray invariants, pole merges, Houdini parity, disparity."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from panoconv import geometry
+from panoconv.errors import OptionError
+from panoconv.ods import RayLayout, houdini_lens_rays, merge_factor, ods_rays
+from panoconv.synth import Room, Sphere, trace
+
+IPD = 0.064
+R = IPD / 2
+
+
+def _sphere_dirs(n: int = 2000) -> np.ndarray:
+    rng = np.random.default_rng(5)
+    d = rng.normal(size=(n, 3))
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+class TestMergeFactor:
+    def test_known_values(self) -> None:
+        lat = np.radians([0.0, 30.0, 60.0, 67.5, 75.0, 80.0, -70.0, 90.0])
+        assert np.allclose(merge_factor(lat, "none"), 1)
+        assert np.allclose(merge_factor(lat, "cos"), np.cos(lat))
+        blender = merge_factor(lat, "blender")
+        assert np.allclose(blender[:3], 1)
+        assert np.isclose(blender[3], np.cos(np.pi / 4))
+        assert np.allclose(blender[[4, 5, 7]], 0, atol=1e-12)
+        assert np.isclose(blender[6], np.cos((10 / 15) * np.pi / 2))
+
+    def test_bad(self) -> None:
+        with pytest.raises(OptionError):
+            merge_factor(np.zeros(3), "linear")
+        with pytest.raises(OptionError):
+            merge_factor(np.zeros(3), "blender", 80, 70)
+
+
+class TestOdsRays:
+    @pytest.mark.parametrize("mode", ["none", "cos", "blender"])
+    def test_invariants(self, mode: str) -> None:
+        d = _sphere_dirs()
+        o_left, d_left = ods_rays(d, "left", ipd=IPD, pole_merge=mode)
+        o_right, d_right = ods_rays(d, "right", ipd=IPD, pole_merge=mode)
+        o_centre, _ = ods_rays(d, "centre", ipd=IPD, pole_merge=mode)
+        assert np.allclose(np.einsum("ij,ij->i", o_left, d_left), 0, atol=1e-7)
+        _, lat = geometry.direction_to_lonlat(d)
+        expected = R * merge_factor(lat, mode)
+        assert np.allclose(np.linalg.norm(o_left, axis=1), expected, atol=1e-7)
+        assert np.allclose(o_left, -o_right) and np.allclose(d_left, d_right)
+        assert np.allclose(o_left[:, 1], 0)  # eyes on a horizontal circle
+        assert np.all(o_centre == 0)
+
+    def test_right_eye_is_to_the_right(self) -> None:
+        o, _ = ods_rays(np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0]]), "right", ipd=IPD)
+        assert np.allclose(o, [[R, 0, 0], [0, 0, R]])  # looking forward: +X; right: +Z
+
+    def test_matches_normalized_cross_product(self) -> None:
+        d = _sphere_dirs()
+        o, _ = ods_rays(d, "left", ipd=IPD)
+        side = np.cross(d, [0.0, 1.0, 0.0])
+        side /= np.linalg.norm(side, axis=1, keepdims=True)
+        assert np.allclose(o, -R * side, atol=1e-7)
+
+    def test_convergence(self) -> None:
+        d = _sphere_dirs(200)
+        d[:, 1] *= 0.3  # away from the poles
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        for eye in ("left", "right"):
+            o, toe = ods_rays(d, eye, ipd=IPD, convergence=2.0)
+            # Zero parallax at 2 m: the ray passes through 2·d.
+            t = np.einsum("ij,ij->i", 2 * d - o, toe)
+            assert np.allclose(o + toe * t[:, None], 2 * d, atol=1e-6)
+
+    def test_bad(self) -> None:
+        with pytest.raises(OptionError):
+            ods_rays(np.ones((2, 3)), "middle")
+        with pytest.raises(OptionError):
+            ods_rays(np.ones((2, 3)), "left", ipd=-1)
+        with pytest.raises(OptionError):
+            ods_rays(np.ones((2, 3)), "left", convergence=0)
+
+
+class TestHoudiniLensRays:
+    def test_seed_formula(self) -> None:
+        p, i = houdini_lens_rays(0.0, 0.0, 0.03)
+        assert np.allclose(i, [1, 0, 0]) and np.allclose(p, [0, 0, -0.03])  # centre: +X
+
+    @pytest.mark.parametrize(("sign", "eye"), [(1, "left"), (-1, "right")])
+    def test_parity_with_our_rays(self, sign: int, eye: str) -> None:
+        # CONVENTIONS.md §9: same axes, raster mirrored (λ = π/2 − πx), the
+        # shader's ipd is half our eye separation, positive = our left eye.
+        x, y = np.meshgrid(np.linspace(-1, 1, 41), np.linspace(-0.98, 0.98, 37))
+        ipd_h = sign * 0.032
+        p, i = houdini_lens_rays(x, y, ipd_h)
+        d = geometry.lonlat_to_direction(np.pi / 2 - np.pi * x, np.pi * y / 2)
+        o, d2 = ods_rays(d, eye, ipd=2 * abs(ipd_h), pole_merge="cos")
+        assert np.abs(d2 - i).max() < 1e-6
+        assert np.abs(o - p).max() < 1e-6
+
+
+class TestRayLayout:
+    @pytest.mark.parametrize("layout", ["mono", "tb", "bt", "lr", "rl"])
+    def test_equirect_directions(self, layout: str) -> None:
+        grid = RayLayout(layout, 32, eye="left")
+        d, sign = grid.directions(*np.mgrid[0 : grid.shape[0], 0 : grid.shape[1]])
+        eye_h = 16
+        rows, cols = np.mgrid[0:eye_h, 0:32]
+        expected = geometry.equirect_pixel_to_direction(cols, rows, 32, eye_h)
+        top = d[:eye_h, :32]
+        assert np.allclose(top, expected)
+        first_eye = {"mono": -1, "tb": -1, "bt": 1, "lr": -1, "rl": 1}[layout]
+        assert (sign[:eye_h, :32] == first_eye).all()
+        if layout != "mono":
+            assert set(np.unique(sign)) == {-1.0, 1.0}
+
+    @pytest.mark.parametrize("convention", ["gearvr", "lefthanded", "kartavr"])
+    @pytest.mark.parametrize("layout", ["strip", "hstrip"])
+    def test_cube_directions(self, layout: str, convention: str) -> None:
+        n = 8
+        grid = RayLayout(layout, n, convention=convention)
+        d, sign = grid.directions(*np.mgrid[0 : grid.shape[0], 0 : grid.shape[1]])
+        for k in range(12):
+            rows, cols = np.mgrid[0:n, 0:n]
+            block = d[k * n : (k + 1) * n] if layout == "strip" else d[:, k * n : (k + 1) * n]
+            s = sign[k * n : (k + 1) * n] if layout == "strip" else sign[:, k * n : (k + 1) * n]
+            expected = geometry.cube_pixel_to_direction(k % 6, cols, rows, n, convention)
+            assert np.allclose(block, expected)
+            assert (s == (1 if k < 6 else -1)).all()  # right eye first
+
+    def test_bad(self) -> None:
+        with pytest.raises(OptionError):
+            RayLayout("cross", 8)
+        with pytest.raises(OptionError):
+            RayLayout("tb", 31)
+
+
+def _centroid_longitude(origin_fn, azimuth_deg: float, rho: float, width: int = 4096):
+    """Render a window around a small lit sphere; return its (lon, lat) centroid, degrees."""
+    az = np.radians(azimuth_deg)
+    centre = (rho * np.sin(az), 0.0, -rho * np.cos(az))
+    room = Room(spheres=(Sphere(centre, 0.02, (1.0, 1.0, 1.0), emissive=True),), walls=False)
+    h = width // 2
+    col0 = (azimuth_deg / 180 + 1) * width / 2 - 0.5
+    cols = np.arange(int(col0) - 60, int(col0) + 61)
+    rows = np.arange(h // 2 - 40, h // 2 + 40)
+    offs = (np.arange(4) + 0.5) / 4 - 0.5
+    rr = rows[:, None, None, None] + offs[None, None, :, None]
+    cc = cols[None, :, None, None] + offs[None, None, None, :]
+    rr, cc = np.broadcast_arrays(rr, cc)
+    lon, lat = geometry.pixel_to_lonlat(cc, rr, width, h)
+    lon = (lon + np.pi) % (2 * np.pi) - np.pi
+    d = geometry.lonlat_to_direction(lon, lat)
+    o, d = origin_fn(d)
+    v = trace(room, o.reshape(-1, 3), d.reshape(-1, 3))[:, 0].reshape(rr.shape)
+    img = v.mean(axis=(2, 3))
+    assert img.sum() > 0, "sphere not in the window"
+    lon_px = (cols[None, :] * img).sum() / img.sum()
+    lat_px = (rows[:, None] * img).sum() / img.sum()
+    lon_deg = ((2 * (lon_px + 0.5) / width - 1) * 180 + 180) % 360 - 180
+    return lon_deg, lat_px, 360 / width
+
+
+class TestDisparity:
+    @pytest.mark.parametrize("azimuth", [0, 90, 180, 270])
+    def test_ods_disparity_is_constant(self, azimuth: float) -> None:
+        rho = 1.0
+        expected = np.degrees(2 * np.arcsin(IPD / (2 * rho)))  # 3.667°
+        left = _centroid_longitude(lambda d: ods_rays(d, "left", ipd=IPD), azimuth, rho)
+        right = _centroid_longitude(lambda d: ods_rays(d, "right", ipd=IPD), azimuth, rho)
+        pixel = left[2]
+        delta = (left[0] - right[0] + 180) % 360 - 180
+        assert delta > 0  # the left-eye image is shifted to the right
+        assert abs(delta - expected) < pixel
+        assert abs(left[1] - right[1]) < 1  # same row: no vertical disparity
+
+    @pytest.mark.parametrize(("azimuth", "factor"), [(0, 1.0), (90, 0.0), (180, -1.0),
+                                                     (270, 0.0)])
+    def test_naive_two_cameras_fail(self, azimuth: float, factor: float) -> None:
+        # Two fixed cameras at ±IPD/2 on x: disparity ≈ (2r/D)·cos α.
+        rho = 1.0
+        expected_ods = np.degrees(2 * np.arcsin(IPD / (2 * rho)))
+
+        def naive(sign: float):
+            return lambda d: (np.broadcast_to(np.array([sign * R, 0, 0]), d.shape), d)
+
+        left = _centroid_longitude(naive(-1), azimuth, rho)
+        right = _centroid_longitude(naive(1), azimuth, rho)
+        delta = (left[0] - right[0] + 180) % 360 - 180
+        assert abs(delta - factor * expected_ods) < left[2]
+        if factor != 1.0:
+            assert abs(delta - expected_ods) > 1.0  # the ODS test would catch it
