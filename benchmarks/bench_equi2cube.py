@@ -197,10 +197,15 @@ def _peers(src: str, image: np.ndarray, tmp: str, n: int, e2e: float, stage: flo
             "[0:v]split[a][b];[a]crop=iw:ih/2:0:ih/2,v360=e:c1x6:w={n}:h={h}[r];"
             "[b]crop=iw:ih/2:0:0,v360=e:c1x6:w={n}:h={h}[l];[r][l]vstack"
         ).format(n=n, h=6 * n)
-        cmd = [ffmpeg, "-v", "error", "-y", "-i", src, "-filter_complex", graph,
-               "-q:v", "2", "-frames:v", "1", out]
-        t = statistics.median(_child_run(cmd)[0] for _ in range(max(1, repeat // 2)))
-        print(f"ffmpeg v360 end to end: {t:.3f} s; panoconv is {t / e2e:.1f}× faster")
+        common = ["-q:v", "2", "-pix_fmt", "yuvj444p", "-frames:v", "1", out]
+        swap = [ffmpeg, "-v", "error", "-y", "-i", src, "-filter_complex", graph, *common]
+        # One v360 over the whole frame: one table, but left eye first (no eye swap).
+        single = [ffmpeg, "-v", "error", "-y", "-i", src, "-vf",
+                  f"v360=e:c1x6:w={n}:h={6 * n}:in_stereo=tb:out_stereo=tb", *common]
+        for name, cmd in (("right eye first (split, 2× v360, vstack)", swap),
+                          ("single v360 in_stereo=tb (left eye first)", single)):
+            t = statistics.median(_child_run(cmd)[0] for _ in range(max(1, repeat // 2)))
+            print(f"ffmpeg v360 end to end, {name}: {t:.3f} s; panoconv is {t / e2e:.1f}× faster")
     else:
         print("ffmpeg: not on PATH (apt-get install ffmpeg to compare)")
     try:
