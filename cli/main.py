@@ -192,12 +192,7 @@ def synth_cmd(out_path: str, layout: str, width: int | None, face_size: int | No
         convention=convention, ipd=ipd, pole_merge=pole_merge, convergence=convergence,
         samples=samples, probe=probe, quality=quality,
     )
-    if not quiet:
-        h, w = result.shape[:2]
-        outputs = result.outputs[0] if len(result.outputs) == 1 else (
-            f"{len(result.outputs)} files {result.outputs[0]} …")
-        click.echo(f"wrote {outputs} ({w}×{h} {result.dtype}, {result.target_layout}, "
-                   f"{result.source_layout}) in {result.seconds:.2f} s")
+    _print_result(result, quiet)
 
 
 @cli.command("info")

@@ -184,3 +184,21 @@ class TestProcess:
         usage = subprocess.run([sys.executable, "-m", "panoconv", "equi2cube"],
                                capture_output=True, text=True)
         assert usage.returncode == 2
+
+
+class TestSynth:
+    def test_room_and_probe(self, run_cli, tmp_path) -> None:
+        code, out, _ = run_cli("synth", tmp_path / "r.exr", "--width", 64, "--samples", 1,
+                               "--pole-merge", "cos", "--ipd", "0.065")
+        assert code == 0 and "ODS room, ipd 0.065, pole merge cos" in out
+        assert panoconv.read_image(tmp_path / "r.exr").shape == (64, 64, 3)
+        code, out, _ = run_cli("synth", tmp_path / "p.jpg", "--layout", "strip", "--face-size",
+                               16, "--probe", "--mono", "--samples", 1)
+        assert code == 0 and panoconv.read_image(tmp_path / "p.jpg").shape == (96, 16, 3)
+
+    def test_bad_options(self, run_cli, tmp_path) -> None:
+        code, _, err = run_cli("synth", tmp_path / "r.exr", "--layout", "strip", "--width", 64)
+        assert code == 1 and "--face-size" in err and err.count("\n") == 1
+        code, _, err = run_cli("synth", tmp_path / "r.exr", "--samples", 0)
+        assert code == 2
+        assert list(tmp_path.iterdir()) == []
