@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -42,7 +43,7 @@ def _report(func: Callable[..., None]) -> Callable[..., None]:
                 raise
             click.echo(f"panoconv: error: {exc}", err=True)
             raise _Failure(1) from exc
-        except (KeyboardInterrupt, SystemExit):
+        except (KeyboardInterrupt, SystemExit, BrokenPipeError):
             raise
         except Exception as exc:  # an unexpected bug: still one line unless --debug
             if debug:
@@ -86,7 +87,45 @@ def _shared_options(func: Callable[..., None]) -> Callable[..., None]:
     return func
 
 
+def _colour_options(func: Callable[..., None]) -> Callable[..., None]:
+    for option in reversed(
+        [
+            click.option("--ocio", metavar="CONFIG", default=None,
+                         help="OCIO config path or URI [default: $OCIO, else ocio://default]."),
+            click.option("--in-colorspace", metavar="NAME", default=None,
+                         help="Input colour space [default: from the file, else by pixel type]."),
+            click.option("--out-colorspace", metavar="NAME", default=None,
+                         help="Output colour space [default: sRGB for 8/16-bit, input's for float]."),
+            click.option("--display", default=None, help="OCIO display for a view transform."),
+            click.option("--view", default=None, help="OCIO view (with --display)."),
+            click.option("--exposure", type=float, default=0.0, show_default=True,
+                         help="Stops, applied in linear light before the view."),
+            click.option("--linear-light/--no-linear-light", default=None,
+                         help="Resample 8/16-bit input in linear light [default: when the "
+                              "encoding changes]."),
+            click.option("--fixnan", type=click.Choice(("box3", "black", "error")),
+                         default="box3", show_default=True, help="Repair NaN/Inf pixels."),
+            click.option("--dither/--no-dither", default=True, show_default=True,
+                         help="Dither 8-bit output (seeded from the output name)."),
+            click.option("--depth", type=click.Choice(("8", "16", "half", "float")),
+                         default=None, help="Output depth [default: by format and input]."),
+        ]
+    ):
+        func = option(func)
+    return func
+
+
+def _make_colour(kwargs: dict[str, Any]) -> Any:
+    from panoconv.colourplan import ColourOptions
+
+    names = ("ocio", "in_colorspace", "out_colorspace", "display", "view", "exposure",
+             "linear_light", "fixnan", "dither", "depth")
+    return ColourOptions(**{name: kwargs.pop(name) for name in names})
+
+
 def _print_result(result: panoconv.ConvertResult, quiet: bool) -> None:
+    for note in result.notes:
+        click.echo(f"panoconv: note: {note}", err=True)
     if quiet:
         return
     h, w = result.shape[:2]
@@ -95,7 +134,8 @@ def _print_result(result: panoconv.ConvertResult, quiet: bool) -> None:
     )
     click.echo(
         f"wrote {outputs} ({w}×{h} {result.dtype}, {result.target_layout}) "
-        f"from {result.source_layout} in {result.seconds:.2f} s"
+        f"from {result.source_layout}{'; ' + result.colour if result.colour else ''} "
+        f"in {result.seconds:.2f} s"
     )
 
 
@@ -116,16 +156,17 @@ def cli() -> None:
 @click.option("--layout", type=click.Choice(("strip", "hstrip", "faces")), default="strip",
               show_default=True, help="Output packing (faces: OUT_px.jpg … files).")
 @_shared_options
+@_colour_options
 @_common
 @_report
 def equi2cube_cmd(in_path: str, out_path: str, stereo: bool | None, in_stereo: str,
                   face_size: int, layout: str, convention: str, interp: str, quality: int,
-                  quiet: bool) -> None:
+                  quiet: bool, **colour: Any) -> None:
     """Equirect IN (mono, tb, bt, lr, rl) → cube OUT (stereo: right eye first)."""
     result = panoconv.convert(
         in_path, out_path, to="cube", stereo=stereo, in_stereo=in_stereo,
         face_size=face_size, layout=layout, convention=convention, interp=interp,
-        quality=quality,
+        quality=quality, colour=_make_colour(colour),
     )
     _print_result(result, quiet)
 
@@ -141,16 +182,17 @@ def equi2cube_cmd(in_path: str, out_path: str, stereo: bool | None, in_stereo: s
 @click.option("--width", type=click.IntRange(min=2), default=None,
               help="Width of one output eye (even); default 4 × face size.")
 @_shared_options
+@_colour_options
 @_common
 @_report
 def cube2equi_cmd(in_path: str, out_path: str, stereo: bool | None, in_layout: str,
                   out_stereo: str, width: int | None, convention: str, interp: str,
-                  quality: int, quiet: bool) -> None:
+                  quality: int, quiet: bool, **colour: Any) -> None:
     """Cube IN (strip, hstrip or face set) → equirect OUT."""
     result = panoconv.convert(
         in_path, out_path, to="equirect", stereo=stereo, in_layout=in_layout,
         out_stereo=out_stereo, width=width, convention=convention, interp=interp,
-        quality=quality,
+        quality=quality, colour=_make_colour(colour),
     )
     _print_result(result, quiet)
 
@@ -193,6 +235,33 @@ def synth_cmd(out_path: str, layout: str, width: int | None, face_size: int | No
         samples=samples, probe=probe, quality=quality,
     )
     _print_result(result, quiet)
+
+
+@cli.command("colorspaces")
+@click.option("--ocio", metavar="CONFIG", default=None,
+              help="OCIO config path or URI [default: $OCIO, else ocio://default].")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@_common
+@_report
+def colorspaces_cmd(ocio: str | None, as_json: bool) -> None:
+    """List the colour spaces, displays, views and roles of the active OCIO config."""
+    from panoconv.colour import describe
+
+    info = describe(ocio)
+    if as_json:
+        click.echo(json.dumps(info, ensure_ascii=False))
+        return
+    click.echo(f"config: {info['config']}")
+    click.echo("colour spaces (aliases):")
+    for name, aliases in info["colorspaces"].items():  # type: ignore[union-attr]
+        linear = " [linear]" if name in info["linear"] else ""  # type: ignore[operator]
+        click.echo(f"  {name}{linear}" + (f"  ({', '.join(aliases)})" if aliases else ""))
+    click.echo("displays and views:")
+    for display, views in info["displays"].items():  # type: ignore[union-attr]
+        click.echo(f"  {display}: {', '.join(views)}")
+    click.echo("roles:")
+    for role, space in info["roles"].items():  # type: ignore[union-attr]
+        click.echo(f"  {role}: {space}")
 
 
 @cli.command("info")
@@ -256,6 +325,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         click.echo("panoconv: interrupted", err=True)
         return 130
+    except BrokenPipeError:  # e.g. `panoconv colorspaces | head`: not an error
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        return 0
     return 0
 
 

@@ -1,133 +1,464 @@
-"""The minimal colour path: sRGB encoding between scene-linear float and integers.
+"""Colour handling: colour spaces through OpenColorIO, linear-light resampling,
+render hygiene, and deterministic dithered quantisation.
 
-Rules (CONVENTIONS.md, "Colour"):
+Conventions (CONVENTIONS.md §8):
 
-* float pixels are scene-linear; 8/16-bit integer pixels are sRGB-encoded;
-* linear float → integer: the sRGB curve (IEC 61966-2-1), clipped to [0, 1];
-* integer → float: the inverse curve, so a JPEG strip becomes linear light;
-* integer → the same integer type: passed through unchanged;
-* alpha is never curve-encoded, only rescaled.
+* float pixels are scene-linear, by default in ``Linear Rec.709 (sRGB)``;
+  8/16-bit integer pixels are encoded, by default ``sRGB Encoded Rec.709 (sRGB)``;
+  a file's ``oiio:ColorSpace`` (or an EXR's chromaticities) overrides the default;
+* the config is ``--ocio``, else ``$OCIO``, else the built-in ``ocio://default``;
+* every transform comes from OCIO. Transforms that act on each channel alone
+  (the sRGB curve …) are baked once into a table through OCIO and applied by
+  lookup, in parallel bands: colour stays a small part of a job. Others (view
+  transforms) run through OCIO itself;
+* NaN/Inf are repaired before any filtering; negatives are clamped before display
+  encoding; 8-bit outputs are dithered with noise seeded from the output's name.
 
-The curve is the standard piecewise formula; tests check it against
-colour-science's ``cctf_encoding``/``cctf_decoding`` (not imported here: it
-costs ~0.9 s of start-up). Float → uint8 goes through a 65 536-entry table
-indexed by the half-float bits of the value, which is exact to well under half
-a code value and several times faster than evaluating the power function.
+colour-science is the reference the tests check this module against; it is not
+imported here (it costs ~0.9 s of start-up).
 """
 
 from __future__ import annotations
 
+import difflib
 import functools
+import os
+import zlib
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ._typing import FloatArray, Image
-from .errors import ShapeError
+from . import io
+from ._typing import Image
+from .errors import ColourSpaceError, PixelError, ShapeError, validate_choice
 
 __all__ = [
+    "DEFAULT_CONFIG",
+    "FIXNAN_MODES",
+    "LINEAR_REC709",
+    "SRGB_REC709",
+    "Encoder",
+    "config_name",
     "convert_pixels",
-    "linear_to_srgb",
-    "srgb_to_linear",
+    "decode_to_linear",
+    "fix_nonfinite",
+    "input_colorspace",
+    "resolve_colorspace",
 ]
 
+DEFAULT_CONFIG = "ocio://default"
+LINEAR_REC709 = "Linear Rec.709 (sRGB)"
+SRGB_REC709 = "sRGB Encoded Rec.709 (sRGB)"
+FIXNAN_MODES: tuple[str, ...] = ("box3", "black", "error")
+
 _INT_MAX = {np.dtype(np.uint8): 255, np.dtype(np.uint16): 65535}
+_LUT_SIZE = 65536  # linear 0..1 in 2^16 steps: < 0.06 of an 8-bit code anywhere
+_BAND = 64  # rows per parallel band: small enough to stay in cache
+_THREADS = 2
 
 
-def linear_to_srgb(linear: FloatArray) -> FloatArray:
-    """Encode linear values with the sRGB curve (no clipping).
+def config_name(ocio: str | None = None) -> str:
+    """The OCIO config to use: ``ocio``, else ``$OCIO``, else ``ocio://default``."""
+    return ocio or os.environ.get("OCIO") or DEFAULT_CONFIG
 
-    Parameters
-    ----------
-    linear
-        Scene-linear values, any shape; 1.0 = display white.
 
-    Returns
-    -------
-    ndarray
-        Encoded values (0..1 for inputs in 0..1), float32 or the input's float type.
-        Negative inputs are mirrored (odd extension).
+def resolve_colorspace(name: str, config: str | None = None) -> str:
+    """Canonical name of a colour space (or alias, or role) in a config.
 
-    Examples
-    --------
-    >>> round(float(linear_to_srgb(np.float32(0.18))), 4)
-    0.4614
+    Raises
+    ------
+    ColourSpaceError
+        For an unknown name, listing close matches.
     """
-    x = np.asarray(linear, dtype=np.result_type(linear, np.float32))
-    a = np.abs(x)
-    y = np.where(a <= 0.0031308, 12.92 * a, 1.055 * np.power(a, 1 / 2.4) - 0.055)
-    return np.copysign(y, x).astype(x.dtype, copy=False)
+    config = config_name(config)
+    resolved = io.ocio_resolve(config, name)
+    if resolved:
+        return resolved
+    described = io.ocio_describe(config)
+    names = list(described["colorspaces"]) + [a for al in described["colorspaces"].values() for a in al]
+    # Match ignoring case and punctuation: "srgb rec709" ~ "srgb_rec709_scene".
+    keyed = {"".join(ch for ch in n.lower() if ch.isalnum()): n for n in reversed(names)}
+    key = "".join(ch for ch in name.lower() if ch.isalnum())
+    close = [keyed[k] for k in difflib.get_close_matches(key, list(keyed), n=3, cutoff=0.5)]
+    hint = f"; close matches: {', '.join(repr(c) for c in close)}" if close else ""
+    raise ColourSpaceError(
+        f"unknown colour space {name!r} in {config}{hint} (see 'panoconv colorspaces')"
+    )
 
 
-def srgb_to_linear(encoded: FloatArray) -> FloatArray:
-    """Decode sRGB-encoded values (0..1) to linear light (the inverse of :func:`linear_to_srgb`).
+def check_display_view(display: str, view: str, config: str | None = None) -> tuple[str, str]:
+    """Validate a display and view (view defaults to the display's first).
 
-    Examples
-    --------
-    >>> round(float(srgb_to_linear(np.float32(128 / 255))), 4)
-    0.2159
+    Raises
+    ------
+    ColourSpaceError
+        For an unknown display or view, listing the valid ones.
     """
-    x = np.asarray(encoded, dtype=np.result_type(encoded, np.float32))
-    a = np.abs(x)
-    y = np.where(a <= 0.04045, a / 12.92, np.power((a + 0.055) / 1.055, 2.4))
-    return np.copysign(y, x).astype(x.dtype, copy=False)
+    described = io.ocio_describe(config_name(config))
+    displays = described["displays"]
+    if display not in displays:
+        raise ColourSpaceError(
+            f"unknown display {display!r}; displays: {', '.join(repr(d) for d in displays)}"
+        )
+    view = view or displays[display][0]
+    if view not in displays[display]:
+        raise ColourSpaceError(
+            f"unknown view {view!r} for {display!r}; views: "
+            f"{', '.join(repr(v) for v in displays[display])}"
+        )
+    return display, view
 
 
-@functools.lru_cache(maxsize=1)
-def _half_to_srgb8() -> NDArray[np.uint8]:
-    """uint8 sRGB code for every float16 bit pattern (NaN → 0, clipped to 0..255)."""
-    values = np.arange(65536, dtype=np.uint32).astype(np.uint16).view(np.float16)
-    values = np.nan_to_num(values.astype(np.float64), nan=0.0, posinf=1.0, neginf=0.0)
-    codes = np.rint(linear_to_srgb(np.clip(values, 0.0, 1.0)) * 255.0)
-    lut = codes.astype(np.uint8)
-    lut.setflags(write=False)
-    return lut
+def input_colorspace(info: io.ImageInfo, override: str | None = None,
+                     config: str | None = None) -> str:
+    """The colour space of a file's pixels.
+
+    An explicit ``override`` wins; then the file's ``oiio:ColorSpace``; then, for
+    an EXR, a linear space of the config with the file's chromaticities; then the
+    default by pixel type (float → Linear Rec.709, integer → sRGB Rec.709).
+    """
+    config = config_name(config)
+    if override:
+        return resolve_colorspace(override, config)
+    if info.colorspace:
+        resolved = io.ocio_resolve(config, info.colorspace)
+        if resolved:
+            return resolved
+    chroma = info.attributes.get("chromaticities")
+    if chroma is not None and info.is_float:
+        described = io.ocio_describe(config)
+        for space in described["linear"]:
+            ref = io.ocio_chromaticities(config, space)
+            if ref and np.allclose(ref, chroma, atol=2e-3):
+                return space
+    return LINEAR_REC709 if info.is_float else SRGB_REC709
 
 
-@functools.lru_cache(maxsize=2)
-def _decode_lut(dtype: np.dtype) -> NDArray[np.float32]:
-    top = _INT_MAX[dtype]
-    lut = srgb_to_linear(np.arange(top + 1, dtype=np.float64) / top).astype(np.float32)
-    lut.setflags(write=False)
-    return lut
-
-
-def _encode_int(linear: np.ndarray, dtype: np.dtype) -> np.ndarray:
-    if dtype == np.uint8:
-        with np.errstate(over="ignore", invalid="ignore"):
-            bits = np.asarray(linear, np.float32).astype(np.float16).view(np.uint16)
-        return _half_to_srgb8()[bits]
-    top = _INT_MAX[dtype]
-    clipped = np.clip(np.nan_to_num(linear, nan=0.0), 0.0, 1.0)
-    return np.rint(linear_to_srgb(clipped) * top).astype(dtype)
-
-
-def _rescale_int(pixels: np.ndarray, dtype: np.dtype) -> np.ndarray:
-    src_top, dst_top = _INT_MAX[pixels.dtype], _INT_MAX[dtype]
-    scaled = np.rint(pixels.astype(np.float32) * (dst_top / src_top))
-    return scaled.astype(dtype)
-
-
-def convert_pixels(
-    pixels: Image, out_dtype: np.dtype, *, alpha: int | None = None
-) -> np.ndarray:
-    """Convert pixels to ``out_dtype`` following the minimal colour path.
+def fix_nonfinite(pixels: np.ndarray, mode: str = "box3") -> int:
+    """Repair NaN and ±Inf pixels in place, before any filtering spreads them.
 
     Parameters
     ----------
     pixels
-        ``(H, W[, C])``. Float = scene-linear; uint8/uint16 = sRGB-encoded.
-    out_dtype
-        uint8, uint16, float16, float32 or float64.
-    alpha
-        Index of an alpha channel (rescaled/clipped, never curve-encoded), or None.
+        ``(H, W[, C])`` float array, modified in place.
+    mode
+        ``"box3"``: the average of the finite values among the 3×3 neighbours
+        (0 if none), as oiiotool's ``--fixnan box3``; ``"black"``: 0;
+        ``"error"``: raise.
+
+    Returns
+    -------
+    int
+        How many pixels held a non-finite value.
+
+    Raises
+    ------
+    PixelError
+        In ``"error"`` mode, if any value is not finite.
+    """
+    validate_choice("fixnan mode", mode, FIXNAN_MODES)
+    if pixels.dtype.kind != "f":
+        return 0
+    bad = ~np.isfinite(pixels)
+    if not bad.any():
+        return 0
+    count = int(bad.any(axis=-1).sum() if pixels.ndim == 3 else bad.sum())
+    if mode == "error":
+        raise PixelError(f"{count} pixels hold NaN or Inf (use --fixnan box3 or black)")
+    if mode == "black":
+        pixels[bad] = 0
+        return count
+    import cv2
+
+    good = (~bad).astype(np.float32)
+    values = np.where(bad, 0, pixels).astype(np.float32)
+    total = cv2.boxFilter(values, -1, (3, 3), normalize=False, borderType=cv2.BORDER_REFLECT)
+    weight = cv2.boxFilter(good, -1, (3, 3), normalize=False, borderType=cv2.BORDER_REFLECT)
+    total, weight = total.reshape(pixels.shape), weight.reshape(pixels.shape)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        pixels[bad] = np.where(weight[bad] > 0, total[bad] / weight[bad], 0)
+    return count
+
+
+@functools.lru_cache(maxsize=16)
+def _curve(config: str, source: str, target: str, size: int) -> NDArray[np.float32] | None:
+    """``(size, 3)`` table of a transform on a 0..1 grey ramp, if it is per-channel.
+
+    Returns None when the transform mixes channels (a matrix, a view), which a
+    table cannot represent: random colours are checked against the table.
+    """
+    ramp = np.linspace(0, 1, size, dtype=np.float32)
+    grey = np.repeat(ramp[None, :, None], 3, axis=2)
+    table = io.ocio_apply(grey, config, source, target)[0]
+    rng = np.random.default_rng(0)
+    probe = rng.random((1, 256, 3), dtype=np.float32)
+    direct = io.ocio_apply(probe, config, source, target)[0]
+    idx = np.rint(probe[0] * (size - 1)).astype(np.intp)
+    looked_up = np.stack([table[idx[:, k], k] for k in range(3)], axis=1)
+    if np.abs(looked_up - direct).max() > 2e-3:
+        return None
+    table.setflags(write=False)
+    return table
+
+
+def decode_to_linear(pixels: Image, source: str, target: str = LINEAR_REC709,
+                     config: str | None = None) -> np.ndarray:
+    """Decode integer pixels (e.g. sRGB 8-bit) to linear float32 through OCIO.
+
+    Parameters
+    ----------
+    pixels
+        ``(H, W, C)`` uint8 or uint16; channels past the third (alpha) are only
+        rescaled to 0..1.
+    source, target
+        Colour space of the codes and of the result.
 
     Returns
     -------
     ndarray
-        Same shape, ``out_dtype``.
+        float32, same shape.
     """
     pixels = np.asarray(pixels)
+    top = _INT_MAX.get(pixels.dtype)
+    if top is None:
+        raise ShapeError(f"integer pixels expected, got {pixels.dtype}")
+    config = config_name(config)
+    scaled_lut = _curve(config, source, target, top + 1) if source != target else None
+    if source == target:
+        table = np.repeat((np.arange(top + 1, dtype=np.float32) / top)[:, None], 3, axis=1)
+    elif scaled_lut is not None:
+        table = scaled_lut
+    else:
+        return io.ocio_apply(pixels.astype(np.float32) / np.float32(top), config, source, target)
+    out = np.empty(pixels.shape, np.float32)
+    for k in range(pixels.shape[2]):
+        out[..., k] = table[:, min(k, 2)][pixels[..., k]] if k < 3 else pixels[..., k] / np.float32(top)
+    return out
+
+
+@dataclass(frozen=True)
+class Encoder:
+    """Turns working pixels (linear float, premultiplied) into an output's pixels.
+
+    Parameters
+    ----------
+    source
+        Colour space of the working pixels.
+    target
+        Output colour space, or "" when ``display`` is given.
+    out_dtype
+        uint8, uint16, float16, float32.
+    display, view
+        Apply this OCIO display/view instead of ``target``.
+    exposure
+        Stops applied in linear light first (+1 doubles).
+    dither
+        Add noise of one code value before 8-bit rounding.
+    seed
+        Dither seed (:func:`dither_seed` of the output name).
+    alpha
+        Index of an alpha channel: colour is un-premultiplied before encoding to
+        integers (files store straight alpha), alpha is only clipped and scaled.
+    config
+        OCIO config.
+    """
+
+    source: str
+    target: str
+    out_dtype: np.dtype
+    display: str = ""
+    view: str = ""
+    exposure: float = 0.0
+    dither: bool = True
+    seed: int = 0
+    alpha: int | None = None
+    config: str = DEFAULT_CONFIG
+
+    @property
+    def to_integer(self) -> bool:
+        """True when the output stores integers."""
+        return np.dtype(self.out_dtype) in _INT_MAX
+
+    @property
+    def is_identity(self) -> bool:
+        """True when pixels pass through unchanged (float output, same space)."""
+        return (not self.to_integer and not self.display and self.exposure == 0
+                and self.target == self.source)
+
+    def _transform(self, band: np.ndarray) -> np.ndarray:
+        """Exposure, then the OCIO transform, in float."""
+        out = band.astype(np.float32, copy=True)
+        if self.exposure:
+            out[..., : min(3, out.shape[-1])] *= np.float32(2.0**self.exposure)
+        if self.display:
+            return io.ocio_apply(out, self.config, self.source, display=self.display,
+                                 view=self.view)
+        if self.target != self.source:
+            return io.ocio_apply(out, self.config, self.source, self.target)
+        return out
+
+    def __call__(self, band: np.ndarray, row0: int = 0) -> np.ndarray:
+        """Encode ``(rows, W, C)`` pixels that start at image row ``row0``.
+
+        Returns
+        -------
+        ndarray
+            ``out_dtype``, same shape.
+        """
+        dtype = np.dtype(self.out_dtype)
+        if self.is_identity:
+            return band.astype(dtype, copy=False)
+        if band.dtype in _INT_MAX:
+            raise ShapeError("the encoder takes float pixels; decode integers first")
+        colour = band
+        if self.to_integer and self.alpha is not None:
+            colour = _unpremultiply(band, self.alpha)
+        if not self.to_integer:
+            return self._transform(colour).astype(dtype)
+        table = None
+        if not self.display and self.exposure == 0 and dtype == np.uint8:
+            table = _code_table(self.config, self.source, self.target, _INT_MAX[dtype])
+        out = np.empty(band.shape, dtype)
+        _parallel(lambda r0, r1: self._quantise(colour[r0:r1], out[r0:r1], row0 + r0, table),
+                  band.shape[0])
+        if self.alpha is not None:
+            top = _INT_MAX[dtype]
+            a = np.clip(np.nan_to_num(band[..., self.alpha]), 0, 1)
+            out[..., self.alpha] = np.rint(a * top).astype(dtype)
+        return out
+
+    def _quantise(self, band: np.ndarray, out: np.ndarray, row0: int,
+                  table: NDArray[np.float32] | None) -> None:
+        top = _INT_MAX[np.dtype(self.out_dtype)]
+        channels = min(3, band.shape[-1])
+        if table is not None:
+            # Clamp (negatives → 0), then look the baked OCIO curve up: the table
+            # holds code + ½, so truncation rounds.
+            v = np.clip(band[..., :channels], np.float32(0), np.float32(1))
+            v *= np.float32(_LUT_SIZE - 1)
+            v += np.float32(0.5)
+            with np.errstate(invalid="ignore"):  # NaN (only with fixnan off) → 0
+                idx = v.astype(np.uint16)
+            codes = _lookup(table, idx)
+        else:
+            encoded = self._transform(band)[..., :channels]
+            codes = np.clip(encoded, np.float32(0), np.float32(1))
+            codes *= np.float32(top)
+            codes += np.float32(0.5)
+        if self.dither and top == 255:
+            codes += _dither_tile(self.seed, band.shape[1], channels, row0, band.shape[0])
+        # Table values lie in [½, top + ½] and the noise inside ±½: no clip needed
+        # for the table path; the direct path can exceed by rounding only.
+        if table is None:
+            np.clip(codes, 0, top, out=codes)
+        out[..., :channels] = codes
+        if band.shape[-1] > 3 and self.alpha is None:  # extra channels: scaled only
+            extra = np.clip(np.nan_to_num(band[..., 3:]), 0, 1) * top + 0.5
+            out[..., 3:] = extra.astype(out.dtype)
+
+
+@functools.lru_cache(maxsize=16)
+def _code_table(config: str, source: str, target: str, top: int) -> NDArray[np.float32] | None:
+    """``(1 or 3, LUT_SIZE)`` output code + ½ for linear 0..1, baked through OCIO.
+
+    None if the transform is not per-channel (see :func:`_curve`).
+    """
+    if source == target:
+        table = np.repeat(np.linspace(0, 1, _LUT_SIZE, dtype=np.float32)[:, None], 3, axis=1)
+    else:
+        curve = _curve(config, source, target, _LUT_SIZE)
+        if curve is None:
+            return None
+        table = curve
+    codes = np.clip(table, 0, 1) * np.float32(top) + np.float32(0.5)
+    # One column when the curve is the same for every channel (the usual case).
+    if np.array_equal(codes[:, 0], codes[:, 1]) and np.array_equal(codes[:, 0], codes[:, 2]):
+        codes = codes[:, :1]
+    codes = np.ascontiguousarray(codes.T, np.float32)
+    codes.setflags(write=False)
+    return codes
+
+
+def _lookup(codes: NDArray[np.float32], idx: np.ndarray) -> np.ndarray:
+    if codes.shape[0] == 1:
+        return np.take(codes[0], idx)
+    out = np.empty(idx.shape, np.float32)
+    for k in range(idx.shape[-1]):
+        out[..., k] = np.take(codes[k], idx[..., k])
+    return out
+
+
+def _unpremultiply(band: np.ndarray, alpha: int) -> np.ndarray:
+    a = band[..., alpha : alpha + 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        colour = np.where(a > 0, band / np.where(a > 0, a, 1), 0).astype(np.float32)
+    colour[..., alpha] = band[..., alpha]
+    return colour
+
+
+def dither_seed(name: str | os.PathLike[str]) -> int:
+    """A dither seed from an output file name (its base name), as oiiotool does."""
+    return zlib.crc32(os.path.basename(os.fspath(name)).encode("utf-8"))
+
+
+@functools.lru_cache(maxsize=4)
+def _noise(seed: int, width: int, channels: int) -> NDArray[np.float32]:
+    rng = np.random.default_rng(seed)
+    tile = (rng.random((_BAND, width, channels), dtype=np.float32) - np.float32(0.5))
+    tile *= np.float32(0.999)  # strictly inside ±½ code: never crosses two codes
+    tile.setflags(write=False)
+    return tile
+
+
+def _dither_tile(seed: int, width: int, channels: int, row0: int, rows: int) -> np.ndarray:
+    """Noise for image rows ``row0 … row0+rows``: a fixed tile repeated down the image."""
+    tile = _noise(seed, width, channels)
+    start = row0 % _BAND
+    if start + rows <= _BAND:  # the usual case: a band aligned to the tile
+        return tile[start : start + rows]
+    return tile[np.arange(row0, row0 + rows) % _BAND]
+
+
+def _parallel(work: object, rows: int) -> None:
+    """Run ``work(r0, r1)`` over bands of rows on both cores (NumPy releases the GIL)."""
+    starts = range(0, rows, _BAND)
+    if rows <= _BAND:
+        work(0, rows)  # type: ignore[operator]
+        return
+    with ThreadPoolExecutor(_THREADS) as pool:
+        list(pool.map(lambda r0: work(r0, min(rows, r0 + _BAND)), starts))  # type: ignore[operator]
+
+
+def convert_pixels(pixels: Image, out_dtype: np.dtype | type, *, alpha: int | None = None,
+                   dither: bool = False) -> np.ndarray:
+    """Convert pixels between float (linear Rec.709) and integers (sRGB), no options.
+
+    The default path of CONVENTIONS.md §8: float → integer applies the sRGB
+    curve and clips; integer → float decodes it; integer → the same integer type
+    passes through; integer → other integer rescales; float → float keeps values.
+
+    Parameters
+    ----------
+    pixels
+        ``(H, W, C)`` array.
+    out_dtype
+        uint8, uint16, float16, float32 or float64.
+    alpha
+        Index of an alpha channel (scaled, never curve-encoded).
+    dither
+        Dither 8-bit output (seed 0).
+
+    Returns
+    -------
+    ndarray
+        ``out_dtype``, same shape.
+    """
+    pixels = np.asarray(pixels)
+    if pixels.ndim == 2:
+        return convert_pixels(pixels[..., None], out_dtype, alpha=alpha, dither=dither)[..., 0]
     src, dst = pixels.dtype, np.dtype(out_dtype)
     src_int, dst_int = src in _INT_MAX, dst in _INT_MAX
     if not (src_int or src.kind == "f") or not (dst_int or dst.kind == "f"):
@@ -135,17 +466,22 @@ def convert_pixels(
     if src == dst:
         return pixels
     if src_int and dst_int:
-        return _rescale_int(pixels, dst)
-    if src_int:  # encoded → linear float
-        out = _decode_lut(src)[pixels].astype(dst, copy=False)
+        scaled = np.rint(pixels.astype(np.float32) * (_INT_MAX[dst] / _INT_MAX[src]))
+        return scaled.astype(dst)
+    if src_int:
+        out = decode_to_linear(pixels, SRGB_REC709, LINEAR_REC709)
         if alpha is not None:
             out[..., alpha] = pixels[..., alpha] / np.float32(_INT_MAX[src])
-        return out
-    if not dst_int:  # float → float: values unchanged
-        return pixels.astype(dst)
-    out = _encode_int(pixels, dst)
-    if alpha is not None:
-        top = _INT_MAX[dst]
-        a = np.clip(np.nan_to_num(pixels[..., alpha], nan=0.0), 0.0, 1.0)
-        out[..., alpha] = np.rint(a * top).astype(dst)
-    return out
+        return out.astype(dst, copy=False)
+    return Encoder(LINEAR_REC709, SRGB_REC709 if dst_int else LINEAR_REC709, dst,
+                   dither=dither, alpha=alpha)(pixels)
+
+
+def describe(config: str | None = None) -> dict[str, object]:
+    """What a config offers: colour spaces (aliases), linear ones, displays/views, roles."""
+    return io.ocio_describe(config_name(config))
+
+
+def output_chromaticities(space: str, config: str | None = None) -> Sequence[float]:
+    """Chromaticities to record in an EXR written in ``space`` (empty if none)."""
+    return io.ocio_chromaticities(config_name(config), space)

@@ -8,6 +8,7 @@ so a caller (the command line among them) can catch the whole family at once::
     ├── LayoutError(PanoconvError, ValueError)       shape/name fits no panorama layout
     ├── OptionError(PanoconvError, ValueError)       unknown or out-of-range option value
     ├── ColourSpaceError(PanoconvError, ValueError)  unknown colour space or bad encoding
+    ├── PixelError(PanoconvError, ValueError)        NaN/Inf pixels where they are refused
     └── ImageIOError(PanoconvError, OSError)         a file cannot be read or written
 
 Messages are one sentence that states what was expected and what was received.
@@ -23,6 +24,7 @@ __all__ = [
     "LayoutError",
     "OptionError",
     "PanoconvError",
+    "PixelError",
     "ShapeError",
     "validate_choice",
 ]
@@ -63,6 +65,10 @@ class OptionError(PanoconvError, ValueError):
 
 class ColourSpaceError(PanoconvError, ValueError):
     """A colour space is unknown or cannot be converted as asked."""
+
+
+class PixelError(PanoconvError, ValueError):
+    """Pixel values cannot be processed as asked (e.g. NaN with ``--fixnan error``)."""
 
 
 class ImageIOError(PanoconvError, OSError):

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .colour import convert_pixels
+from .colourplan import ColourOptions, ColourPlan, plan_colour
 from .errors import LayoutError, OptionError, validate_choice
 from .io import (
     ImageInfo,
@@ -36,11 +36,7 @@ from .layouts import (
     parse_face_path,
 )
 
-__all__ = ["ConvertResult", "convert", "output_dtype", "synthesize"]
-
-# Formats that store scene-linear float; every other format gets sRGB integers.
-_FLOAT_FORMATS = ("openexr", "tiff", "hdr", "fits")
-
+__all__ = ["ConvertResult", "convert", "synthesize"]
 
 @dataclass(frozen=True)
 class ConvertResult:
@@ -59,6 +55,10 @@ class ConvertResult:
         Stored pixel type of the output.
     seconds
         Wall-clock time of the conversion.
+    notes
+        One-line remarks worth a user's attention: alpha dropped, NaN/Inf repaired.
+    colour
+        The colour transform applied, in words.
     """
 
     inputs: tuple[str, ...]
@@ -68,32 +68,8 @@ class ConvertResult:
     shape: tuple[int, ...]
     dtype: str
     seconds: float
-
-
-def output_dtype(format_name: str, info: ImageInfo) -> np.dtype:
-    """Pick the stored pixel type of an output (the minimal colour path).
-
-    JPEG → uint8; PNG → uint16 for 16-bit input, else uint8; TIFF keeps the
-    input's type (float inputs as float32); EXR → half for half or integer input,
-    float for float input; other formats uint8 unless they store float.
-    """
-    in_type = info.pixel_type
-    if format_name == "jpeg":
-        return np.dtype(np.uint8)
-    if format_name == "openexr":
-        return np.dtype(np.float32 if in_type in ("float", "double") else np.float16)
-    if format_name == "png" or format_name not in _FLOAT_FORMATS:
-        return np.dtype(np.uint16 if in_type == "uint16" else np.uint8)
-    if in_type in ("uint8", "uint16"):
-        return np.dtype(in_type)
-    return np.dtype(np.float32)
-
-
-def _alpha_index(info: ImageInfo, channels: int) -> int | None:
-    names = [c.upper() for c in info.channels]
-    if "A" in names:
-        return names.index("A")
-    return channels - 1 if channels in (2, 4) else None
+    notes: tuple[str, ...] = ()
+    colour: str = ""
 
 
 def _attributes(info: ImageInfo, **panoconv: str) -> dict[str, Any]:
@@ -147,6 +123,7 @@ def convert(
     width: int | None = None,
     interp: str = "bilinear",
     quality: int = 95,
+    colour: ColourOptions | None = None,
 ) -> ConvertResult:
     """Convert a panorama file: equirect → cube (``to="cube"``) or back (``"equirect"``).
 
@@ -173,6 +150,9 @@ def convert(
         As for :func:`~panoconv.cube2equi`.
     quality
         JPEG quality 1–100.
+    colour
+        Colour options (config, colour spaces, view, exposure, dither, depth …);
+        default: the minimal path of CONVENTIONS.md §8 with dithered 8-bit output.
 
     Returns
     -------
@@ -201,7 +181,8 @@ def convert(
     out_stereo_guess = bool(stereo) if stereo is not None else False
     for candidate in _out_paths(out_path, layout if to == "cube" else "strip", out_stereo_guess):
         check_output_path(candidate, inputs)
-    options = dict(convention=convention, interp=interp, quality=quality)
+    options = dict(convention=convention, interp=interp, quality=quality,
+                   colour=colour or ColourOptions())
     if to == "cube":
         packing = None if in_stereo == "auto" else in_stereo
         done = _to_cube(in_path, out_path, stereo, packing, face_size, layout, **options)
@@ -210,34 +191,44 @@ def convert(
     return ConvertResult(inputs=tuple(inputs), seconds=time.perf_counter() - start, **done)
 
 
-def _encoding(info: ImageInfo, channels: int, out_path: str) -> tuple[int, np.dtype, int | None]:
-    """(channels kept, stored dtype, alpha index) of an output file."""
-    fmt = output_format(out_path)
-    keep = channels
-    if fmt == "jpeg":  # JPEG has no alpha: keep the colour channels
-        keep = 1 if channels == 2 else min(channels, 3)
-    alpha = _alpha_index(info, keep) if keep in (2, 4) else None
-    return keep, output_dtype(fmt, info), alpha
+def _gpano(width: int, height: int) -> dict[str, str]:
+    """Google Photo Sphere XMP for a full mono equirect (strings: PNG keeps only those)."""
+    return {
+        "GPano:ProjectionType": "equirectangular",
+        "GPano:UsePanoramaViewer": "True",
+        "GPano:FullPanoWidthPixels": str(width),
+        "GPano:FullPanoHeightPixels": str(height),
+        "GPano:CroppedAreaImageWidthPixels": str(width),
+        "GPano:CroppedAreaImageHeightPixels": str(height),
+        "GPano:CroppedAreaLeftPixels": "0",
+        "GPano:CroppedAreaTopPixels": "0",
+    }
+
+
+def _write_attributes(info: ImageInfo, plan: ColourPlan, **meta: str) -> dict[str, Any]:
+    attributes = _attributes(info, **meta)
+    attributes.pop("chromaticities", None)  # the plan says what the output holds
+    attributes.update(plan.attributes)
+    if plan.alpha is not None and plan.encoder.to_integer:
+        attributes["oiio:UnassociatedAlpha"] = 1  # the encoder wrote straight alpha
+    return attributes
 
 
 def _to_cube(in_path: str, out_path: str, stereo: bool | None, packing: str | None,
-             face_size: int, layout: str, *, convention: str, interp: str,
-             quality: int) -> dict[str, Any]:
+             face_size: int, layout: str, **options: Any) -> dict[str, Any]:
     reader = ImageReader(in_path).start()
     try:
-
         return _to_cube_from(reader, in_path, out_path, stereo, packing, face_size, layout,
-                             convention=convention, interp=interp, quality=quality)
+                             **options)
     finally:
         reader.cancel()  # a no-op once decoded; stops the thread after an error
 
 
 def _to_cube_from(reader: ImageReader, in_path: str, out_path: str, stereo: bool | None,
                   packing: str | None, face_size: int, layout: str, *, convention: str,
-                  interp: str, quality: int) -> dict[str, Any]:
+                  interp: str, quality: int, colour: ColourOptions) -> dict[str, Any]:
     # Imported once decoding runs: OpenCV's import overlaps the decode.
-    from .reproject import equi2cube, equi2cube_bands
-    from .sampling import working_dtype
+    from .reproject import equi2cube_bands
 
     info = reader.info
     h, w, channels = reader.shape
@@ -246,51 +237,54 @@ def _to_cube_from(reader: ImageReader, in_path: str, out_path: str, stereo: bool
     outputs = _out_paths(out_path, layout, is_stereo)
     for candidate in outputs[1:]:  # the stereo names of a face set
         check_output_path(candidate, [in_path])
-    keep, dtype, alpha = _encoding(info, channels, out_path)
-    meta = {"layout": layout, "convention": convention,
-            "stereo": "right-first" if is_stereo else "mono"}
-    attributes = _attributes(info, **meta)
-    names = info.channels[:keep]
+    plan = plan_colour(info, channels, output_format(out_path), out_path, colour)
+    attributes = _write_attributes(info, plan, layout=layout, convention=convention,
+                                   stereo="right-first" if is_stereo else "mono")
+    names = info.channels[: plan.keep]
+    out = np.empty(cube_shape(face_size, "strip" if layout == "faces" else layout, is_stereo)
+                   + (channels,), plan.working_dtype)
+    bands = equi2cube_bands(reader.pixels, out, packing=packing, face_size=face_size,
+                            layout="strip" if layout == "faces" else layout,
+                            convention=convention, interp=interp, ready=reader.wait_rows,
+                            prepare=plan.prepare, band_rows=face_size)
     if layout == "faces":
-        faces = equi2cube(reader.result(), stereo=packing, face_size=face_size, layout=layout,
-                          convention=convention, interp=interp)
-        encoded = [convert_pixels(f[..., :keep], dtype, alpha=alpha) for f in faces]
+        for _ in bands:
+            pass
+        faces = out.reshape((-1, face_size, face_size, channels))
+        encoded = [plan.encode(f) for f in faces]
         write_images(outputs, encoded, quality=quality, attributes=attributes,
                      channel_names=names)
-        shape = encoded[0].shape
+        shape, dtype = encoded[0].shape, encoded[0].dtype
     else:
         # Stream: resample band by band (the left eye of a tb frame while its
         # bottom half still decodes) and encode + write each band as it is done.
-        out = np.empty(cube_shape(face_size, layout, is_stereo) + (channels,),
-                       working_dtype(reader.pixels.dtype))
-        shape = out.shape[:2] + (keep,)
+        shape, dtype = out.shape[:2] + (plan.keep,), plan.encoder.out_dtype
         with ImageWriter(out_path, shape, dtype, quality=quality, attributes=attributes,
                          channel_names=names) as writer, ThreadPoolExecutor(1) as pool:
             def write(r0: int, r1: int) -> None:
-                writer.write_rows(convert_pixels(out[r0:r1, :, :keep], dtype, alpha=alpha))
+                writer.write_rows(plan.encode(out[r0:r1], r0))
 
-            pending = [pool.submit(write, r0, r1) for r0, r1 in equi2cube_bands(
-                reader.pixels, out, packing=packing, face_size=face_size, layout=layout,
-                convention=convention, interp=interp, ready=reader.wait_rows,
-                band_rows=face_size)]
+            pending = [pool.submit(write, r0, r1) for r0, r1 in bands]
             for job in pending:
                 job.result()
             writer.commit()
     return dict(
-        outputs=tuple(outputs), shape=tuple(shape), dtype=str(dtype),
+        outputs=tuple(outputs), shape=tuple(shape), dtype=str(np.dtype(dtype)),
         source_layout=f"equirect {packing or 'mono'} {w}×{h}",
         target_layout=f"cube {layout} {'stereo' if is_stereo else 'mono'}, "
                       f"face {face_size}, {convention}",
+        notes=tuple(plan.finish_notes()), colour=plan.summary,
     )
 
 
 def _to_equirect(inputs: list[str], out_path: str, in_layout: str, stereo: bool | None,
                  out_stereo: str, width: int | None, *, convention: str, interp: str,
-                 quality: int) -> dict[str, Any]:
+                 quality: int, colour: ColourOptions) -> dict[str, Any]:
     from .reproject import cube2equi
 
     images = [_read(p) for p in inputs]
     pixels, info = images[0]
+    plan = plan_colour(info, pixels.shape[2], output_format(out_path), out_path, colour)
     if in_layout == "faces":
         shapes = {p.shape for p, _ in images}
         if len(shapes) != 1:
@@ -298,26 +292,28 @@ def _to_equirect(inputs: list[str], out_path: str, in_layout: str, stereo: bool 
         n, m = pixels.shape[:2]
         if n != m:
             raise LayoutError(f"cube faces must be square, got {m}×{n} in {inputs[0]}")
-        cube = np.stack([p for p, _ in images])
+        cube = np.stack([plan.prepare(p) for p, _ in images])
         found = CubeLayout("faces", len(images) == 12, n)
     else:
         found = detect_cube_layout(pixels.shape[0], pixels.shape[1],
                                    layout=None if in_layout == "auto" else in_layout,
                                    stereo=stereo)
-        cube = pixels
+        cube = plan.prepare(pixels)
     result = cube2equi(cube, stereo=stereo, out_stereo=out_stereo, width=width,
                        layout=found.layout, convention=convention, interp=interp)
-    keep, dtype, alpha = _encoding(info, result.shape[2], out_path)
-    encoded = convert_pixels(result[..., :keep], dtype, alpha=alpha)
+    encoded = plan.encode(result)
     packing = out_stereo if found.stereo else None
-    write_images([out_path], [encoded], quality=quality,
-                 attributes=_attributes(info, layout=f"equirect-{packing or 'mono'}"),
-                 channel_names=info.channels[:keep])
+    attributes = _write_attributes(info, plan, layout=f"equirect-{packing or 'mono'}")
+    if packing is None and output_format(out_path) in ("jpeg", "png"):
+        attributes.update(_gpano(encoded.shape[1], encoded.shape[0]))
+    write_images([out_path], [encoded], quality=quality, attributes=attributes,
+                 channel_names=info.channels[: plan.keep])
     kind = "stereo" if found.stereo else "mono"
     return dict(
         outputs=(out_path,), shape=tuple(encoded.shape), dtype=str(encoded.dtype),
         source_layout=f"cube {found.layout} {kind}, face {found.face_size}, {convention}",
         target_layout=f"equirect {packing or 'mono'} {encoded.shape[1]}×{encoded.shape[0]}",
+        notes=tuple(plan.finish_notes()), colour=plan.summary,
     )
 
 
@@ -402,10 +398,11 @@ def synthesize(
                      channels=("R", "G", "B"), pixel_type="half", file_format="",
                      colorspace="", attributes={"DateTime": _source_date()})
     frames = list(image.reshape(-1, size, size, 3)) if layout == "faces" else [image]
-    _, dtype, _ = _encoding(info, 3, outputs[0])
-    encoded = [convert_pixels(f, dtype) for f in frames]
+    plan = plan_colour(info, 3, output_format(outputs[0]), outputs[0])
+    encoded = [plan.encode(f) for f in frames]
+    dtype = encoded[0].dtype
     what = "probe" if probe else f"ODS room, ipd {ipd}, pole merge {pole_merge}"
-    attributes = _attributes(info, layout=layout, synth=what)
+    attributes = _write_attributes(info, plan, layout=layout, synth=what)
     if output_format(outputs[0]) == "openexr":
         attributes["compression"] = "zip:9"  # fixtures: written once, read many times
     write_images(outputs, encoded, quality=quality, attributes=attributes,

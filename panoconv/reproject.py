@@ -128,6 +128,7 @@ def equi2cube_bands(
     convention: str = "gearvr",
     interp: str = "bilinear",
     ready: Callable[[int], None] | None = None,
+    prepare: Callable[[np.ndarray], np.ndarray] | None = None,
     band_rows: int | None = None,
 ) -> Iterator[tuple[int, int]]:
     """Fill a packed cube band by band, yielding finished output rows in order.
@@ -149,6 +150,10 @@ def equi2cube_bands(
         As for :func:`equi2cube` (``layout`` is ``"strip"`` or ``"hstrip"``).
     ready
         ``ready(stop)`` blocks until rows ``[0, stop)`` of ``image`` are valid.
+    prepare
+        ``prepare(eye) -> eye`` turns each eye's view into working pixels before
+        it is padded (repair NaN/Inf, decode to linear light); the result's dtype
+        must be ``out``'s.
     band_rows
         Output rows per band; default one eye's whole block (fastest: OpenCV
         parallelises large remaps better). Streaming callers pass smaller bands.
@@ -173,7 +178,8 @@ def equi2cube_bands(
     for eye in sorted(blocks, key=lambda e: eyes[e][0].stop):
         if ready is not None:
             ready(eyes[eye][0].stop)
-        padded = pad_equirect(image[eyes[eye]], table)
+        source = image[eyes[eye]]
+        padded = pad_equirect(source if prepare is None else prepare(source), table)
         block_rows, block_cols = blocks[eye]
         for r0 in range(0, table.shape[0], band_rows):
             band = slice(r0, min(table.shape[0], r0 + band_rows))

@@ -202,3 +202,49 @@ class TestSynth:
         code, _, err = run_cli("synth", tmp_path / "r.exr", "--samples", 0)
         assert code == 2
         assert list(tmp_path.iterdir()) == []
+
+
+class TestColourOptions:
+    def test_unknown_colorspace_one_line_with_matches(self, run_cli, equi_tb, tmp_path) -> None:
+        code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "o.jpg", "--out-colorspace",
+                               "acescg2")
+        assert code == 1 and err.count("\n") == 1 and "close matches: 'ACEScg'" in err
+        assert not (tmp_path / "o.jpg").exists()
+
+    def test_view_exposure_depth_and_notes(self, run_cli, equi_tb, tmp_path) -> None:
+        code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "v.png", "--face-size", 8,
+                               "--display", "sRGB - Display", "--exposure", "1",
+                               "--depth", "16", "-q")
+        assert code == 0 and err == ""
+        code, out, _ = run_cli("equi2cube", equi_tb, tmp_path / "w.png", "--face-size", 8,
+                               "--display", "sRGB - Display", "--exposure", "1", "--depth", "16")
+        assert "sRGB - Display / ACES 2.0" in out and "exposure +1 stops" in out
+        assert panoconv.read_image(tmp_path / "v.png").dtype == np.uint16
+        code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "x.jpg", "--depth", "16")
+        assert code == 1 and "jpeg cannot store depth 16" in err
+
+    def test_dither_flag(self, run_cli, equi_tb, tmp_path) -> None:
+        for name, flag in (("a.png", "--dither"), ("b.png", "--no-dither")):
+            assert run_cli("equi2cube", equi_tb, tmp_path / name, "--face-size", 16, flag,
+                           "-q")[0] == 0
+        a = panoconv.read_image(tmp_path / "a.png").astype(int)
+        b = panoconv.read_image(tmp_path / "b.png").astype(int)
+        assert not np.array_equal(a, b) and np.abs(a - b).max() <= 1
+
+    def test_nan_reported(self, run_cli, tmp_path) -> None:
+        equi = field_equirect(64)
+        equi[5, 7] = np.nan
+        panoconv.write_image(tmp_path / "n.exr", equi)
+        code, _, err = run_cli("equi2cube", tmp_path / "n.exr", tmp_path / "o.exr",
+                               "--face-size", 8)
+        assert code == 0 and "repaired 1 NaN/Inf pixels (box3)" in err
+        assert np.isfinite(panoconv.read_image(tmp_path / "o.exr")).all()
+        code, _, err = run_cli("equi2cube", tmp_path / "n.exr", tmp_path / "p.exr",
+                               "--face-size", 8, "--fixnan", "error")
+        assert code == 1 and "NaN" in err and not (tmp_path / "p.exr").exists()
+
+    def test_colorspaces(self, run_cli) -> None:
+        code, out, _ = run_cli("colorspaces")
+        assert code == 0 and "Linear Rec.709 (sRGB) [linear]" in out and "sRGB - Display:" in out
+        code, out, _ = run_cli("colorspaces", "--json")
+        assert code == 0 and "ACEScg" in json.loads(out)["colorspaces"]

@@ -1,100 +1,247 @@
-"""Tests of panoconv.colour, checked against colour-science."""
+"""Tests of panoconv.colour and panoconv.colourplan, checked against colour-science."""
 
 from __future__ import annotations
 
 import warnings
 
 import numpy as np
+import OpenImageIO as oiio
 import pytest
+from conftest import field_equirect
 
-from panoconv.colour import convert_pixels, linear_to_srgb, srgb_to_linear
-from panoconv.errors import ShapeError
+import panoconv
+from panoconv.colour import (
+    LINEAR_REC709,
+    SRGB_REC709,
+    Encoder,
+    convert_pixels,
+    decode_to_linear,
+    fix_nonfinite,
+    input_colorspace,
+    resolve_colorspace,
+)
+from panoconv.colourplan import ColourOptions, output_dtype, plan_colour
+from panoconv.errors import ColourSpaceError, OptionError, PixelError, ShapeError
+from panoconv.io import ImageInfo
 
 with warnings.catch_warnings():  # colour warns that SciPy/Matplotlib are absent
     warnings.simplefilter("ignore")
     import colour
 
 
-class TestLinearToSrgb:
-    def test_known_values(self) -> None:
-        assert round(float(linear_to_srgb(np.float32(0.18))), 4) == 0.4614
-        assert float(linear_to_srgb(np.float32(0.0))) == 0.0
-        assert np.isclose(float(linear_to_srgb(np.float32(1.0))), 1.0)
-
-    def test_matches_colour_science(self) -> None:
-        x = np.linspace(0, 1, 100_001)
-        assert np.allclose(linear_to_srgb(x), colour.cctf_encoding(x, function="sRGB"),
-                           atol=1e-7)
-
-
-class TestSrgbToLinear:
-    def test_known_values(self) -> None:
-        assert abs(float(srgb_to_linear(np.float32(128 / 255))) - 0.2158) < 1e-3
-
-    def test_matches_colour_science(self) -> None:
-        x = np.linspace(0, 1, 100_001)
-        assert np.allclose(srgb_to_linear(x), colour.cctf_decoding(x, function="sRGB"),
-                           atol=1e-7)
-
-    def test_inverse(self) -> None:
-        x = np.linspace(-0.5, 2, 1001)
-        assert np.allclose(srgb_to_linear(linear_to_srgb(x)), x, atol=1e-6)
+def _info(pixel_type: str = "half", colorspace: str = "", **attrs) -> ImageInfo:
+    return ImageInfo("x", 8, 4, ("R", "G", "B"), pixel_type, "openexr", colorspace, attrs)
 
 
 class TestConvertPixels:
     def test_grey_18_is_code_118(self) -> None:
         assert convert_pixels(np.full((2, 2, 3), 0.18, np.float32), np.uint8)[0, 0, 0] == 118
 
-    def test_uint8_within_half_a_code_of_colour_science(self) -> None:
-        x = np.linspace(0, 1, 200_001, dtype=np.float32).reshape(1, -1, 1)
+    def test_code_128_is_linear_0_2158(self) -> None:
+        lin = convert_pixels(np.full((1, 1, 3), 128, np.uint8), np.float32)
+        assert abs(lin[0, 0, 0] - 0.2158) < 1e-3
+
+    def test_ocio_encode_within_half_a_code_of_colour_science(self) -> None:
+        x = np.linspace(0, 1, 200_001, dtype=np.float32).reshape(1, -1, 1).repeat(3, axis=2)
         codes = convert_pixels(x, np.uint8).astype(np.float64)
         exact = colour.cctf_encoding(x.astype(np.float64), function="sRGB") * 255
-        # The half-float table rounds values within ~0.06 code of a .5 boundary
-        # either way: the largest error is just above half a code.
-        assert np.abs(codes - exact).max() <= 0.5 + 0.06
-        assert np.mean(codes == np.rint(exact)) > 0.98  # measured 98.6 %
+        assert np.abs(codes - exact).max() < 0.5 + 0.06  # the 2^16-step table: 0.55 at worst
+        assert np.mean(codes == np.rint(exact)) > 0.99
 
-    def test_uint16_within_half_a_code(self) -> None:
-        x = np.linspace(0, 1, 100_001, dtype=np.float32).reshape(1, -1, 1)
+    def test_ocio_encode_16bit(self) -> None:
+        x = np.linspace(0, 1, 100_001, dtype=np.float32).reshape(1, -1, 1).repeat(3, axis=2)
         codes = convert_pixels(x, np.uint16).astype(np.float64)
         exact = colour.cctf_encoding(x.astype(np.float64), function="sRGB") * 65535
-        assert np.abs(codes - exact).max() <= 0.5 + 0.01  # float32 maths: 0.509
+        # OCIO's CPU path approximates pow to ~1e-5: about one 16-bit code near black.
+        assert np.abs(codes - exact).max() < 1.5  # measured 1.07
 
-    def test_decode_matches_colour_science(self) -> None:
-        codes = np.arange(256, dtype=np.uint8).reshape(1, -1, 1)
-        lin = convert_pixels(codes, np.float32)
-        assert np.allclose(lin[0, :, 0], colour.cctf_decoding(np.arange(256) / 255,
-                                                             function="sRGB"), atol=1e-7)
+    def test_ocio_decode_matches_colour_science(self) -> None:
+        codes = np.arange(256, dtype=np.uint8).reshape(1, -1, 1).repeat(3, axis=2)
+        lin = convert_pixels(codes, np.float32)[0, :, 0]
+        ref = colour.cctf_decoding(np.arange(256) / 255, function="sRGB")
+        assert np.abs(lin - ref).max() < 5e-5  # OCIO's pow approximation: 2.4e-5 at 1.0
+        # In code values, the decode is exact to far below half a code.
+        back = colour.cctf_encoding(lin.astype(np.float64), function="sRGB") * 255
+        assert np.abs(back - np.arange(256)).max() < 0.01
 
-    def test_8bit_round_trip_is_identity(self) -> None:
+    def test_8bit_to_linear_to_8bit_is_identity(self) -> None:
         codes = np.arange(256, dtype=np.uint8).reshape(1, -1, 1).repeat(3, axis=2)
         for via in (np.float32, np.float16):
             back = convert_pixels(convert_pixels(codes, via), np.uint8)
             assert np.array_equal(back, codes)
 
-    def test_passthrough_and_rescale(self) -> None:
+    def test_passthrough_rescale_clip_nan(self) -> None:
         a = np.full((2, 2, 3), 200, np.uint8)
         assert convert_pixels(a, np.uint8) is a
         assert convert_pixels(a, np.uint16)[0, 0, 0] == 200 * 257
-        assert convert_pixels(np.full((1, 1, 1), 65535, np.uint16), np.uint8)[0, 0, 0] == 255
-
-    def test_clipping_and_nan(self) -> None:
-        x = np.array([[[-1.0], [np.nan], [np.inf], [4.0], [-np.inf]]], np.float32)
-        assert convert_pixels(x, np.uint8)[0, :, 0].tolist() == [0, 0, 255, 255, 0]
-        assert convert_pixels(x, np.uint16)[0, :, 0].tolist() == [0, 0, 65535, 65535, 0]
-
-    def test_alpha_is_not_curve_encoded(self) -> None:
-        rgba = np.full((1, 1, 4), 0.5, np.float32)
-        out = convert_pixels(rgba, np.uint8, alpha=3)
-        assert out[0, 0, 3] == 128 and out[0, 0, 0] == 188
-        back = convert_pixels(out, np.float32, alpha=3)
-        assert np.isclose(back[0, 0, 3], 128 / 255)
-
-    def test_float_to_float_unchanged(self) -> None:
-        x = np.array([[[3.5, -0.25, 0.1]]], np.float32)
-        assert np.array_equal(convert_pixels(x, np.float16).astype(np.float32),
-                              x.astype(np.float16).astype(np.float32))
+        x = np.array([[[-1.0, 0, 0], [np.nan, 0, 0], [np.inf, 0, 0], [4.0, 0, 0]]], np.float32)
+        assert convert_pixels(x, np.uint8)[0, :, 0].tolist() == [0, 0, 255, 255]
 
     def test_bad_types(self) -> None:
         with pytest.raises(ShapeError):
             convert_pixels(np.zeros((1, 1, 1), np.int32), np.uint8)
+
+
+class TestEncoder:
+    def test_dither_reproducible_and_removes_banding(self) -> None:
+        # A slow gradient: 1024 pixels across 8 codes, so undithered runs are ~128 long.
+        ramp = np.linspace(0.2, 0.21, 1024, dtype=np.float32)
+        row = np.repeat(ramp[None, :, None], 3, axis=2).repeat(4, axis=0)
+        plain = Encoder(LINEAR_REC709, SRGB_REC709, np.uint8, dither=False)(row)
+        a = Encoder(LINEAR_REC709, SRGB_REC709, np.uint8, seed=7)(row)
+        b = Encoder(LINEAR_REC709, SRGB_REC709, np.uint8, seed=7)(row)
+        c = Encoder(LINEAR_REC709, SRGB_REC709, np.uint8, seed=8)(row)
+        assert np.array_equal(a, b) and not np.array_equal(a, c)
+
+        def longest_run(values: np.ndarray) -> int:
+            change = np.flatnonzero(np.diff(values.astype(int)) != 0)
+            edges = np.concatenate([[-1], change, [len(values) - 1]])
+            return int(np.diff(edges).max())
+
+        step = longest_run(plain[0, :, 0])
+        assert step > 60
+        assert longest_run(a[0, :, 0]) < step / 4
+        # Dither adds noise of at most one code and keeps the mean.
+        assert np.abs(a.astype(int) - plain.astype(int)).max() <= 1
+        assert abs(a.mean() - plain.mean()) < 0.1
+
+    def test_exposure_doubles(self) -> None:
+        x = np.full((2, 2, 3), 0.3, np.float32)
+        out = Encoder(LINEAR_REC709, LINEAR_REC709, np.float32, exposure=1.0)(x)
+        assert np.allclose(out, 0.6)
+
+    def test_display_view_tonemaps_hdr(self) -> None:
+        x = np.array([[[0.18] * 3, [4.0] * 3, [40.0] * 3]], np.float32)
+        enc = Encoder(LINEAR_REC709, "", np.uint8, display="sRGB - Display",
+                      view="ACES 2.0 - SDR 100 nits (Rec.709)", dither=False)
+        codes = enc(x)[0, :, 0].astype(int)
+        assert codes[0] < codes[1] < codes[2] <= 255  # highlights are not clipped flat
+        plain = convert_pixels(x, np.uint8)[0, :, 0]
+        assert plain[1] == plain[2] == 255
+
+    def test_alpha_straight_in_integer_output(self) -> None:
+        rgba = np.array([[[0.09, 0.09, 0.09, 0.5]]], np.float32)  # premultiplied 0.18
+        out = Encoder(LINEAR_REC709, SRGB_REC709, np.uint8, dither=False, alpha=3)(rgba)
+        assert out[0, 0, 0] == 118 and out[0, 0, 3] == 128
+
+
+class TestFixNonfinite:
+    def test_box3_no_hole_or_halo_after_bicubic(self) -> None:
+        equi = np.full((64, 128, 3), 0.5, np.float32)
+        equi[30, 60] = np.nan
+        equi[10, 5, 1] = np.inf
+        assert fix_nonfinite(equi, "box3") == 2
+        cube = panoconv.equi2cube(equi, face_size=32, interp="bicubic")
+        assert np.isfinite(cube).all() and np.abs(cube - 0.5).max() < 1e-5
+
+    def test_modes(self) -> None:
+        x = np.ones((4, 4, 3), np.float32)
+        x[1, 1] = np.nan
+        y = x.copy()
+        assert fix_nonfinite(y, "black") == 1 and y[1, 1, 0] == 0
+        with pytest.raises(PixelError, match="1 pixels"):
+            fix_nonfinite(x.copy(), "error")
+        lonely = np.full((3, 3, 1), np.nan, np.float32)
+        assert fix_nonfinite(lonely, "box3") == 9 and (lonely == 0).all()
+
+
+class TestResolveColorspace:
+    def test_aliases_and_close_matches(self) -> None:
+        assert resolve_colorspace("srgb_rec709_scene") == SRGB_REC709
+        assert resolve_colorspace("lin_rec709") == LINEAR_REC709
+        with pytest.raises(ColourSpaceError, match="close matches: .*srgb"):
+            resolve_colorspace("sRGB rec709")
+
+
+class TestInputColorspace:
+    def test_defaults_file_and_chromaticities(self) -> None:
+        assert input_colorspace(_info("half")) == LINEAR_REC709
+        assert input_colorspace(_info("uint8")) == SRGB_REC709
+        assert input_colorspace(_info("half", "ACEScg")) == "ACEScg"
+        ap1 = (0.713, 0.293, 0.165, 0.830, 0.128, 0.044, 0.32168, 0.33767)
+        assert input_colorspace(_info("float", chromaticities=ap1)) == "ACEScg"
+        assert input_colorspace(_info("half", "ACEScg"), override="lin_rec709") == LINEAR_REC709
+
+
+class TestPlanColour:
+    def test_defaults(self) -> None:
+        plan = plan_colour(_info("half"), 3, "jpeg", "o.jpg")
+        assert plan.encoder.target == SRGB_REC709 and plan.encoder.out_dtype == np.uint8
+        assert plan.attributes["oiio:ColorSpace"] == SRGB_REC709
+        exr = plan_colour(_info("half"), 3, "openexr", "o.exr")
+        assert exr.encoder.is_identity and len(exr.attributes["chromaticities"]) == 8
+
+    def test_linear_light_auto(self) -> None:
+        same = plan_colour(_info("uint8"), 3, "png", "o.png")
+        assert same.decode_from is None and same.working_dtype == np.uint8
+        to_exr = plan_colour(_info("uint8"), 3, "openexr", "o.exr")
+        assert to_exr.decode_from == SRGB_REC709 and to_exr.working_dtype == np.float32
+        forced = plan_colour(_info("uint8"), 3, "png", "o.png", ColourOptions(linear_light=True))
+        assert forced.decode_from == SRGB_REC709
+
+    def test_jpeg_drops_alpha_with_note(self) -> None:
+        info = ImageInfo("x", 8, 4, ("R", "G", "B", "A"), "half", "openexr", "", {})
+        plan = plan_colour(info, 4, "jpeg", "o.jpg")
+        assert plan.keep == 3 and any("alpha" in n for n in plan.notes)
+
+    def test_bad_options(self) -> None:
+        with pytest.raises(OptionError, match="jpeg cannot store depth 16"):
+            output_dtype("jpeg", _info(), "16")
+        with pytest.raises(ColourSpaceError, match="unknown view"):
+            plan_colour(_info(), 3, "jpeg", "o.jpg",
+                        ColourOptions(display="sRGB - Display", view="nope"))
+        with pytest.raises(OptionError, match="--display"):
+            plan_colour(_info(), 3, "jpeg", "o.jpg", ColourOptions(view="Raw"))
+
+
+class TestFiles:
+    def test_metadata_and_exposure(self, tmp_path) -> None:
+        equi = np.concatenate([field_equirect(128), field_equirect(128)])
+        panoconv.write_image(tmp_path / "in.exr", equi)
+        panoconv.convert(tmp_path / "in.exr", tmp_path / "a.exr", face_size=32)
+        panoconv.convert(tmp_path / "in.exr", tmp_path / "b.exr", face_size=32,
+                         colour=ColourOptions(exposure=1.0))
+        a, b = panoconv.read_image(tmp_path / "a.exr"), panoconv.read_image(tmp_path / "b.exr")
+        assert np.allclose(b, 2 * a, rtol=1e-6)
+        info = panoconv.read_image_info(tmp_path / "a.exr")
+        assert len(info.attributes["chromaticities"]) == 8
+        panoconv.convert(tmp_path / "in.exr", tmp_path / "c.png", face_size=32)
+        assert panoconv.read_image_info(tmp_path / "c.png").colorspace in (
+            SRGB_REC709, "srgb_rec709_scene")
+
+    def test_gpano_xmp_on_mono_equirect(self, tmp_path) -> None:
+        strip = convert_pixels(np.full((96, 16, 3), 0.5, np.float32), np.uint8)
+        panoconv.write_image(tmp_path / "s.png", strip)
+        for ext in ("jpg", "png"):
+            panoconv.convert(tmp_path / "s.png", tmp_path / f"e.{ext}", to="equirect")
+            inp = oiio.ImageInput.open(str(tmp_path / f"e.{ext}"))
+            spec = inp.spec()
+            assert spec.get_string_attribute("GPano:ProjectionType") == "equirectangular"
+            assert str(spec.getattribute("GPano:FullPanoWidthPixels")) == "64"
+            inp.close()
+
+    def test_8bit_nearest_round_trip_through_linear(self, tmp_path) -> None:
+        rng = np.random.default_rng(3)
+        equi = rng.integers(0, 256, (64, 128, 3), dtype=np.uint8)
+        panoconv.write_image(tmp_path / "in.png", equi)
+        panoconv.convert(tmp_path / "in.png", tmp_path / "s.png", face_size=32, interp="nearest")
+        panoconv.convert(tmp_path / "in.png", tmp_path / "s.exr", face_size=32, interp="nearest",
+                         colour=ColourOptions(depth="float"))
+        linear = panoconv.read_image(tmp_path / "s.exr")
+        back = Encoder(LINEAR_REC709, SRGB_REC709, np.uint8, dither=False)(linear)
+        assert np.array_equal(back, panoconv.read_image(tmp_path / "s.png"))
+
+    def test_jpeg_strip_to_linear_exr_decodes_exactly(self, tmp_path) -> None:
+        codes = np.full((96, 16, 3), 128, np.uint8)
+        panoconv.write_image(tmp_path / "s.jpg", codes)
+        panoconv.convert(tmp_path / "s.jpg", tmp_path / "e.exr", to="equirect",
+                         colour=ColourOptions(depth="float"))
+        lin = panoconv.read_image(tmp_path / "e.exr")
+        stored = panoconv.read_image(tmp_path / "s.jpg")[0, 0, 0]
+        expect = colour.cctf_decoding(stored / 255, function="sRGB")
+        assert np.abs(lin - expect).max() < 1e-5
+
+    def test_decode_to_linear_alpha(self) -> None:
+        rgba = np.array([[[128, 128, 128, 255]]], np.uint8)
+        lin = decode_to_linear(rgba, SRGB_REC709)
+        assert abs(lin[0, 0, 0] - 0.2158) < 1e-3 and lin[0, 0, 3] == 1.0

@@ -1,0 +1,233 @@
+"""What a file conversion does to colour: decide once, per job, from the input file,
+the output format and the user's options (see CONVENTIONS.md §8).
+
+:func:`plan_colour` returns a :class:`ColourPlan`: how to turn the decoded input
+into working pixels (repair NaN/Inf, decode 8-bit to linear light), and the
+:class:`~panoconv.colour.Encoder` that turns resampled working pixels into the
+output's pixels, plus the metadata that describes them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import colour
+from .errors import OptionError, validate_choice
+from .io import ImageInfo, ocio_display_colorspace
+
+__all__ = ["DEPTHS", "ColourOptions", "ColourPlan", "output_dtype", "plan_colour"]
+
+# Formats that store scene-linear float; every other format gets encoded integers.
+_FLOAT_FORMATS = ("openexr", "tiff", "hdr", "fits")
+DEPTHS: dict[str, np.dtype] = {
+    "8": np.dtype(np.uint8),
+    "16": np.dtype(np.uint16),
+    "half": np.dtype(np.float16),
+    "float": np.dtype(np.float32),
+}
+_FORMAT_DEPTHS = {"jpeg": ("8",), "png": ("8", "16"), "openexr": ("half", "float"),
+                  "tiff": ("8", "16", "half", "float")}
+
+
+@dataclass(frozen=True)
+class ColourOptions:
+    """The colour choices of a conversion (all optional).
+
+    Attributes
+    ----------
+    ocio
+        OCIO config path or URI; default ``$OCIO``, else ``ocio://default``.
+    in_colorspace
+        Override the input's colour space.
+    out_colorspace
+        Output colour space; default sRGB Rec.709 for 8/16-bit formats, the input's
+        linear space for float formats.
+    display, view
+        Apply an OCIO view transform instead (e.g. the ACES SDR view for HDR renders).
+    exposure
+        Stops, applied in linear light before the view or encoding.
+    linear_light
+        Resample 8/16-bit inputs in linear light; None = when input and output
+        encodings differ.
+    fixnan
+        ``"box3"``, ``"black"`` or ``"error"`` for NaN/Inf pixels.
+    dither
+        Dither 8-bit outputs (deterministic, seeded from the output name).
+    depth
+        Output depth ``"8"``, ``"16"``, ``"half"``, ``"float"``; default by format.
+    """
+
+    ocio: str | None = None
+    in_colorspace: str | None = None
+    out_colorspace: str | None = None
+    display: str | None = None
+    view: str | None = None
+    exposure: float = 0.0
+    linear_light: bool | None = None
+    fixnan: str = "box3"
+    dither: bool = True
+    depth: str | None = None
+
+
+@dataclass
+class ColourPlan:
+    """The colour steps of one job, decided up front.
+
+    Attributes
+    ----------
+    keep
+        Channels written (JPEG drops alpha).
+    alpha
+        Index of the alpha channel among those, or None.
+    working_dtype
+        dtype the pixels are resampled in.
+    encoder
+        Working pixels → output pixels.
+    attributes
+        Colour metadata for the output (``oiio:ColorSpace``, EXR chromaticities).
+    notes
+        One-line remarks for the user (dropped alpha, repaired pixels …).
+    summary
+        The colour transform in words, e.g. ``"Linear Rec.709 (sRGB) → sRGB …"``.
+    """
+
+    keep: int
+    alpha: int | None
+    working_dtype: np.dtype
+    encoder: colour.Encoder
+    decode_from: str | None
+    fixnan: str
+    attributes: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+    summary: str = ""
+    repaired: int = 0
+
+    def prepare(self, pixels: np.ndarray) -> np.ndarray:
+        """Decoded input → working pixels: repair NaN/Inf, decode integers to linear."""
+        if pixels.dtype.kind == "f":
+            self.repaired += colour.fix_nonfinite(pixels, self.fixnan)
+            return pixels
+        if self.decode_from is not None:
+            return colour.decode_to_linear(pixels, self.decode_from, colour.LINEAR_REC709,
+                                           self.encoder.config)
+        return pixels
+
+    def encode(self, band: np.ndarray, row0: int = 0) -> np.ndarray:
+        """Working pixels (all channels) → the output's pixels (``keep`` channels)."""
+        band = band[..., : self.keep]
+        if band.dtype.kind != "f":  # integers resampled as they are: rescale only
+            return colour.convert_pixels(band, self.encoder.out_dtype)
+        return self.encoder(band, row0)
+
+    def finish_notes(self) -> list[str]:
+        """Notes, with the NaN/Inf count once the job is done."""
+        if self.repaired:
+            self.notes.append(f"repaired {self.repaired} NaN/Inf pixels ({self.fixnan})")
+        return self.notes
+
+
+def output_dtype(format_name: str, info: ImageInfo, depth: str | None = None) -> np.dtype:
+    """Stored pixel type of an output.
+
+    ``depth`` if given (checked against the format); else JPEG → uint8; PNG →
+    uint16 for 16-bit input, else uint8; TIFF keeps the input's type (float as
+    float32); EXR → half for half or integer input, float for float input; other
+    formats uint8 unless they store float.
+    """
+    if depth is not None:
+        validate_choice("depth", depth, tuple(DEPTHS))
+        allowed = _FORMAT_DEPTHS.get(format_name)
+        if allowed is not None and depth not in allowed:
+            raise OptionError(f"{format_name} cannot store depth {depth}; it takes "
+                              f"{', '.join(allowed)}")
+        return DEPTHS[depth]
+    in_type = info.pixel_type
+    if format_name == "jpeg":
+        return np.dtype(np.uint8)
+    if format_name == "openexr":
+        return np.dtype(np.float32 if in_type in ("float", "double") else np.float16)
+    if format_name == "png" or format_name not in _FLOAT_FORMATS:
+        return np.dtype(np.uint16 if in_type == "uint16" else np.uint8)
+    if in_type in ("uint8", "uint16"):
+        return np.dtype(in_type)
+    return np.dtype(np.float32)
+
+
+def _alpha_index(info: ImageInfo, channels: int) -> int | None:
+    names = [c.upper() for c in info.channels[:channels]]
+    if "A" in names:
+        return names.index("A")
+    return channels - 1 if channels in (2, 4) else None
+
+
+def plan_colour(info: ImageInfo, channels: int, out_format: str, out_path: str,
+                options: ColourOptions | None = None) -> ColourPlan:
+    """Decide the colour steps of converting ``info``'s file into ``out_path``.
+
+    Raises
+    ------
+    ColourSpaceError
+        For unknown colour spaces, displays or views (with close matches).
+    OptionError
+        For a depth the format cannot store, or an unknown fixnan mode.
+    """
+    opts = options or ColourOptions()
+    validate_choice("fixnan mode", opts.fixnan, colour.FIXNAN_MODES)
+    config = colour.config_name(opts.ocio)
+    notes: list[str] = []
+    keep = channels
+    if out_format == "jpeg" and channels in (2, 4):
+        keep = channels - 1
+        notes.append("JPEG stores no alpha: the alpha channel was dropped")
+    elif out_format == "jpeg" and channels > 3:
+        keep = 3
+        notes.append(f"JPEG stores 3 channels: {channels - 3} extra channels dropped")
+    alpha = _alpha_index(info, keep) if keep in (2, 4) else None
+    out_dtype = output_dtype(out_format, info, opts.depth)
+    in_space = colour.input_colorspace(info, opts.in_colorspace, config)
+    display = view = ""
+    if opts.display or opts.view:
+        if not opts.display:
+            raise OptionError("--view needs --display")
+        display, view = colour.check_display_view(opts.display, opts.view or "", config)
+        target = ""
+    elif opts.out_colorspace:
+        target = colour.resolve_colorspace(opts.out_colorspace, config)
+    elif out_dtype.kind != "f":
+        target = colour.SRGB_REC709
+    else:
+        target = in_space if info.is_float else colour.LINEAR_REC709
+    in_int = not info.is_float
+    same_encoding = in_int and out_dtype.kind != "f" and target == in_space and not display \
+        and opts.exposure == 0
+    linear = opts.linear_light if opts.linear_light is not None else not same_encoding
+    decode_from = in_space if in_int and linear else None
+    working_space = colour.LINEAR_REC709 if decode_from else in_space
+    if in_int and not linear and not same_encoding:
+        raise OptionError("--no-linear-light only applies when the encoding does not change")
+    working = np.dtype(np.float32) if (info.is_float or decode_from) else np.dtype(info.pixel_type)
+    encoder = colour.Encoder(
+        source=working_space, target=target or working_space, out_dtype=out_dtype,
+        display=display, view=view, exposure=float(opts.exposure), dither=opts.dither,
+        seed=colour.dither_seed(out_path), alpha=alpha, config=config,
+    )
+    attributes: dict[str, Any] = {}
+    described = display and f"{display} / {view}" or target
+    if display:
+        out_space = ocio_display_colorspace(config, display, view)
+    else:
+        out_space = target
+    if out_space:
+        attributes["oiio:ColorSpace"] = out_space
+    if out_format == "openexr" and out_space:
+        chroma = colour.output_chromaticities(out_space, config)
+        if chroma:
+            attributes["chromaticities"] = tuple(chroma)
+    exposure = f", exposure {opts.exposure:+g} stops" if opts.exposure else ""
+    summary = f"{in_space} → {described or in_space}{exposure}"
+    return ColourPlan(keep=keep, alpha=alpha, working_dtype=working, encoder=encoder,
+                      decode_from=decode_from, fixnan=opts.fixnan, attributes=attributes,
+                      notes=notes, summary=summary)
