@@ -11,22 +11,12 @@ Prints, medians of --repeat runs in this process:
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 
 import numpy as np
 import OpenImageIO as oiio
 
+from _timing import median_time
 from panoconv.colour import LINEAR_REC709, SRGB_REC709, Encoder
-
-
-def _median(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
 
 
 def main() -> None:
@@ -37,7 +27,7 @@ def main() -> None:
     strip = (rng.random((18432, 1536, 3), dtype=np.float32) * 1.5).astype(np.float32)
     encoder = Encoder(LINEAR_REC709, SRGB_REC709, np.uint8, seed=1)
     encoder(strip[:64])  # bake the OCIO table once, as the first band of a job does
-    ours = _median(lambda: encoder(strip), args.repeat)
+    ours = median_time(lambda: encoder(strip), args.repeat)
     print(f"values: {strip.size / 1e6:.0f} M; panoconv Encoder (dithered): {ours:.3f} s "
           "(target ≤ 0.25 s)")
 
@@ -48,7 +38,7 @@ def main() -> None:
                                              colorconfig="ocio://default")
         np.clip(out.get_pixels(oiio.FLOAT) * 255 + 0.5, 0, 255).astype(np.uint8)
 
-    peer = _median(oiio_convert, max(1, args.repeat // 2))
+    peer = median_time(oiio_convert, max(1, args.repeat // 2))
     print(f"OpenImageIO colorconvert + quantise (no dither): {peer:.3f} s; "
           f"panoconv {peer / ours:.1f}× faster")
     halves = np.arange(65536, dtype=np.uint32).astype(np.uint16).view(np.float16)
@@ -61,7 +51,7 @@ def main() -> None:
         codes.reshape(-1, 64, 1536, 3)[...] += tile
         np.clip(codes, 0, 255).astype(np.uint8)
 
-    single = _median(numpy_half_lut, max(1, args.repeat // 2))
+    single = median_time(numpy_half_lut, max(1, args.repeat // 2))
     print(f"single-threaded NumPy half-bits table + tiled dither: {single:.3f} s; "
           f"panoconv {single / ours:.1f}× faster")
 

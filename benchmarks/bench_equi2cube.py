@@ -25,22 +25,13 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 
 import cv2
 import numpy as np
 
 import panoconv
+from _timing import median_time
 from panoconv import remap
-
-
-def _median_time(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
 
 
 def _make_input(path: str, size: int) -> np.ndarray:
@@ -132,15 +123,15 @@ def main() -> None:
         table.fixed_point_maps()
 
     os.environ["PANOCONV_CACHE_DIR"] = "off"
-    build = _median_time(cold_build, args.repeat)
+    build = median_time(cold_build, args.repeat)
     os.environ["PANOCONV_CACHE_DIR"] = os.path.join(tmp, "cache")
     cold_build()  # fills the disk cache
-    load = _median_time(cold_build, args.repeat)
+    load = median_time(cold_build, args.repeat)
     print(f"table build, cold, no disk cache (incl. fixed-point maps): {build:.3f} s   "
           f"(target ≤ 0.5 s); load from the disk cache: {load:.4f} s")
 
     panoconv.equi2cube(image, stereo="tb", face_size=n)  # warm the cache
-    stage = _median_time(lambda: panoconv.equi2cube(image, stereo="tb", face_size=n), args.repeat)
+    stage = median_time(lambda: panoconv.equi2cube(image, stereo="tb", face_size=n), args.repeat)
     table = remap.equirect_to_cube_table(size, size // 2, n)
     m1, m2 = table.fixed_point_maps()
     out = np.empty((12 * n, n, 3), np.uint8)
@@ -151,7 +142,7 @@ def main() -> None:
             cv2.remap(eye, m1, m2, cv2.INTER_LINEAR, dst=out[k * 6 * n : (k + 1) * 6 * n],
                       borderMode=cv2.BORDER_WRAP)
 
-    bare_t = _median_time(bare, args.repeat)
+    bare_t = median_time(bare, args.repeat)
     print(f"remap stage, cached table: {stage:.3f} s   (target ≤ 0.25 s); "
           f"bare cv2.remap of the job {bare_t:.3f} s; ratio {stage / bare_t:.2f}")
 
@@ -194,9 +185,9 @@ def _peers(src: str, image: np.ndarray, tmp: str, n: int, e2e: float, stage: flo
         # convention; the timing is what matters here.
         out = os.path.join(tmp, "ff.jpg")
         graph = (
-            "[0:v]split[a][b];[a]crop=iw:ih/2:0:ih/2,v360=e:c1x6:w={n}:h={h}[r];"
-            "[b]crop=iw:ih/2:0:0,v360=e:c1x6:w={n}:h={h}[l];[r][l]vstack"
-        ).format(n=n, h=6 * n)
+            f"[0:v]split[a][b];[a]crop=iw:ih/2:0:ih/2,v360=e:c1x6:w={n}:h={6 * n}[r];"
+            f"[b]crop=iw:ih/2:0:0,v360=e:c1x6:w={n}:h={6 * n}[l];[r][l]vstack"
+        )
         common = ["-q:v", "2", "-pix_fmt", "yuvj444p", "-frames:v", "1", out]
         swap = [ffmpeg, "-v", "error", "-y", "-i", src, "-filter_complex", graph, *common]
         # One v360 over the whole frame: one table, but left eye first (no eye swap).
@@ -220,7 +211,7 @@ def _peers(src: str, image: np.ndarray, tmp: str, n: int, e2e: float, stage: flo
             py360convert.e2c(half, face_w=n, cube_format="horizon")
 
     p360()  # its samplers are lru_cached: time the warm case, like ours
-    t = _median_time(p360, max(1, repeat // 2))
+    t = median_time(p360, max(1, repeat // 2))
     print(f"py360convert e2c (both eyes, warm cache, arrays only): {t:.3f} s; "
           f"panoconv remap stage is {t / stage:.1f}× faster")
 

@@ -245,3 +245,29 @@ class TestFiles:
         rgba = np.array([[[128, 128, 128, 255]]], np.uint8)
         lin = decode_to_linear(rgba, SRGB_REC709)
         assert abs(lin[0, 0, 0] - 0.2158) < 1e-3 and lin[0, 0, 3] == 1.0
+
+
+class TestAgreementInCodeValues:
+    def test_continuous_encode_within_half_an_8bit_code(self) -> None:
+        # The 16-bit output resolves the OCIO curve 257× finer than 8-bit codes:
+        # before rounding, the OCIO path and colour-science agree far below ½ code.
+        x = np.linspace(0, 1, 100_001, dtype=np.float32).reshape(1, -1, 1).repeat(3, axis=2)
+        fine = convert_pixels(x, np.uint16).astype(np.float64) / 257
+        exact = colour.cctf_encoding(x.astype(np.float64), function="sRGB") * 255
+        assert np.abs(fine - exact).max() < 0.5  # measured 0.006
+
+
+class TestAlphaFiles:
+    def test_png_stores_straight_alpha(self, tmp_path) -> None:
+        rgba = np.zeros((64, 128, 4), np.float32)
+        rgba[..., :3] = 0.09  # premultiplied linear 0.18 at alpha ½
+        rgba[..., 3] = 0.5
+        panoconv.write_image(tmp_path / "a.exr", rgba, channel_names=("R", "G", "B", "A"))
+        panoconv.convert(tmp_path / "a.exr", tmp_path / "a.png", face_size=16,
+                         colour=ColourOptions(dither=False))
+        config = oiio.ImageSpec()
+        config.attribute("oiio:UnassociatedAlpha", 1)  # read the stored codes, unassociated
+        inp = oiio.ImageInput.open(str(tmp_path / "a.png"), config)
+        raw = inp.read_image(0, 0, 0, 4, "uint8")
+        inp.close()
+        assert (raw[..., 0] == 118).all() and (raw[..., 3] == 128).all()
