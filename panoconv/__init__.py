@@ -46,6 +46,7 @@ _LAZY = {
     "ConvertResult": "pipeline",
     "convert": "pipeline",
     "synthesize": "pipeline",
+    "write_stmap": "pipeline",
     "RemapTable": "remap",
     "cube_to_equirect_table": "remap",
     "equirect_to_cube_table": "remap",
@@ -55,7 +56,7 @@ _LAZY = {
 
 if TYPE_CHECKING:
     from .io import ImageInfo, read_image, read_image_info, write_image
-    from .pipeline import ConvertResult, convert, synthesize
+    from .pipeline import ConvertResult, convert, synthesize, write_stmap
     from .remap import RemapTable, cube_to_equirect_table, equirect_to_cube_table
     from .reproject import cube2equi, equi2cube
 
@@ -92,4 +93,5 @@ __all__ = [
     "read_image_info",
     "synthesize",
     "write_image",
+    "write_stmap",
 ]

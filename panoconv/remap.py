@@ -164,6 +164,41 @@ class RemapTable:
             "pad": PAD,
         }
 
+    def to_stmap(self, origin: str = "bottom-left") -> NDArray[np.float32]:
+        """The table as a Nuke-style STMap of one eye.
+
+        Parameters
+        ----------
+        origin
+            ``"bottom-left"`` (Nuke's STMap, t = 0 at the bottom) or ``"top-left"``
+            (OpenImageIO's ``st_warp`` without ``flip_t``).
+
+        Returns
+        -------
+        ndarray
+            ``(rows, cols, 4)`` float32: R = s, G = t (normalised source position,
+            pixel centres at (i + ½)/size), B = 0, A = 1. The source is the eye's
+            equirect, or for a cube the eye's vertical strip (faces in slot order).
+
+        Notes
+        -----
+        An STMap cannot wrap: pixels whose filter reaches across the ±180° seam,
+        or past a face edge of a strip, sample the wrong neighbours. panoconv's
+        own remap pads the source and has neither problem.
+        """
+        validate_choice("STMap origin", origin, ("bottom-left", "top-left"))
+        x, y = self.source_coordinates()
+        if self.source == "equirect":
+            height, width = self.source_size
+        else:
+            width, height = self.source_size[0], 6 * self.source_size[0]
+        st = np.zeros(self.shape + (4,), np.float32)
+        st[..., 0] = (x + 0.5) / width
+        t = (y + 0.5) / height
+        st[..., 1] = 1 - t if origin == "bottom-left" else t
+        st[..., 3] = 1
+        return st
+
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the table to an ``.npz`` file (uncompressed, loads fast).
 

@@ -248,3 +248,21 @@ class TestColourOptions:
         assert code == 0 and "Linear Rec.709 (sRGB) [linear]" in out and "sRGB - Display:" in out
         code, out, _ = run_cli("colorspaces", "--json")
         assert code == 0 and "ACEScg" in json.loads(out)["colorspaces"]
+
+
+class TestStmap:
+    def test_writes_float_stmap(self, run_cli, tmp_path) -> None:
+        code, out, _ = run_cli("stmap", tmp_path / "m.exr", "--width", 128, "--face-size", 16)
+        assert code == 0 and "STMap of cube strip" in out
+        info = panoconv.read_image_info(tmp_path / "m.exr")
+        assert (info.width, info.height, info.pixel_type) == (16, 96, "float")
+        assert "origin bottom-left" in info.attributes["panoconv:stmap"]
+        st = panoconv.read_image(tmp_path / "m.exr")
+        assert 0 <= st[..., 0].min() and st[..., 0].max() <= 1 and (st[..., 3] == 1).all()
+        code, _, _ = run_cli("stmap", tmp_path / "e.exr", "--cube2equi", "--width", 64,
+                             "--face-size", 16, "--origin", "top-left", "-q")
+        assert code == 0 and panoconv.read_image(tmp_path / "e.exr").shape == (32, 64, 4)
+
+    def test_bad(self, run_cli, tmp_path) -> None:
+        code, _, err = run_cli("stmap", tmp_path / "m.exr", "--width", 63)
+        assert code == 1 and "even" in err and not (tmp_path / "m.exr").exists()

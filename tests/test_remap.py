@@ -150,3 +150,48 @@ class TestTableCacheDir:
 
 def test_public_names() -> None:
     assert panoconv.RemapTable is RemapTable
+
+
+class TestToStmap:
+    def test_known_values(self) -> None:
+        t = equirect_to_cube_table(64, 32, 8)
+        st = t.to_stmap()
+        # Centre of the front face samples the equirect centre: s = t = ½.
+        front = st[5 * 8 + 3 : 5 * 8 + 5, 3:5]  # the 2×2 texels around the centre
+        assert np.isclose(front[..., 0].mean(), 0.5, atol=1e-4)
+        assert np.isclose(front[..., 1].mean(), 0.5, atol=1e-4)
+        top_left = t.to_stmap("top-left")
+        assert np.allclose(top_left[..., 1], 1 - st[..., 1]) and (st[..., 3] == 1).all()
+
+    @pytest.mark.parametrize("to", ["cube", "equirect"])
+    def test_oiio_st_warp_reproduces_our_remap(self, to: str) -> None:
+        import OpenImageIO as oiio
+        from conftest import field_cube, field_equirect
+
+        w, n = 256, 64
+        if to == "cube":
+            table = equirect_to_cube_table(w, w // 2, n)
+            src = field_equirect(w)
+            ours = panoconv.equi2cube(src, face_size=n)
+        else:
+            table = cube_to_equirect_table(n, w, w // 2)
+            src = field_cube(n)
+            ours = panoconv.cube2equi(src)
+        st = table.to_stmap("bottom-left")
+        buf = oiio.ImageBufAlgo.st_warp(oiio.ImageBuf(src), oiio.ImageBuf(st), "triangle",
+                                        flip_t=True, roi=oiio.ImageBuf(st).roi)
+        theirs = np.asarray(buf.get_pixels(oiio.FLOAT))[..., :3]
+        # Away from where an STMap cannot wrap (the seam, face edges in the strip),
+        # OpenImageIO's triangle filter and our bilinear remap agree.
+        x, y = table.source_coordinates()
+        if to == "cube":
+            inside = (x > 1) & (x < w - 2) & (y > 1) & (y < w // 2 - 2)
+        else:
+            fx, fy = x, y % n
+            inside = (fx > 1) & (fx < n - 2) & (fy > 1) & (fy < n - 2)
+        assert inside.mean() > 0.8
+        # OpenCV quantises positions to 1/32 pixel and OpenImageIO widens its filter
+        # where the map minifies: small differences, no misplacement.
+        diff = np.abs(theirs - ours)[inside]
+        # Measured mean 5e-4, max 4e-3; half a pixel off would give a mean of 2e-2.
+        assert diff.mean() < 2e-3 and diff.max() < 1e-2
