@@ -6,17 +6,19 @@ the process, read-only, and shared by both eyes of a stereo frame and by every
 frame of a sequence. Applying it is :mod:`panoconv.sampling`'s job (the split
 mirrors scikit-image's ``warp_coords`` / ``warp``).
 
-Sources are sampled *padded* by :data:`PAD` pixels so that interpolation
-kernels never fall off an edge:
+Interpolation kernels never fall off an edge:
 
-* an equirect eye is padded across the ±180° seam (columns wrap) and across
-  the poles (the row above the top row is the top row half a turn round);
-* a cube is laid out as an *atlas*, a 3 × 2 grid of faces each padded with its
-  neighbours' texels (folded over the cube edge), so that one remap samples
-  across face edges without seams.
+* an equirect eye is sampled in place with OpenCV's wrapping border, which is
+  exactly the ±180° seam. Near the poles the row above the top row must be the
+  top row half a turn round, not the bottom row: the few output pixels whose
+  kernel reaches within :data:`PAD` rows of a pole (a small disc at the centre
+  of the top and bottom faces) are sampled again from a small *pole cap*, the
+  top and bottom rows padded across the poles (``patch_*`` and ``cap_*``);
+* a cube is laid out as an *atlas*, a 3 × 2 grid of faces each padded by
+  :data:`PAD` texels of its neighbours (folded over the cube edge), so that one
+  remap samples across face edges without seams (``pad_dst`` ← ``pad_src``).
 
-The padding is itself a table (``pad_dst`` ← ``pad_src`` flat indices), derived
-from :mod:`panoconv.geometry` like the main map.
+Both are derived from :mod:`panoconv.geometry`, like the main map.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ from .errors import ImageIOError, OptionError, validate_choice
 from .layouts import cube_face_slices
 
 __all__ = [
+    "CAP",
     "PAD",
     "RemapTable",
     "cube_to_equirect_table",
@@ -48,7 +51,7 @@ PAD = 4
 """Source padding in pixels: enough for the widest kernel (Lanczos, 8 taps)."""
 
 _CV_LIMIT = 32767  # OpenCV's remap needs source sides below SHRT_MAX
-_FORMAT_VERSION = 1
+_FORMAT_VERSION = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,7 +62,8 @@ class RemapTable:
     ----------
     map_x, map_y
         ``(rows, cols)`` float32 source column and row of every output pixel of
-        one eye, in the padded source (pixel centres at integers).
+        one eye (pixel centres at integers): in the equirect eye itself, or in
+        the padded cube atlas.
     source
         ``"equirect"`` or ``"cube"``.
     source_size
@@ -70,10 +74,17 @@ class RemapTable:
     convention
         Cube convention of the cube side of the job.
     padded_shape
-        ``(rows, cols)`` of the padded source the maps index.
+        ``(rows, cols)`` of the image the maps index: the eye (equirect) or the
+        padded atlas (cube).
     pad_src, pad_dst
-        Flat indices into the padded source: ``padded[pad_dst] = padded[pad_src]``
-        fills the padding from the interior.
+        Cube: flat atlas indices, ``atlas[pad_dst] = atlas[pad_src]`` fills the
+        padding from the interior. Empty for equirect sources.
+    patch_dst, patch_x, patch_y
+        Equirect: flat output indices of the pixels near the poles, and their
+        coordinates in the pole cap. Empty for cube sources.
+    cap_src
+        Equirect: ``(cap rows, cap cols)`` flat eye indices that make the pole
+        cap (rows −PAD … CAP−1 and H−CAP … H+PAD−1, padded across the seam).
     """
 
     map_x: NDArray[np.float32]
@@ -85,14 +96,18 @@ class RemapTable:
     padded_shape: tuple[int, int]
     pad_src: NDArray[np.intp]
     pad_dst: NDArray[np.intp]
+    patch_dst: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, np.intp))
+    patch_x: NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
+    patch_y: NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
+    cap_src: NDArray[np.intp] = field(default_factory=lambda: np.zeros((0, 0), np.intp))
     _fixed: dict[bool, tuple[np.ndarray, np.ndarray]] = field(
         default_factory=dict, repr=False, compare=False
     )
     _lock: Any = field(default_factory=threading.Lock, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        for array in (self.map_x, self.map_y, self.pad_src, self.pad_dst):
-            array.setflags(write=False)
+        for name in _ARRAY_FIELDS:
+            getattr(self, name).setflags(write=False)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -143,7 +158,7 @@ class RemapTable:
             integers.
         """
         if self.source == "equirect":
-            return self.map_x - PAD, self.map_y - PAD
+            return self.map_x, self.map_y
         n = self.source_size[0]
         cell = n + 2 * PAD
         gx, gy = self.map_x / cell, self.map_y / cell
@@ -212,14 +227,8 @@ class RemapTable:
         meta = self._meta()
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
-                np.savez(
-                    fh,
-                    map_x=self.map_x,
-                    map_y=self.map_y,
-                    pad_src=self.pad_src,
-                    pad_dst=self.pad_dst,
-                    meta=np.array(json.dumps(meta)),
-                )
+                arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAY_FIELDS}
+                np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> RemapTable:
@@ -233,22 +242,30 @@ class RemapTable:
         try:
             with np.load(os.fspath(path), allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
-                arrays = {k: data[k] for k in ("map_x", "map_y", "pad_src", "pad_dst")}
+                arrays = {k: data[k] for k in _ARRAY_FIELDS}
         except (OSError, KeyError, ValueError) as exc:
             raise ImageIOError(f"cannot read remap table {os.fspath(path)!r}: {exc}") from exc
         if meta.get("version") != _FORMAT_VERSION or meta.get("pad") != PAD:
-            raise ImageIOError(f"{os.fspath(path)!r} is not a panoconv v1 remap table")
-        return cls(
-            map_x=arrays["map_x"].astype(np.float32, copy=False),
-            map_y=arrays["map_y"].astype(np.float32, copy=False),
-            source=meta["source"],
-            source_size=tuple(meta["source_size"]),  # type: ignore[arg-type]
-            target=meta["target"],
-            convention=meta["convention"],
-            padded_shape=tuple(meta["padded_shape"]),  # type: ignore[arg-type]
-            pad_src=arrays["pad_src"].astype(np.intp, copy=False),
-            pad_dst=arrays["pad_dst"].astype(np.intp, copy=False),
-        )
+            raise ImageIOError(f"{os.fspath(path)!r} is not a panoconv v{_FORMAT_VERSION} remap table")
+        return _from_arrays(meta, arrays)
+
+
+_ARRAY_FIELDS = ("map_x", "map_y", "pad_src", "pad_dst", "patch_dst", "patch_x", "patch_y",
+                 "cap_src")
+_ARRAY_DTYPES = {"map_x": np.float32, "map_y": np.float32, "patch_x": np.float32,
+                 "patch_y": np.float32}
+
+
+def _from_arrays(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> RemapTable:
+    """A table from saved metadata and arrays (memory-mapped arrays stay mapped)."""
+    typed = {name: arrays[name].astype(_ARRAY_DTYPES.get(name, np.intp), copy=False)
+             for name in _ARRAY_FIELDS}
+    return RemapTable(
+        source=meta["source"], source_size=tuple(meta["source_size"]),  # type: ignore[arg-type]
+        target=meta["target"], convention=meta["convention"],
+        padded_shape=tuple(meta["padded_shape"]),  # type: ignore[arg-type]
+        **typed,
+    )
 
 
 def table_cache_dir() -> str | None:
@@ -268,7 +285,7 @@ def table_cache_dir() -> str | None:
 
 
 _DISK_MIN_PIXELS = 1 << 20  # smaller tables build faster than they load
-_DISK_ARRAYS = ("map_x", "map_y", "pad_src", "pad_dst", "fixed_m1", "fixed_m2")
+_DISK_ARRAYS = _ARRAY_FIELDS + ("fixed_m1", "fixed_m2")
 
 
 def _disk_key(kind: str, *args: object) -> str:
@@ -291,12 +308,7 @@ def _load_cached(key: str) -> RemapTable | None:
         }
     except (OSError, ValueError):
         return None
-    table = RemapTable(
-        map_x=arrays["map_x"], map_y=arrays["map_y"], source=meta["source"],
-        source_size=tuple(meta["source_size"]), target=meta["target"],  # type: ignore[arg-type]
-        convention=meta["convention"], padded_shape=tuple(meta["padded_shape"]),  # type: ignore[arg-type]
-        pad_src=arrays["pad_src"], pad_dst=arrays["pad_dst"],
-    )
+    table = _from_arrays(meta, arrays)
     table._fixed[False] = (arrays["fixed_m1"], arrays["fixed_m2"])
     return table
 
@@ -309,8 +321,8 @@ def _store_cached(key: str, table: RemapTable) -> None:
     final = os.path.join(folder, key)
     tmp = os.path.join(folder, f".{key}.{os.getpid()}-{threading.get_ident()}")
     m1, m2 = table.fixed_point_maps()
-    arrays = dict(map_x=table.map_x, map_y=table.map_y, pad_src=table.pad_src,
-                  pad_dst=table.pad_dst, fixed_m1=m1, fixed_m2=m2)
+    arrays = {name: getattr(table, name) for name in _ARRAY_FIELDS}
+    arrays.update(fixed_m1=m1, fixed_m2=m2)
     try:
         os.makedirs(tmp, exist_ok=True)
         for name, array in arrays.items():
@@ -340,23 +352,41 @@ def _check_positive(name: str, value: int) -> int:
     return int(value)
 
 
-def _equirect_padding(height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
-    """Flat (src, dst) indices filling an equirect eye's padding from its interior."""
-    p = PAD
-    pw = width + 2 * p
-    # Only the border: full-width bands above and below, PAD columns either side.
-    band_r, band_c = np.mgrid[-p:0, -p : width + p]
-    side_r, side_c = np.mgrid[0:height, 0:p]
-    r = np.concatenate([band_r.ravel(), band_r.ravel() + height + p,
-                        side_r.ravel(), side_r.ravel()])
-    c = np.concatenate([band_c.ravel(), band_c.ravel(),
-                        side_c.ravel() - p, side_c.ravel() + width])
+CAP = 2 * PAD
+"""Rows of the eye at each pole that the pole cap holds (plus PAD rows across)."""
+
+
+def _pole_patch(
+    map_x: np.ndarray, map_y: np.ndarray, height: int, width: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(patch_dst, patch_x, patch_y, cap_src) for an equirect-source table.
+
+    The cap stacks padded rows −PAD … CAP−1 over rows H−CAP … H+PAD−1, each
+    PAD columns wider on both sides; a cap pixel beyond the eye is the eye pixel
+    the equirect formula reaches across the seam or the pole.
+    """
+    p, cap = PAD, CAP
+    if height <= 2 * cap:  # a tiny eye: the cap is the whole eye, padded
+        patch_dst = np.arange(map_y.size)
+        py = map_y.ravel() + p
+        rows = np.arange(-p, height + p)
+    else:
+        near = (map_y < p) | (map_y > height - 1 - p)
+        patch_dst = np.flatnonzero(near)
+        py = map_y.ravel()[patch_dst]
+        bottom = py > height - 1 - p
+        # Top texels index cap rows from −PAD; bottom ones from H−CAP, after the top.
+        py = np.where(bottom, py - (height - cap) + (p + cap), py + p)
+        rows = np.concatenate([np.arange(-p, cap), np.arange(height - cap, height + p)])
+    px = map_x.ravel()[patch_dst] + p
+    cols = np.arange(-p, width + p)
+    r, c = np.meshgrid(rows, cols, indexing="ij")
     # The equirect formula beyond its range crosses the seam and the poles.
     direction = geometry.equirect_pixel_to_direction(c, r, width, height)
     sc, sr = geometry.lonlat_to_pixel(*geometry.direction_to_lonlat(direction), width, height)
     sc = np.clip(np.rint(sc), 0, width - 1).astype(np.intp)
     sr = np.clip(np.rint(sr), 0, height - 1).astype(np.intp)
-    return (sr + p) * pw + (sc + p), (r + p) * pw + (c + p)
+    return patch_dst.astype(np.intp), px.astype(np.float32), py.astype(np.float32), sr * width + sc
 
 
 def _atlas_origin(slot: np.ndarray | int, face_size: int) -> tuple[Any, Any]:
@@ -441,8 +471,9 @@ def _build_equirect_to_cube(
 ) -> RemapTable:
     """Compute an equirect → cube table (see :func:`equirect_to_cube_table`)."""
     n, w, h = face_size, eye_width, eye_height
-    if max(w, h) + 2 * PAD >= _CV_LIMIT:
-        raise OptionError(f"equirect eyes up to {_CV_LIMIT - 2 * PAD - 1} pixels wide are supported, got {w}")
+    if max(w, h) >= _CV_LIMIT:
+        raise OptionError(f"equirect eyes up to {_CV_LIMIT - 1} pixels wide are supported, "
+                          f"got {w}")
     shape = (6 * n, n) if layout == "strip" else (n, 6 * n)
     map_x = np.empty(shape, np.float32)
     map_y = np.empty(shape, np.float32)
@@ -451,9 +482,10 @@ def _build_equirect_to_cube(
     for slot, (rows, cols) in enumerate(cube_face_slices(n, layout)):
         xyz = geometry._cube_uv_to_xyz(slot, u, v, convention)
         col, row = geometry.lonlat_to_pixel(*geometry._xyz_to_lonlat(*xyz), w, h)
-        map_x[rows, cols] = col + np.float32(PAD)
-        map_y[rows, cols] = row + np.float32(PAD)
-    pad_src, pad_dst = _equirect_padding(h, w)
+        map_x[rows, cols] = col
+        map_y[rows, cols] = row
+    patch_dst, patch_x, patch_y, cap_src = _pole_patch(map_x, map_y, h, w)
+    empty = np.zeros(0, np.intp)
     return RemapTable(
         map_x=map_x,
         map_y=map_y,
@@ -461,9 +493,13 @@ def _build_equirect_to_cube(
         source_size=(h, w),
         target=layout,
         convention=convention,
-        padded_shape=(h + 2 * PAD, w + 2 * PAD),
-        pad_src=pad_src,
-        pad_dst=pad_dst,
+        padded_shape=(h, w),
+        pad_src=empty,
+        pad_dst=empty.copy(),
+        patch_dst=patch_dst,
+        patch_x=patch_x,
+        patch_y=patch_y,
+        cap_src=cap_src,
     )
 
 

@@ -22,7 +22,7 @@ from .layouts import (
     equirect_shape,
 )
 from .remap import cube_to_equirect_table, equirect_to_cube_table
-from .sampling import INTERPOLATIONS, apply_remap, pad_cube, pad_equirect, working_dtype
+from .sampling import INTERPOLATIONS, apply_remap, pad_cube, working_dtype
 
 __all__ = ["cube2equi", "equi2cube", "equi2cube_bands"]
 
@@ -152,7 +152,7 @@ def equi2cube_bands(
         ``ready(stop)`` blocks until rows ``[0, stop)`` of ``image`` are valid.
     prepare
         ``prepare(eye) -> eye`` turns each eye's view into working pixels before
-        it is padded (repair NaN/Inf, decode to linear light); the result's dtype
+        it is sampled (repair NaN/Inf, decode to linear light); the result's dtype
         must be ``out``'s.
     band_rows
         Output rows per band; default one eye's whole block (fastest: OpenCV
@@ -179,12 +179,13 @@ def equi2cube_bands(
         if ready is not None:
             ready(eyes[eye][0].stop)
         source = image[eyes[eye]]
-        padded = pad_equirect(source if prepare is None else prepare(source), table)
+        if prepare is not None:
+            source = prepare(source)
         block_rows, block_cols = blocks[eye]
         for r0 in range(0, table.shape[0], band_rows):
             band = slice(r0, min(table.shape[0], r0 + band_rows))
             target = out[block_rows.start + band.start : block_rows.start + band.stop, block_cols]
-            apply_remap(padded, table, interp, out=target, rows=band)
+            apply_remap(source, table, interp, out=target, rows=band)
             got[block_rows.start + band.start : block_rows.start + band.stop] += 1
             frontier = emitted
             while frontier < len(got) and got[frontier] == needed[frontier]:
@@ -192,7 +193,6 @@ def equi2cube_bands(
             if frontier > emitted:
                 yield emitted, frontier
                 emitted = frontier
-        del padded
 
 
 def _cube_faces(

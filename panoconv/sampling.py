@@ -1,9 +1,10 @@
 """Apply a :class:`~panoconv.remap.RemapTable` to pixels with OpenCV.
 
-Two steps per eye: build the padded source (an equirect eye padded across the
-seam and poles, or the 3 × 2 face atlas padded with neighbouring texels), then
-one ``cv2.remap`` with the table's cached fixed-point maps. All channels are
-remapped together.
+An equirect eye is sampled in place with a wrapping border (the ±180° seam),
+then the few output pixels near the poles are sampled again from a small pole
+cap; a cube is first laid out as the padded 3 × 2 face atlas (:func:`pad_cube`).
+One ``cv2.remap`` with the table's cached fixed-point maps does the bulk; all
+channels are remapped together.
 """
 
 from __future__ import annotations
@@ -22,7 +23,6 @@ __all__ = [
     "INTERPOLATIONS",
     "apply_remap",
     "pad_cube",
-    "pad_equirect",
     "working_dtype",
 ]
 
@@ -71,33 +71,6 @@ def _fill_padding(padded: np.ndarray, table: RemapTable) -> np.ndarray:
     return padded
 
 
-def pad_equirect(eye: Image, table: RemapTable) -> np.ndarray:
-    """Copy one equirect eye into a buffer padded across the seam and the poles.
-
-    Parameters
-    ----------
-    eye
-        ``(H, W[, C])`` equirect eye, ``(H, W)`` = ``table.source_size``.
-    table
-        An equirect-source table.
-
-    Returns
-    -------
-    ndarray
-        ``(H + 2·PAD, W + 2·PAD[, C])`` in the working dtype.
-    """
-    if table.source != "equirect" or eye.shape[:2] != table.source_size:
-        raise ShapeError(
-            f"equirect eye of shape {table.source_size} expected, got {eye.shape[:2]}",
-            expected=str(table.source_size),
-            actual=eye.shape,
-        )
-    h, w = table.source_size
-    padded = _padded_empty(table.padded_shape, eye)
-    padded[PAD : PAD + h, PAD : PAD + w] = eye
-    return _fill_padding(padded, table)
-
-
 def pad_cube(faces: Sequence[Image], table: RemapTable) -> np.ndarray:
     """Lay out six faces as a 3 × 2 atlas, each face padded with its neighbours.
 
@@ -129,7 +102,8 @@ def pad_cube(faces: Sequence[Image], table: RemapTable) -> np.ndarray:
     return _fill_padding(atlas, table)
 
 
-def _remap(src: np.ndarray, m1: np.ndarray, m2: np.ndarray, flag: int, dst: np.ndarray) -> None:
+def _remap(src: np.ndarray, m1: np.ndarray, m2: np.ndarray, flag: int, dst: np.ndarray,
+           border: int = cv2.BORDER_REPLICATE) -> None:
     """cv2.remap in tiles of at most _TILE per side, channels in groups of four."""
     rows, cols = m1.shape[:2]
     whole_m2 = m2.size == 0
@@ -137,68 +111,93 @@ def _remap(src: np.ndarray, m1: np.ndarray, m2: np.ndarray, flag: int, dst: np.n
     for r0 in range(0, rows, _TILE):
         for c0 in range(0, cols, _TILE):
             tile = (slice(r0, r0 + _TILE), slice(c0, c0 + _TILE))
+            map2 = None if whole_m2 else m2[tile]
             if channels <= _MAX_CHANNELS:
                 out = dst[tile]
-                res = cv2.remap(src, m1[tile], None if whole_m2 else m2[tile], flag, dst=out,
-                                borderMode=cv2.BORDER_REPLICATE)
+                res = cv2.remap(src, m1[tile], map2, flag, dst=out, borderMode=border)
                 if res is not out:  # OpenCV made a new array: copy it in
                     out[...] = res.reshape(out.shape)
                 continue
             for k in range(0, channels, _MAX_CHANNELS):
                 part = np.ascontiguousarray(src[..., k : k + _MAX_CHANNELS])
-                res = cv2.remap(part, m1[tile], None if whole_m2 else m2[tile], flag,
-                                borderMode=cv2.BORDER_REPLICATE)
-                dst[tile + (slice(k, k + _MAX_CHANNELS),)] = res.reshape(
-                    dst[tile + (slice(k, k + _MAX_CHANNELS),)].shape
-                )
+                res = cv2.remap(part, m1[tile], map2, flag, borderMode=border)
+                target = dst[tile + (slice(k, k + _MAX_CHANNELS),)]
+                target[...] = res.reshape(target.shape)
+
+
+def _patch_poles(eye: np.ndarray, table: RemapTable, flag: int, out: np.ndarray,
+                 rows: slice) -> None:
+    """Resample the output pixels near the poles from the pole cap (see remap)."""
+    cols = table.shape[1]
+    out_rows = table.patch_dst // cols
+    sel = (out_rows >= rows.start) & (out_rows < rows.stop)
+    if not sel.any():
+        return
+    w = table.source_size[1]
+    cap = eye[table.cap_src // w, table.cap_src % w]  # (cap rows, cap cols[, C])
+    xs = np.ascontiguousarray(table.patch_x[sel][None, :])
+    ys = np.ascontiguousarray(table.patch_y[sel][None, :])
+    values = np.empty((1, xs.shape[1]) + eye.shape[2:], eye.dtype)
+    m1, m2 = cv2.convertMaps(xs, ys, cv2.CV_16SC2, nninterpolation=flag == cv2.INTER_NEAREST)
+    _remap(cap, m1, m2 if m2 is not None else np.zeros(0, np.uint16), flag, values)
+    out[out_rows[sel] - rows.start, table.patch_dst[sel] % cols] = values[0]
 
 
 def apply_remap(
-    padded: np.ndarray,
+    source: np.ndarray,
     table: RemapTable,
     interp: str = "bilinear",
     out: np.ndarray | None = None,
     rows: slice | None = None,
 ) -> np.ndarray:
-    """Sample a padded source at the table's coordinates.
+    """Sample a source at the table's coordinates.
 
     Parameters
     ----------
-    padded
-        Output of :func:`pad_equirect` or :func:`pad_cube` for this table.
+    source
+        For an equirect table, the ``(H, W[, C])`` eye itself (a view is fine);
+        for a cube table, the atlas from :func:`pad_cube`.
     table
         The remap table.
     interp
         One of :data:`INTERPOLATIONS`.
     out
-        Optional array of the output's shape (+ channels) and the padded dtype to
-        write into (a view into a larger image is fine).
+        Optional array of the output's shape (+ channels) and the working dtype
+        to write into (a view into a larger image is fine).
     rows
         Only compute this band of output rows (a slice with step 1).
 
     Returns
     -------
     ndarray
-        ``table.shape`` (or the band of it) plus the source's channel axis, the
-        source's dtype.
+        ``table.shape`` (or the band of it) plus the source's channel axis, in
+        the working dtype (float16 sources are sampled as float32).
     """
     validate_choice("interpolation", interp, tuple(INTERPOLATIONS))
-    if padded.shape[:2] != table.padded_shape:
+    if source.shape[:2] != table.padded_shape:
         raise ShapeError(
-            f"padded source of shape {table.padded_shape} expected, got {padded.shape[:2]}",
+            f"source of shape {table.padded_shape} expected, got {source.shape[:2]}",
             expected=str(table.padded_shape),
-            actual=padded.shape,
+            actual=source.shape,
         )
+    dtype = working_dtype(source.dtype)
+    if source.dtype != dtype:
+        source = source.astype(dtype)
     rows = slice(0, table.shape[0]) if rows is None else slice(*rows.indices(table.shape[0])[:2])
-    shape = (rows.stop - rows.start, table.shape[1]) + padded.shape[2:]
+    shape = (rows.stop - rows.start, table.shape[1]) + source.shape[2:]
     if out is None:
-        out = np.empty(shape, padded.dtype)
-    elif out.shape != shape or out.dtype != padded.dtype:
+        out = np.empty(shape, dtype)
+    elif out.shape != shape or out.dtype != dtype:
         raise ShapeError(
-            f"out must be {shape} {padded.dtype}, got {out.shape} {out.dtype}",
+            f"out must be {shape} {dtype}, got {out.shape} {out.dtype}",
             expected=str(shape),
             actual=out.shape,
         )
     m1, m2 = table.fixed_point_maps(nearest=interp == "nearest")
-    _remap(padded, m1[rows], m2[rows] if m2.size else m2, INTERPOLATIONS[interp], out)
+    flag = INTERPOLATIONS[interp]
+    wrap = table.source == "equirect"
+    _remap(source, m1[rows], m2[rows] if m2.size else m2, flag, out,
+           cv2.BORDER_WRAP if wrap else cv2.BORDER_REPLICATE)
+    if wrap:
+        _patch_poles(source, table, flag, out, rows)
     return out

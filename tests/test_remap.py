@@ -10,7 +10,7 @@ from panoconv import geometry
 from panoconv.errors import ImageIOError, OptionError
 from panoconv import remap
 from panoconv.remap import PAD, RemapTable, cube_to_equirect_table, equirect_to_cube_table
-from panoconv.sampling import apply_remap, pad_equirect
+from panoconv.sampling import apply_remap
 
 
 class TestEquirectToCubeTable:
@@ -46,17 +46,21 @@ class TestEquirectToCubeTable:
         with pytest.raises(OptionError, match="wide"):
             equirect_to_cube_table(40000, 20000, 8)
 
-    def test_padding_wraps_seam_and_pole(self) -> None:
-        w, h = 16, 8
-        t = equirect_to_cube_table(w, h, 4)
-        pw = w + 2 * PAD
-        src = dict(zip(t.pad_dst.tolist(), t.pad_src.tolist()))
-        # Left of column 0 is column W−1, same row.
-        r, c = 3, -1
-        assert src[(r + PAD) * pw + c + PAD] == (r + PAD) * pw + (w - 1) + PAD
-        # Above row 0 at column c is row 0 at column c + W/2.
-        r, c = -1, 2
-        assert src[(r + PAD) * pw + c + PAD] == PAD * pw + (c + w // 2) + PAD
+    def test_pole_cap_crosses_seam_and_pole(self) -> None:
+        w, h = 64, 32
+        t = equirect_to_cube_table(w, h, 8)
+        cap_rows, cap_cols = t.cap_src.shape
+        assert (cap_rows, cap_cols) == (2 * (PAD + remap.CAP), w + 2 * PAD)
+        src_r, src_c = t.cap_src // w, t.cap_src % w
+        # Cap row 0 is eye row −PAD: eye row PAD−1 half a turn round.
+        assert (src_r[0] == PAD - 1).all()
+        assert src_c[0, PAD + 3] == (3 + w // 2) % w
+        # The column left of column 0 is column W−1, same row.
+        assert src_c[PAD + 2, PAD - 1] == w - 1 and src_r[PAD + 2, PAD - 1] == 2
+        # Only pixels near the poles are patched: a small share of the strip.
+        rows = t.patch_dst // t.shape[1]
+        assert set(np.unique(rows // 8)) <= {2, 3}  # the +Y and −Y faces
+        assert 0 < len(t.patch_dst) < 0.1 * t.map_x.size
 
 
 class TestCubeToEquirectTable:
@@ -89,13 +93,10 @@ class TestRemapTableSaveLoad:
         t.save(path)
         u = RemapTable.load(path)
         assert u.source == "equirect" and u.target == "hstrip" and u.shape == t.shape
-        for name in ("map_x", "map_y", "pad_src", "pad_dst"):
+        for name in ("map_x", "map_y", "patch_dst", "patch_x", "patch_y", "cap_src"):
             assert np.array_equal(getattr(u, name), getattr(t, name))
         equi = np.random.default_rng(0).random((32, 64, 3)).astype(np.float32)
-        from panoconv.sampling import apply_remap, pad_equirect
-
-        assert np.array_equal(apply_remap(pad_equirect(equi, u), u),
-                              apply_remap(pad_equirect(equi, t), t))
+        assert np.array_equal(apply_remap(equi, u), apply_remap(equi, t))
         assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
     def test_load_rejects_other_files(self, tmp_path) -> None:
@@ -120,8 +121,7 @@ class TestTableCacheDir:
         assert loaded is not built and isinstance(loaded.map_x, np.memmap)
         assert np.array_equal(loaded.map_x, built.map_x)
         equi = np.random.default_rng(1).random((1024, 2048, 3)).astype(np.float32)
-        assert np.array_equal(apply_remap(pad_equirect(equi, loaded), loaded),
-                              apply_remap(pad_equirect(equi, built), built))
+        assert np.array_equal(apply_remap(equi, loaded), apply_remap(equi, built))
         remap.equirect_to_cube_table.cache_clear()
 
     def test_broken_entry_is_rebuilt(self, tmp_path, monkeypatch) -> None:

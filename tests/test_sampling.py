@@ -7,25 +7,42 @@ import pytest
 
 from panoconv.errors import OptionError, ShapeError
 from panoconv.remap import PAD, cube_to_equirect_table, equirect_to_cube_table
-from panoconv.sampling import INTERPOLATIONS, apply_remap, pad_cube, pad_equirect, working_dtype
+from panoconv.sampling import INTERPOLATIONS, apply_remap, pad_cube, working_dtype
 
 
-class TestPadEquirect:
-    def test_interior_seam_and_poles(self) -> None:
-        w, h = 16, 8
-        eye = np.arange(h * w, dtype=np.float32).reshape(h, w)
-        t = equirect_to_cube_table(w, h, 4)
-        p = pad_equirect(eye, t)
-        assert p.shape == (h + 2 * PAD, w + 2 * PAD)
-        assert np.array_equal(p[PAD:-PAD, PAD:-PAD], eye)
-        assert np.array_equal(p[PAD:-PAD, PAD - 1], eye[:, -1])      # seam wraps
-        assert np.array_equal(p[PAD:-PAD, -PAD], eye[:, 0])
-        assert np.array_equal(p[PAD - 1, PAD : PAD + w], np.roll(eye[0], -w // 2))  # pole
-        assert np.array_equal(p[-PAD, PAD : PAD + w], np.roll(eye[-1], -w // 2))
+class TestEquirectSampling:
+    def _reference(self, eye: np.ndarray, table, interp: str) -> np.ndarray:
+        """Pad the eye by hand (seam: wrap; poles: half a turn round), then remap."""
+        import cv2
+
+        p = 6
+        half = eye.shape[1] // 2
+        above = np.roll(eye[:p][::-1], half, axis=1)
+        below = np.roll(eye[-p:][::-1], half, axis=1)
+        tall = np.concatenate([above, eye, below], axis=0)
+        padded = np.concatenate([tall[:, -p:], tall, tall[:, :p]], axis=1)
+        x, y = table.source_coordinates()
+        m1, m2 = cv2.convertMaps(x + p, y + p, cv2.CV_16SC2, nninterpolation=interp == "nearest")
+        return cv2.remap(padded, m1, m2, INTERPOLATIONS[interp])
+
+    @pytest.mark.parametrize("interp", ["nearest", "bilinear", "bicubic", "lanczos"])
+    def test_matches_a_hand_padded_reference(self, interp: str) -> None:
+        rng = np.random.default_rng(2)
+        eye = rng.random((64, 128), dtype=np.float32)
+        t = equirect_to_cube_table(128, 64, 40)
+        ours = apply_remap(eye, t, interp)
+        ref = self._reference(eye, t, interp)
+        assert np.abs(ours - ref).max() < 1e-5
+        assert len(t.patch_dst) > 0  # the pole discs were patched
+
+    def test_tiny_eye(self) -> None:
+        eye = np.arange(8 * 16, dtype=np.float32).reshape(8, 16)
+        t = equirect_to_cube_table(16, 8, 4)
+        assert np.abs(apply_remap(eye, t, "bilinear") - self._reference(eye, t, "bilinear")).max() < 1e-4
 
     def test_wrong_size(self) -> None:
         with pytest.raises(ShapeError):
-            pad_equirect(np.zeros((4, 8)), equirect_to_cube_table(16, 8, 4))
+            apply_remap(np.zeros((4, 8)), equirect_to_cube_table(16, 8, 4))
 
 
 class TestPadCube:
@@ -50,29 +67,25 @@ class TestApplyRemap:
     def test_registry(self) -> None:
         assert set(INTERPOLATIONS) == {"nearest", "bilinear", "bicubic", "lanczos"}
         t = equirect_to_cube_table(16, 8, 4)
-        padded = pad_equirect(np.zeros((8, 16), np.float32), t)
         with pytest.raises(OptionError):
-            apply_remap(padded, t, "area")
+            apply_remap(np.zeros((8, 16), np.float32), t, "area")
 
     def test_out_parameter_written_in_place(self) -> None:
         t = equirect_to_cube_table(16, 8, 4)
-        padded = pad_equirect(np.full((8, 16, 3), 9, np.uint8), t)
         big = np.zeros((48, 4, 3), np.uint8)
-        res = apply_remap(padded, t, out=big[24:])
+        res = apply_remap(np.full((8, 16, 3), 9, np.uint8), t, out=big[24:])
         assert (big[24:] == 9).all() and (big[:24] == 0).all()
         assert res.shape == (24, 4, 3)
 
     def test_out_wrong(self) -> None:
         t = equirect_to_cube_table(16, 8, 4)
-        padded = pad_equirect(np.zeros((8, 16), np.float32), t)
         with pytest.raises(ShapeError):
-            apply_remap(padded, t, out=np.zeros((24, 4), np.uint8))
+            apply_remap(np.zeros((8, 16), np.float32), t, out=np.zeros((24, 4), np.uint8))
 
     def test_non_contiguous_out(self) -> None:
         t = equirect_to_cube_table(16, 8, 4, "hstrip")
-        padded = pad_equirect(np.full((8, 16, 3), 0.5, np.float32), t)
         big = np.zeros((4, 48, 3), np.float32)
-        apply_remap(padded, t, out=big[:, 24:])
+        apply_remap(np.full((8, 16, 3), 0.5, np.float32), t, out=big[:, 24:])
         assert np.allclose(big[:, 24:], 0.5) and (big[:, :24] == 0).all()
 
 
