@@ -114,11 +114,6 @@ class RemapTable:
         """``(rows, cols)`` of one eye's output."""
         return (int(self.map_x.shape[0]), int(self.map_x.shape[1]))
 
-    @property
-    def pad(self) -> int:
-        """Padding of the source on every side, pixels."""
-        return PAD
-
     def fixed_point_maps(self, nearest: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Return OpenCV fixed-point maps (``CV_16SC2`` + ``CV_16UC1``), cached.
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from ._typing import Image
 from .errors import ShapeError, validate_choice
-from .remap import PAD, RemapTable, _atlas_origin
+from .remap import RemapTable, _atlas_origin
 
 __all__ = [
     "INTERPOLATIONS",

@@ -80,7 +80,7 @@ class TestEqui2cube:
         cube = panoconv.equi2cube(field_equirect(W, 2.0), face_size=N)
         err = np.abs(cube - field_cube(N, detail=2.0)).mean(-1)
         table = panoconv.equirect_to_cube_table(W, W // 2, N)
-        col = table.map_x - table.pad
+        col, _ = table.source_coordinates()
         near_seam = (col < 1.0) | (col > W - 2.0)  # kernel reaches across ±180°
         assert near_seam.sum() > N  # the back face's centre column, top to bottom
         assert err[near_seam].mean() <= 1.5 * err[~near_seam].mean()
