@@ -321,6 +321,10 @@ class Encoder:
         table = None
         if not self.display and self.exposure == 0 and dtype == np.uint8:
             table = _code_table(self.config, self.source, self.target, _INT_MAX[dtype])
+        if table is None:
+            # One OCIO call for the whole band (it is multi-threaded, and building
+            # its processor costs more than applying it), then quantise in bands.
+            colour = self._transform(colour)
         out = np.empty(band.shape, dtype)
         _parallel(lambda r0, r1: self._quantise(colour[r0:r1], out[r0:r1], row0 + r0, table),
                   band.shape[0])
@@ -343,9 +347,8 @@ class Encoder:
             with np.errstate(invalid="ignore"):  # NaN (only with fixnan off) → 0
                 idx = v.astype(np.uint16)
             codes = _lookup(table, idx)
-        else:
-            encoded = self._transform(band)[..., :channels]
-            codes = np.clip(encoded, np.float32(0), np.float32(1))
+        else:  # already transformed by __call__
+            codes = np.clip(band[..., :channels], np.float32(0), np.float32(1))
             codes *= np.float32(top)
             codes += np.float32(0.5)
         if self.dither and top == 255:

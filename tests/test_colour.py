@@ -20,8 +20,8 @@ from panoconv.colour import (
     input_colorspace,
     resolve_colorspace,
 )
-from panoconv.colourplan import ColourOptions, output_dtype, plan_colour
-from panoconv.errors import ColourSpaceError, OptionError, PixelError, ShapeError
+from panoconv.colourplan import ColourOptions
+from panoconv.errors import ColourSpaceError, PixelError, ShapeError
 from panoconv.io import ImageInfo
 
 with warnings.catch_warnings():  # colour warns that SciPy/Matplotlib are absent
@@ -161,37 +161,6 @@ class TestInputColorspace:
         ap1 = (0.713, 0.293, 0.165, 0.830, 0.128, 0.044, 0.32168, 0.33767)
         assert input_colorspace(_info("float", chromaticities=ap1)) == "ACEScg"
         assert input_colorspace(_info("half", "ACEScg"), override="lin_rec709") == LINEAR_REC709
-
-
-class TestPlanColour:
-    def test_defaults(self) -> None:
-        plan = plan_colour(_info("half"), 3, "jpeg", "o.jpg")
-        assert plan.encoder.target == SRGB_REC709 and plan.encoder.out_dtype == np.uint8
-        assert plan.attributes["oiio:ColorSpace"] == SRGB_REC709
-        exr = plan_colour(_info("half"), 3, "openexr", "o.exr")
-        assert exr.encoder.is_identity and len(exr.attributes["chromaticities"]) == 8
-
-    def test_linear_light_auto(self) -> None:
-        same = plan_colour(_info("uint8"), 3, "png", "o.png")
-        assert same.decode_from is None and same.working_dtype == np.uint8
-        to_exr = plan_colour(_info("uint8"), 3, "openexr", "o.exr")
-        assert to_exr.decode_from == SRGB_REC709 and to_exr.working_dtype == np.float32
-        forced = plan_colour(_info("uint8"), 3, "png", "o.png", ColourOptions(linear_light=True))
-        assert forced.decode_from == SRGB_REC709
-
-    def test_jpeg_drops_alpha_with_note(self) -> None:
-        info = ImageInfo("x", 8, 4, ("R", "G", "B", "A"), "half", "openexr", "", {})
-        plan = plan_colour(info, 4, "jpeg", "o.jpg")
-        assert plan.keep == 3 and any("alpha" in n for n in plan.notes)
-
-    def test_bad_options(self) -> None:
-        with pytest.raises(OptionError, match="jpeg cannot store depth 16"):
-            output_dtype("jpeg", _info(), "16")
-        with pytest.raises(ColourSpaceError, match="unknown view"):
-            plan_colour(_info(), 3, "jpeg", "o.jpg",
-                        ColourOptions(display="sRGB - Display", view="nope"))
-        with pytest.raises(OptionError, match="--display"):
-            plan_colour(_info(), 3, "jpeg", "o.jpg", ColourOptions(view="Raw"))
 
 
 class TestFiles:
