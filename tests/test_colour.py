@@ -174,9 +174,10 @@ class TestFiles:
         assert np.allclose(b, 2 * a, rtol=1e-6)
         info = panoconv.read_image_info(tmp_path / "a.exr")
         assert len(info.attributes["chromaticities"]) == 8
-        panoconv.convert(tmp_path / "in.exr", tmp_path / "c.png", face_size=32)
-        assert panoconv.read_image_info(tmp_path / "c.png").colorspace in (
-            SRGB_REC709, "srgb_rec709_scene")
+        for name in ("c.png", "c.jpg"):
+            panoconv.convert(tmp_path / "in.exr", tmp_path / name, face_size=32)
+            assert panoconv.read_image_info(tmp_path / name).colorspace in (
+                SRGB_REC709, "srgb_rec709_scene")
 
     def test_gpano_xmp_on_mono_equirect(self, tmp_path) -> None:
         strip = convert_pixels(np.full((96, 16, 3), 0.5, np.float32), np.uint8)
