@@ -226,16 +226,16 @@ def decode_to_linear(pixels: Image, source: str, target: str = LINEAR_REC709,
     if top is None:
         raise ShapeError(f"integer pixels expected, got {pixels.dtype}")
     config = config_name(config)
-    scaled_lut = _curve(config, source, target, top + 1) if source != target else None
     if source == target:
         table = np.repeat((np.arange(top + 1, dtype=np.float32) / top)[:, None], 3, axis=1)
-    elif scaled_lut is not None:
-        table = scaled_lut
     else:
-        return io.ocio_apply(pixels.astype(np.float32) / np.float32(top), config, source, target)
+        table = _curve(config, source, target, top + 1)
+        if table is None:  # a transform that mixes channels: OCIO on the pixels
+            return io.ocio_apply(pixels.astype(np.float32) / np.float32(top), config, source,
+                                 target)
     out = np.empty(pixels.shape, np.float32)
     for k in range(pixels.shape[2]):
-        out[..., k] = table[:, min(k, 2)][pixels[..., k]] if k < 3 else pixels[..., k] / np.float32(top)
+        out[..., k] = table[:, k][pixels[..., k]] if k < 3 else pixels[..., k] / np.float32(top)
     return out
 
 

@@ -16,6 +16,7 @@ Messages are one sentence that states what was expected and what was received.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Sequence
 
 __all__ = [
@@ -26,6 +27,7 @@ __all__ = [
     "PanoconvError",
     "PixelError",
     "ShapeError",
+    "check_positive_int",
     "validate_choice",
 ]
 
@@ -97,3 +99,19 @@ def validate_choice(name: str, value: str, choices: Sequence[str]) -> str:
             f"unknown {name} {value!r}; expected one of: {', '.join(choices)}"
         )
     return value
+
+
+def check_positive_int(name: str, value: object) -> int:
+    """Return ``value`` as an int if it is a positive integer, else raise :class:`OptionError`.
+
+    Parameters
+    ----------
+    name
+        Option name used in the message.
+    value
+        The value given (bools are refused; 3.0 is accepted as 3).
+    """
+    if (isinstance(value, bool) or not isinstance(value, numbers.Real)
+            or int(value) != value or value <= 0):
+        raise OptionError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import __version__
 from .colourplan import ColourOptions, ColourPlan, plan_colour
-from .errors import LayoutError, OptionError, validate_choice
+from .errors import LayoutError, OptionError, check_positive_int, validate_choice
 from .io import (
     ImageInfo,
     ImageReader,
@@ -85,9 +85,9 @@ def _resolve_cube_input(
 ) -> tuple[str, list[str], bool | None]:
     """Decide whether the input is a face set; return (layout, files, stereo)."""
     parsed = parse_face_path(in_path)
-    looks_like_set = parsed is not None or (
-        not os.path.exists(in_path) and os.path.exists(face_paths(in_path, False)[0])
-    ) or (not os.path.exists(in_path) and os.path.exists(face_paths(in_path, True)[0]))
+    looks_like_set = parsed is not None or not os.path.exists(in_path) and any(
+        os.path.exists(face_paths(in_path, stereo_set)[0]) for stereo_set in (False, True)
+    )
     if in_layout == "faces" or (in_layout == "auto" and looks_like_set):
         if stereo is None:
             stereo = os.path.exists(face_paths(in_path, True)[0]) or (
@@ -171,8 +171,7 @@ def convert(
     out_path = os.fspath(out_path)
     if to == "cube":
         validate_choice("input stereo packing", in_stereo, STEREO_PACKINGS + ("auto",))
-        if face_size <= 0:
-            raise OptionError(f"face size must be a positive integer, got {face_size}")
+        face_size = check_positive_int("face size", face_size)
         inputs = [in_path]
     else:
         validate_choice("input layout", in_layout, ("auto", "strip", "hstrip", "faces"))
@@ -284,7 +283,8 @@ def _to_equirect(inputs: list[str], out_path: str, in_layout: str, stereo: bool 
 
     images = [_read(p) for p in inputs]
     pixels, info = images[0]
-    plan = plan_colour(info, pixels.shape[2], output_format(out_path), out_path, colour)
+    out_format = output_format(out_path)
+    plan = plan_colour(info, pixels.shape[2], out_format, out_path, colour)
     if in_layout == "faces":
         shapes = {p.shape for p, _ in images}
         if len(shapes) != 1:
@@ -304,7 +304,7 @@ def _to_equirect(inputs: list[str], out_path: str, in_layout: str, stereo: bool 
     encoded = plan.encode(result)
     packing = out_stereo if found.stereo else None
     attributes = _write_attributes(info, plan, layout=f"equirect-{packing or 'mono'}")
-    if packing is None and output_format(out_path) in ("jpeg", "png"):
+    if packing is None and out_format in ("jpeg", "png"):
         attributes.update(_gpano(encoded.shape[1], encoded.shape[0]))
     write_images([out_path], [encoded], quality=quality, attributes=attributes,
                  channel_names=info.channels[: plan.keep])
@@ -398,12 +398,13 @@ def synthesize(
                      channels=("R", "G", "B"), pixel_type="half", file_format="",
                      colorspace="", attributes={"DateTime": _source_date()})
     frames = list(image.reshape(-1, size, size, 3)) if layout == "faces" else [image]
-    plan = plan_colour(info, 3, output_format(outputs[0]), outputs[0])
+    out_format = output_format(outputs[0])
+    plan = plan_colour(info, 3, out_format, outputs[0])
     encoded = [plan.encode(f) for f in frames]
     dtype = encoded[0].dtype
     what = "probe" if probe else f"ODS room, ipd {ipd}, pole merge {pole_merge}"
     attributes = _write_attributes(info, plan, layout=layout, synth=what)
-    if output_format(outputs[0]) == "openexr":
+    if out_format == "openexr":
         attributes["compression"] = "zip:9"  # fixtures: written once, read many times
     write_images(outputs, encoded, quality=quality, attributes=attributes,
                  channel_names=("R", "G", "B"))

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import geometry
-from .errors import ImageIOError, OptionError, validate_choice
+from .errors import ImageIOError, OptionError, check_positive_int, validate_choice
 from .layouts import cube_face_slices
 
 __all__ = [
@@ -341,12 +341,6 @@ def _cached(kind: str, build: Any, *args: object) -> RemapTable:
     return table
 
 
-def _check_positive(name: str, value: int) -> int:
-    if int(value) != value or value <= 0:
-        raise OptionError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
-
-
 CAP = 2 * PAD
 """Rows of the eye at each pole that the pole cap holds (plus PAD rows across)."""
 
@@ -448,9 +442,9 @@ def equirect_to_cube_table(
     """
     if layout == "faces":
         layout = "strip"
-    _check_positive("face size", face_size)
-    _check_positive("equirect width", eye_width)
-    _check_positive("equirect height", eye_height)
+    check_positive_int("face size", face_size)
+    check_positive_int("equirect width", eye_width)
+    check_positive_int("equirect height", eye_height)
     validate_choice("cube layout", layout, ("strip", "hstrip"))
     validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
     return _cached("e2c", _build_equirect_to_cube, int(eye_width), int(eye_height),
@@ -519,9 +513,9 @@ def cube_to_equirect_table(
         Output of one eye, ``(eye_height, eye_width)``; the maps index the
         padded 3 × 2 face atlas.
     """
-    _check_positive("face size", face_size)
-    _check_positive("equirect width", eye_width)
-    _check_positive("equirect height", eye_height)
+    check_positive_int("face size", face_size)
+    check_positive_int("equirect width", eye_width)
+    check_positive_int("equirect height", eye_height)
     validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
     return _cached("c2e", _build_cube_to_equirect, int(face_size), int(eye_width),
                    int(eye_height), convention)

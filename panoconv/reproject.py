@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from ._typing import Image
-from .errors import OptionError, ShapeError, validate_choice
+from .errors import OptionError, ShapeError, check_positive_int, validate_choice
 from .geometry import CUBE_CONVENTIONS
 from .layouts import (
     CUBE_EYE_ORDER,
@@ -37,12 +37,6 @@ def _check_image(image: Image, ndims: tuple[int, ...] = (2, 3)) -> np.ndarray:
         )
     working_dtype(image.dtype)
     return image
-
-
-def _check_face_size(face_size: int) -> int:
-    if isinstance(face_size, bool) or int(face_size) != face_size or face_size <= 0:
-        raise OptionError(f"face size must be a positive integer, got {face_size!r}")
-    return int(face_size)
 
 
 def equi2cube(
@@ -97,7 +91,7 @@ def equi2cube(
     (24, 4, 3)
     """
     image = _check_image(image)
-    n = _check_face_size(face_size)
+    n = check_positive_int("face size", face_size)
     validate_choice("cube layout", layout, CUBE_LAYOUTS)
     validate_choice("cube convention", convention, tuple(CUBE_CONVENTIONS))
     validate_choice("interpolation", interp, tuple(INTERPOLATIONS))
