@@ -625,12 +625,8 @@ def write_images(
         ``(H, W[, C])`` arrays, one per path; the dtype is the stored type (uint8,
         uint16, float16 → half, float32, float64). Pixel values are written as
         given: no colour conversion here.
-    quality
-        JPEG quality 1–100 (JPEGs are written with 4:4:4 chroma).
-    attributes
-        Metadata attributes to set, name → value.
-    channel_names
-        Channel names for formats that store them (EXR).
+    quality, attributes, channel_names
+        As for :class:`ImageWriter`.
 
     Raises
     ------

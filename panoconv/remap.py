@@ -451,13 +451,8 @@ def equirect_to_cube_table(
                    int(face_size), layout, convention)
 
 
-def _build_equirect_to_cube(
-    eye_width: int,
-    eye_height: int,
-    face_size: int,
-    layout: str = "strip",
-    convention: str = "gearvr",
-) -> RemapTable:
+def _build_equirect_to_cube(eye_width: int, eye_height: int, face_size: int, layout: str,
+                            convention: str) -> RemapTable:
     """Compute an equirect → cube table (see :func:`equirect_to_cube_table`)."""
     n, w, h = face_size, eye_width, eye_height
     if max(w, h) >= _CV_LIMIT:
@@ -521,9 +516,8 @@ def cube_to_equirect_table(
                    int(eye_height), convention)
 
 
-def _build_cube_to_equirect(
-    face_size: int, eye_width: int, eye_height: int, convention: str = "gearvr"
-) -> RemapTable:
+def _build_cube_to_equirect(face_size: int, eye_width: int, eye_height: int,
+                            convention: str) -> RemapTable:
     """Compute a cube → equirect table (see :func:`cube_to_equirect_table`)."""
     n, w, h = face_size, eye_width, eye_height
     cell = n + 2 * PAD
