@@ -17,7 +17,7 @@ from typing import Any
 import click
 
 import panoconv
-from panoconv.errors import PanoconvError
+from panoconv.errors import OptionError, PanoconvError
 
 INTERPS = ("nearest", "bilinear", "bicubic", "lanczos")
 CONVENTIONS = ("gearvr", "lefthanded", "kartavr")
@@ -41,8 +41,8 @@ def _report(func: Callable[..., None]) -> Callable[..., None]:
         except PanoconvError as exc:
             if debug:
                 raise
-            click.echo(f"panoconv: error: {exc}", err=True)
-            raise _Failure(1) from exc
+            click.echo(f"panoconv: error: {_cli_message(exc)}", err=True)
+            raise _Failure(2 if isinstance(exc, OptionError) else 1) from exc
         except (KeyboardInterrupt, SystemExit, BrokenPipeError):
             raise
         except Exception as exc:  # an unexpected bug: still one line unless --debug
@@ -55,6 +55,15 @@ def _report(func: Callable[..., None]) -> Callable[..., None]:
             raise _Failure(1) from exc
 
     return wrapper
+
+
+def _cli_message(exc: PanoconvError) -> str:
+    """The error's message with its library parameter named by the command-line flag."""
+    message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    parameter = getattr(exc, "parameter", None)
+    if parameter:
+        message = message.replace(parameter, "--" + parameter.replace("_", "-"))
+    return message
 
 
 def _common(func: Callable[..., None]) -> Callable[..., None]:

@@ -171,7 +171,7 @@ def convert(
     out_path = os.fspath(out_path)
     if to == "cube":
         validate_choice("input stereo packing", in_stereo, STEREO_PACKINGS + ("auto",))
-        face_size = check_positive_int("face size", face_size)
+        face_size = check_positive_int("face_size", face_size)
         inputs = [in_path]
     else:
         validate_choice("input layout", in_layout, ("auto", "strip", "hstrip", "faces"))

@@ -442,9 +442,9 @@ def equirect_to_cube_table(
     """
     if layout == "faces":
         layout = "strip"
-    check_positive_int("face size", face_size)
-    check_positive_int("equirect width", eye_width)
-    check_positive_int("equirect height", eye_height)
+    check_positive_int("face_size", face_size)
+    check_positive_int("eye_width", eye_width)
+    check_positive_int("eye_height", eye_height)
     validate_choice("cube layout", layout, ("strip", "hstrip"))
     validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
     return _cached("e2c", _build_equirect_to_cube, int(eye_width), int(eye_height),
@@ -508,9 +508,9 @@ def cube_to_equirect_table(
         Output of one eye, ``(eye_height, eye_width)``; the maps index the
         padded 3 × 2 face atlas.
     """
-    check_positive_int("face size", face_size)
-    check_positive_int("equirect width", eye_width)
-    check_positive_int("equirect height", eye_height)
+    check_positive_int("face_size", face_size)
+    check_positive_int("eye_width", eye_width)
+    check_positive_int("eye_height", eye_height)
     validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
     return _cached("c2e", _build_cube_to_equirect, int(face_size), int(eye_width),
                    int(eye_height), convention)

@@ -91,7 +91,7 @@ def equi2cube(
     (24, 4, 3)
     """
     image = _check_image(image)
-    n = check_positive_int("face size", face_size)
+    n = check_positive_int("face_size", face_size)
     validate_choice("cube layout", layout, CUBE_LAYOUTS)
     validate_choice("cube convention", convention, tuple(CUBE_CONVENTIONS))
     validate_choice("interpolation", interp, tuple(INTERPOLATIONS))

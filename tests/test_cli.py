@@ -146,7 +146,7 @@ class TestCube2equi:
         panoconv.write_image(tmp_path / "s.png", np.zeros((48, 8, 3), np.uint8))
         code, _, err = run_cli("cube2equi", tmp_path / "s.png", tmp_path / "e.png",
                                "--width", 33)
-        assert code == 1 and "even" in err
+        assert code == 2 and "even" in err
 
 
 class TestInfo:
@@ -198,7 +198,7 @@ class TestSynth:
 
     def test_bad_options(self, run_cli, tmp_path) -> None:
         code, _, err = run_cli("synth", tmp_path / "r.exr", "--layout", "strip", "--width", 64)
-        assert code == 1 and "--face-size" in err and err.count("\n") == 1
+        assert code == 2 and "--face-size" in err and err.count("\n") == 1
         code, _, err = run_cli("synth", tmp_path / "r.exr", "--samples", 0)
         assert code == 2
         assert list(tmp_path.iterdir()) == []
@@ -208,7 +208,7 @@ class TestColourOptions:
     def test_unknown_colorspace_one_line_with_matches(self, run_cli, equi_tb, tmp_path) -> None:
         code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "o.jpg", "--out-colorspace",
                                "acescg2")
-        assert code == 1 and err.count("\n") == 1 and "close matches: 'ACEScg'" in err
+        assert code == 2 and err.count("\n") == 1 and "close matches: 'ACEScg'" in err
         assert not (tmp_path / "o.jpg").exists()
 
     def test_view_exposure_depth_and_notes(self, run_cli, equi_tb, tmp_path) -> None:
@@ -221,7 +221,7 @@ class TestColourOptions:
         assert "sRGB - Display / ACES 2.0" in out and "exposure +1 stops" in out
         assert panoconv.read_image(tmp_path / "v.png").dtype == np.uint16
         code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "x.jpg", "--depth", "16")
-        assert code == 1 and "jpeg cannot store depth 16" in err
+        assert code == 2 and "jpeg cannot store depth 16" in err
 
     def test_dither_flag(self, run_cli, equi_tb, tmp_path) -> None:
         for name, flag in (("a.png", "--dither"), ("b.png", "--no-dither")):
@@ -265,4 +265,4 @@ class TestStmap:
 
     def test_bad(self, run_cli, tmp_path) -> None:
         code, _, err = run_cli("stmap", tmp_path / "m.exr", "--width", 63)
-        assert code == 1 and "even" in err and not (tmp_path / "m.exr").exists()
+        assert code == 2 and "even" in err and not (tmp_path / "m.exr").exists()

@@ -132,7 +132,7 @@ class TestEqui2cube:
 
     @pytest.mark.parametrize("face_size", [0, -1, 2.5])
     def test_bad_face_size(self, face_size: float) -> None:
-        with pytest.raises(OptionError, match="face size"):
+        with pytest.raises(OptionError, match="face_size"):
             panoconv.equi2cube(np.zeros((8, 16, 3)), face_size=face_size)
 
     def test_bad_options(self) -> None:
