@@ -1,7 +1,8 @@
-"""File-to-file conversion: read, detect the layout, reproject, encode, write.
+"""File → file conversion: read, detect the layout, reproject, encode, write.
 
-:func:`convert` is what the command line calls; it composes :mod:`io`,
-:mod:`layouts`, :mod:`reproject` and :mod:`colour` and never prints.
+:func:`convert` is what ``panoconv equi2cube`` and ``cube2equi`` call. An
+equirect → cube job streams (decode ‖ remap ‖ encode, :func:`_to_cube`); a
+cube → equirect job reads the faces, reprojects, then writes (:func:`_to_equirect`).
 """
 
 from __future__ import annotations
@@ -9,16 +10,13 @@ from __future__ import annotations
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from . import __version__
-from .colourplan import ColourOptions, ColourPlan, plan_colour
-from .errors import LayoutError, OptionError, check_positive_int, validate_choice
-from .io import (
-    ImageInfo,
+from ..colourplan import ColourOptions, plan_colour
+from ..errors import LayoutError, OptionError, check_positive_int, validate_choice
+from ..io import (
     ImageReader,
     ImageWriter,
     _read,
@@ -26,7 +24,7 @@ from .io import (
     output_format,
     write_images,
 )
-from .layouts import (
+from ..layouts import (
     STEREO_PACKINGS,
     CubeLayout,
     cube_shape,
@@ -35,49 +33,9 @@ from .layouts import (
     face_paths,
     parse_face_path,
 )
+from .common import ConvertResult, gpano_attributes, out_paths, write_attributes
 
-__all__ = ["ConvertResult", "convert", "synthesize", "write_stmap"]
-
-@dataclass(frozen=True)
-class ConvertResult:
-    """What :func:`convert` did.
-
-    Attributes
-    ----------
-    inputs, outputs
-        Files read and written.
-    source_layout, target_layout
-        Human-readable layouts, e.g. ``"equirect tb 4096×2048 per eye"``.
-    shape
-        ``(height, width, channels)`` of the written image (of one face file for
-        the ``faces`` layout).
-    dtype
-        Stored pixel type of the output.
-    seconds
-        Wall-clock time of the conversion.
-    notes
-        One-line remarks worth a user's attention: alpha dropped, NaN/Inf repaired.
-    colour
-        The colour transform applied, in words.
-    """
-
-    inputs: tuple[str, ...]
-    outputs: tuple[str, ...]
-    source_layout: str
-    target_layout: str
-    shape: tuple[int, ...]
-    dtype: str
-    seconds: float
-    notes: tuple[str, ...] = ()
-    colour: str = ""
-
-
-def _attributes(info: ImageInfo, **panoconv: str) -> dict[str, Any]:
-    attrs = info.carried_attributes()
-    attrs["Software"] = f"panoconv {__version__}"
-    for key, value in panoconv.items():
-        attrs[f"panoconv:{key}"] = value
-    return attrs
+__all__ = ["convert"]
 
 
 def _resolve_cube_input(
@@ -102,10 +60,6 @@ def _resolve_cube_input(
             )
         return "faces", paths, stereo
     return in_layout, [in_path], stereo
-
-
-def _out_paths(out_path: str, layout: str, stereo: bool) -> list[str]:
-    return face_paths(out_path, stereo) if layout == "faces" else [out_path]
 
 
 def convert(
@@ -178,7 +132,7 @@ def convert(
         in_layout, inputs, stereo = _resolve_cube_input(in_path, in_layout, stereo)
     # Output checks come before reading a single pixel (a cheap, early error).
     out_stereo_guess = bool(stereo) if stereo is not None else False
-    for candidate in _out_paths(out_path, layout if to == "cube" else "strip", out_stereo_guess):
+    for candidate in out_paths(out_path, layout if to == "cube" else "strip", out_stereo_guess):
         check_output_path(candidate, inputs)
     options = dict(convention=convention, interp=interp, quality=quality,
                    colour=colour or ColourOptions())
@@ -188,29 +142,6 @@ def convert(
     else:
         done = _to_equirect(inputs, out_path, in_layout, stereo, out_stereo, width, **options)
     return ConvertResult(inputs=tuple(inputs), seconds=time.perf_counter() - start, **done)
-
-
-def _gpano(width: int, height: int) -> dict[str, str]:
-    """Google Photo Sphere XMP for a full mono equirect (strings: PNG keeps only those)."""
-    return {
-        "GPano:ProjectionType": "equirectangular",
-        "GPano:UsePanoramaViewer": "True",
-        "GPano:FullPanoWidthPixels": str(width),
-        "GPano:FullPanoHeightPixels": str(height),
-        "GPano:CroppedAreaImageWidthPixels": str(width),
-        "GPano:CroppedAreaImageHeightPixels": str(height),
-        "GPano:CroppedAreaLeftPixels": "0",
-        "GPano:CroppedAreaTopPixels": "0",
-    }
-
-
-def _write_attributes(info: ImageInfo, plan: ColourPlan, **meta: str) -> dict[str, Any]:
-    attributes = _attributes(info, **meta)
-    attributes.pop("chromaticities", None)  # the plan says what the output holds
-    attributes.update(plan.attributes)
-    if plan.alpha is not None and plan.encoder.to_integer:
-        attributes["oiio:UnassociatedAlpha"] = 1  # the encoder wrote straight alpha
-    return attributes
 
 
 def _to_cube(in_path: str, out_path: str, stereo: bool | None, packing: str | None,
@@ -227,17 +158,17 @@ def _to_cube_from(reader: ImageReader, in_path: str, out_path: str, stereo: bool
                   packing: str | None, face_size: int, layout: str, *, convention: str,
                   interp: str, quality: int, colour: ColourOptions) -> dict[str, Any]:
     # Imported once decoding runs: OpenCV's import overlaps the decode.
-    from .reproject import equi2cube_bands
+    from ..reproject import equi2cube_bands
 
     info = reader.info
     h, w, channels = reader.shape
     packing = detect_equirect_packing(h, w, filename=in_path, stereo=stereo, packing=packing)
     is_stereo = packing is not None
-    outputs = _out_paths(out_path, layout, is_stereo)
+    outputs = out_paths(out_path, layout, is_stereo)
     for candidate in outputs[1:]:  # the stereo names of a face set
         check_output_path(candidate, [in_path])
     plan = plan_colour(info, channels, output_format(out_path), out_path, colour)
-    attributes = _write_attributes(info, plan, layout=layout, convention=convention,
+    attributes = write_attributes(info, plan, layout=layout, convention=convention,
                                    stereo="right-first" if is_stereo else "mono")
     names = info.channels[: plan.keep]
     out = np.empty(cube_shape(face_size, "strip" if layout == "faces" else layout, is_stereo)
@@ -279,7 +210,7 @@ def _to_cube_from(reader: ImageReader, in_path: str, out_path: str, stereo: bool
 def _to_equirect(inputs: list[str], out_path: str, in_layout: str, stereo: bool | None,
                  out_stereo: str, width: int | None, *, convention: str, interp: str,
                  quality: int, colour: ColourOptions) -> dict[str, Any]:
-    from .reproject import cube2equi
+    from ..reproject import cube2equi
 
     images = [_read(p) for p in inputs]
     pixels, info = images[0]
@@ -303,9 +234,9 @@ def _to_equirect(inputs: list[str], out_path: str, in_layout: str, stereo: bool 
                        layout=found.layout, convention=convention, interp=interp)
     encoded = plan.encode(result)
     packing = out_stereo if found.stereo else None
-    attributes = _write_attributes(info, plan, layout=f"equirect-{packing or 'mono'}")
+    attributes = write_attributes(info, plan, layout=f"equirect-{packing or 'mono'}")
     if packing is None and out_format in ("jpeg", "png"):
-        attributes.update(_gpano(encoded.shape[1], encoded.shape[0]))
+        attributes.update(gpano_attributes(encoded.shape[1], encoded.shape[0]))
     write_images([out_path], [encoded], quality=quality, attributes=attributes,
                  channel_names=info.channels[: plan.keep])
     kind = "stereo" if found.stereo else "mono"
@@ -315,160 +246,3 @@ def _to_equirect(inputs: list[str], out_path: str, in_layout: str, stereo: bool 
         target_layout=f"equirect {packing or 'mono'} {encoded.shape[1]}×{encoded.shape[0]}",
         notes=tuple(plan.finish_notes()), colour=plan.summary,
     )
-
-
-def _source_date() -> str:
-    """EXIF DateTime of synthesized files: $SOURCE_DATE_EPOCH, else the epoch.
-
-    Synthetic images have no capture time; a fixed stamp keeps them
-    byte-identical between runs (OpenImageIO would stamp the current time).
-    """
-    epoch = int(os.environ.get("SOURCE_DATE_EPOCH", "0"))
-    return time.strftime("%Y:%m:%d %H:%M:%S", time.gmtime(epoch))
-
-
-def synthesize(
-    out_path: str | os.PathLike[str],
-    *,
-    layout: str = "tb",
-    width: int | None = None,
-    face_size: int | None = None,
-    stereo: bool = True,
-    eye: str = "centre",
-    convention: str = "gearvr",
-    ipd: float = 0.064,
-    pole_merge: str = "none",
-    convergence: float | None = None,
-    samples: int = 4,
-    probe: bool = False,
-    quality: int = 95,
-) -> ConvertResult:
-    """Render the synthetic ODS room (or the orientation probe) into a file.
-
-    Parameters
-    ----------
-    out_path
-        Output file; EXR keeps scene-linear half floats, 8/16-bit formats get
-        the sRGB curve. For ``layout="faces"`` a name template, as in :func:`convert`.
-    layout
-        ``"mono"``, ``"tb"``, ``"bt"``, ``"lr"``, ``"rl"``, ``"strip"``,
-        ``"hstrip"`` or ``"faces"``.
-    width
-        Equirect width of one eye (default 2048).
-    face_size
-        Cube face size (default 512).
-    stereo
-        Cube layouts: twelve faces, right eye first (default) or six.
-    eye
-        Mono layouts: ``"left"``, ``"right"`` or ``"centre"``.
-    convention, ipd, pole_merge, convergence, samples
-        See :class:`~panoconv.ods.RayLayout`, :func:`~panoconv.ods.ods_rays`,
-        :func:`~panoconv.synth.render`.
-    probe
-        Render the orientation probe instead of the room.
-    quality
-        JPEG quality.
-
-    Returns
-    -------
-    ConvertResult
-        With no inputs.
-    """
-    from .ods import RayLayout
-    from .synth import render, render_probe
-
-    start = time.perf_counter()
-    equirect = layout in ("mono",) + STEREO_PACKINGS
-    if equirect and face_size is not None or not equirect and width is not None:
-        raise OptionError(
-            "--width is for equirect layouts and --face-size for cube layouts"
-        )
-    size = (width or 2048) if equirect else (face_size or 512)
-    grid = RayLayout(layout, size, stereo=stereo, convention=convention, eye=eye)
-    is_stereo = layout in STEREO_PACKINGS or (not equirect and stereo)
-    outputs = _out_paths(os.fspath(out_path), layout, is_stereo)
-    for candidate in outputs:
-        check_output_path(candidate)
-    if probe:
-        image = render_probe(grid, samples=samples)
-    else:
-        image = render(grid, samples=samples, ipd=ipd, pole_merge=pole_merge,
-                       convergence=convergence)
-    info = ImageInfo(path="", width=image.shape[1], height=image.shape[0],
-                     channels=("R", "G", "B"), pixel_type="half", file_format="",
-                     colorspace="", attributes={"DateTime": _source_date()})
-    frames = list(image.reshape(-1, size, size, 3)) if layout == "faces" else [image]
-    out_format = output_format(outputs[0])
-    plan = plan_colour(info, 3, out_format, outputs[0])
-    encoded = [plan.encode(f) for f in frames]
-    dtype = encoded[0].dtype
-    what = "probe" if probe else f"ODS room, ipd {ipd}, pole merge {pole_merge}"
-    attributes = _write_attributes(info, plan, layout=layout, synth=what)
-    if out_format == "openexr":
-        attributes["compression"] = "zip:9"  # fixtures: written once, read many times
-    write_images(outputs, encoded, quality=quality, attributes=attributes,
-                 channel_names=("R", "G", "B"))
-    return ConvertResult(
-        inputs=(), outputs=tuple(outputs), source_layout=what,
-        target_layout=f"{layout} {'stereo' if is_stereo else 'mono'}, size {size}",
-        shape=tuple(encoded[0].shape), dtype=str(dtype),
-        seconds=time.perf_counter() - start,
-    )
-
-
-def write_stmap(
-    out_path: str | os.PathLike[str],
-    *,
-    to: str = "cube",
-    width: int = 6144,
-    face_size: int = 1536,
-    layout: str = "strip",
-    convention: str = "gearvr",
-    origin: str = "bottom-left",
-) -> ConvertResult:
-    """Write the remap of a job as an STMap (float EXR) for Nuke or ``oiiotool --st_warp``.
-
-    Parameters
-    ----------
-    out_path
-        Output file, normally ``.exr`` (float32 so positions keep sub-pixel precision).
-    to
-        ``"cube"``: one equirect eye of ``width`` → faces of ``face_size`` in
-        ``layout`` (strip or hstrip, one eye); ``"equirect"``: one eye's vertical
-        strip of ``face_size`` faces → an equirect eye of ``width``.
-    origin
-        ``"bottom-left"`` (Nuke) or ``"top-left"``.
-
-    Returns
-    -------
-    ConvertResult
-        With no inputs.
-    """
-    from .remap import cube_to_equirect_table, equirect_to_cube_table
-
-    start = time.perf_counter()
-    validate_choice("target", to, ("cube", "equirect"))
-    if width <= 0 or width % 2 or face_size <= 0:
-        raise OptionError(f"width must be a positive even integer and face size positive, "
-                          f"got {width} and {face_size}")
-    out_path = os.fspath(out_path)
-    check_output_path(out_path)
-    if to == "cube":
-        table = equirect_to_cube_table(width, width // 2, face_size, layout, convention)
-        source = f"equirect eye {width}×{width // 2}"
-        target = f"cube {layout} (one eye), face {face_size}, {convention}"
-    else:
-        table = cube_to_equirect_table(face_size, width, width // 2, convention)
-        source = f"cube strip (one eye), face {face_size}, {convention}"
-        target = f"equirect eye {width}×{width // 2}"
-    st = table.to_stmap(origin)
-    attributes = {
-        "Software": f"panoconv {__version__}",
-        "panoconv:stmap": f"{source} → {target}; R = s, G = t, pixel centres at (i+0.5)/size, "
-                          f"origin {origin}",
-        "compression": "zip",
-    }
-    write_images([out_path], [st], attributes=attributes, channel_names=("R", "G", "B", "A"))
-    return ConvertResult(inputs=(), outputs=(out_path,), source_layout=source,
-                         target_layout=f"STMap of {target}", shape=st.shape, dtype="float32",
-                         seconds=time.perf_counter() - start)

@@ -1,0 +1,21 @@
+"""File-to-file jobs: each command's path in its own module.
+
+``convert``
+    equirect ⇄ cube files (:mod:`.convert`);
+``synthesize``
+    the reference ODS room or probe rendered into a file (:mod:`.synthesize`);
+``write_stmap``
+    a job's remap as an STMap (:mod:`.stmap`).
+
+They compose :mod:`panoconv.io`, :mod:`panoconv.layouts`, :mod:`panoconv.reproject`
+and the colour layer, and never print.
+"""
+
+from __future__ import annotations
+
+from .common import ConvertResult
+from .convert import convert
+from .stmap import write_stmap
+from .synthesize import synthesize
+
+__all__ = ["ConvertResult", "convert", "synthesize", "write_stmap"]

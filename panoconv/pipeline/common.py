@@ -1,0 +1,83 @@
+"""What every file-writing job shares: its result record and output metadata."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from .. import __version__
+from ..colourplan import ColourPlan
+from ..io import ImageInfo
+from ..layouts import face_paths
+
+__all__ = ["ConvertResult", "gpano_attributes", "out_paths", "write_attributes"]
+
+
+@dataclass(frozen=True)
+class ConvertResult:
+    """What :func:`convert` did.
+
+    Attributes
+    ----------
+    inputs, outputs
+        Files read and written.
+    source_layout, target_layout
+        Human-readable layouts, e.g. ``"equirect tb 4096×2048 per eye"``.
+    shape
+        ``(height, width, channels)`` of the written image (of one face file for
+        the ``faces`` layout).
+    dtype
+        Stored pixel type of the output.
+    seconds
+        Wall-clock time of the conversion.
+    notes
+        One-line remarks worth a user's attention: alpha dropped, NaN/Inf repaired.
+    colour
+        The colour transform applied, in words.
+    """
+
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    source_layout: str
+    target_layout: str
+    shape: tuple[int, ...]
+    dtype: str
+    seconds: float
+    notes: tuple[str, ...] = ()
+    colour: str = ""
+
+
+def out_paths(out_path: str, layout: str, stereo: bool) -> list[str]:
+    """The files a job writes: one, or the twelve/six of a face set."""
+    return face_paths(out_path, stereo) if layout == "faces" else [out_path]
+
+
+def _attributes(info: ImageInfo, **panoconv: str) -> dict[str, Any]:
+    attrs = info.carried_attributes()
+    attrs["Software"] = f"panoconv {__version__}"
+    for key, value in panoconv.items():
+        attrs[f"panoconv:{key}"] = value
+    return attrs
+
+
+def gpano_attributes(width: int, height: int) -> dict[str, str]:
+    """Google Photo Sphere XMP for a full mono equirect (strings: PNG keeps only those)."""
+    return {
+        "GPano:ProjectionType": "equirectangular",
+        "GPano:UsePanoramaViewer": "True",
+        "GPano:FullPanoWidthPixels": str(width),
+        "GPano:FullPanoHeightPixels": str(height),
+        "GPano:CroppedAreaImageWidthPixels": str(width),
+        "GPano:CroppedAreaImageHeightPixels": str(height),
+        "GPano:CroppedAreaLeftPixels": "0",
+        "GPano:CroppedAreaTopPixels": "0",
+    }
+
+
+def write_attributes(info: ImageInfo, plan: ColourPlan, **meta: str) -> dict[str, Any]:
+    attributes = _attributes(info, **meta)
+    attributes.pop("chromaticities", None)  # the plan says what the output holds
+    attributes.update(plan.attributes)
+    if plan.alpha is not None and plan.encoder.to_integer:
+        attributes["oiio:UnassociatedAlpha"] = 1  # the encoder wrote straight alpha
+    return attributes
