@@ -1,0 +1,64 @@
+"""``panoconv info`` and ``panoconv colorspaces``: describe a file or the OCIO config."""
+
+from __future__ import annotations
+
+import json
+
+import click
+
+import panoconv
+
+from .common import common, report
+
+
+@click.command("colorspaces")
+@click.option("--ocio", metavar="CONFIG", default=None,
+              help="OCIO config path or URI [default: $OCIO, else ocio://default].")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@common
+@report
+def colorspaces_cmd(ocio: str | None, as_json: bool) -> None:
+    """List the colour spaces, displays, views and roles of the active OCIO config."""
+    from panoconv.colour import describe
+
+    info = describe(ocio)
+    if as_json:
+        click.echo(json.dumps(info, ensure_ascii=False))
+        return
+    click.echo(f"config: {info['config']}")
+    click.echo("colour spaces (aliases):")
+    for name, aliases in info["colorspaces"].items():  # type: ignore[union-attr]
+        linear = " [linear]" if name in info["linear"] else ""  # type: ignore[operator]
+        click.echo(f"  {name}{linear}" + (f"  ({', '.join(aliases)})" if aliases else ""))
+    click.echo("displays and views:")
+    for display, views in info["displays"].items():  # type: ignore[union-attr]
+        click.echo(f"  {display}: {', '.join(views)}")
+    click.echo("roles:")
+    for role, space in info["roles"].items():  # type: ignore[union-attr]
+        click.echo(f"  {role}: {space}")
+
+
+@click.command("info")
+@click.argument("path", metavar="FILE", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@common
+@report
+def info_cmd(path: str, as_json: bool) -> None:
+    """Size, channels, pixel type, colour space and guessed layout of FILE."""
+    from panoconv.layouts import guess_layout
+
+    info = panoconv.read_image_info(path)
+    fields = {
+        "file": info.path,
+        "format": info.file_format,
+        "size": f"{info.width}×{info.height}",
+        "channels": ",".join(info.channels),
+        "pixel_type": info.pixel_type,
+        "colorspace": info.colorspace or "(not stated)",
+        "layout": guess_layout(info.height, info.width, info.path),
+    }
+    if as_json:
+        click.echo(json.dumps(fields, ensure_ascii=False))
+        return
+    for key, value in fields.items():
+        click.echo(f"{key + ':':12}{value}")
