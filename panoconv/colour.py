@@ -31,9 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from . import io
+from . import ocio
 from ._typing import Image
 from .errors import ColourSpaceError, PixelError, ShapeError, validate_choice
+from .io import ImageInfo
 
 __all__ = [
     "DEFAULT_CONFIG",
@@ -74,10 +75,10 @@ def resolve_colorspace(name: str, config: str | None = None) -> str:
         For an unknown name, listing close matches.
     """
     config = config_name(config)
-    resolved = io.ocio_resolve(config, name)
+    resolved = ocio.ocio_resolve(config, name)
     if resolved:
         return resolved
-    described = io.ocio_describe(config)
+    described = ocio.ocio_describe(config)
     names = list(described["colorspaces"]) + [a for al in described["colorspaces"].values() for a in al]
     # Match ignoring case and punctuation: "srgb rec709" ~ "srgb_rec709_scene".
     keyed = {"".join(ch for ch in n.lower() if ch.isalnum()): n for n in reversed(names)}
@@ -97,7 +98,7 @@ def check_display_view(display: str, view: str, config: str | None = None) -> tu
     ColourSpaceError
         For an unknown display or view, listing the valid ones.
     """
-    described = io.ocio_describe(config_name(config))
+    described = ocio.ocio_describe(config_name(config))
     displays = described["displays"]
     if display not in displays:
         raise ColourSpaceError(
@@ -112,7 +113,7 @@ def check_display_view(display: str, view: str, config: str | None = None) -> tu
     return display, view
 
 
-def input_colorspace(info: io.ImageInfo, override: str | None = None,
+def input_colorspace(info: ImageInfo, override: str | None = None,
                      config: str | None = None) -> str:
     """The colour space of a file's pixels.
 
@@ -124,14 +125,14 @@ def input_colorspace(info: io.ImageInfo, override: str | None = None,
     if override:
         return resolve_colorspace(override, config)
     if info.colorspace:
-        resolved = io.ocio_resolve(config, info.colorspace)
+        resolved = ocio.ocio_resolve(config, info.colorspace)
         if resolved:
             return resolved
     chroma = info.attributes.get("chromaticities")
     if chroma is not None and info.is_float:
-        described = io.ocio_describe(config)
+        described = ocio.ocio_describe(config)
         for space in described["linear"]:
-            ref = io.ocio_chromaticities(config, space)
+            ref = ocio.ocio_chromaticities(config, space)
             if ref and np.allclose(ref, chroma, atol=2e-3):
                 return space
     return LINEAR_REC709 if info.is_float else SRGB_REC709
@@ -192,10 +193,10 @@ def _curve(config: str, source: str, target: str, size: int) -> NDArray[np.float
     """
     ramp = np.linspace(0, 1, size, dtype=np.float32)
     grey = np.repeat(ramp[None, :, None], 3, axis=2)
-    table = io.ocio_apply(grey, config, source, target)[0]
+    table = ocio.ocio_apply(grey, config, source, target)[0]
     rng = np.random.default_rng(0)
     probe = rng.random((1, 256, 3), dtype=np.float32)
-    direct = io.ocio_apply(probe, config, source, target)[0]
+    direct = ocio.ocio_apply(probe, config, source, target)[0]
     idx = np.rint(probe[0] * (size - 1)).astype(np.intp)
     looked_up = np.stack([table[idx[:, k], k] for k in range(3)], axis=1)
     if np.abs(looked_up - direct).max() > 2e-3:
@@ -231,7 +232,7 @@ def decode_to_linear(pixels: Image, source: str, target: str = LINEAR_REC709,
     else:
         table = _curve(config, source, target, top + 1)
         if table is None:  # a transform that mixes channels: OCIO on the pixels
-            return io.ocio_apply(pixels.astype(np.float32) / np.float32(top), config, source,
+            return ocio.ocio_apply(pixels.astype(np.float32) / np.float32(top), config, source,
                                  target)
     out = np.empty(pixels.shape, np.float32)
     for k in range(pixels.shape[2]):
@@ -294,10 +295,10 @@ class Encoder:
         if self.exposure:
             out[..., : min(3, out.shape[-1])] *= np.float32(2.0**self.exposure)
         if self.display:
-            return io.ocio_apply(out, self.config, self.source, display=self.display,
+            return ocio.ocio_apply(out, self.config, self.source, display=self.display,
                                  view=self.view)
         if self.target != self.source:
-            return io.ocio_apply(out, self.config, self.source, self.target)
+            return ocio.ocio_apply(out, self.config, self.source, self.target)
         return out
 
     def __call__(self, band: np.ndarray, row0: int = 0) -> np.ndarray:
@@ -482,9 +483,9 @@ def convert_pixels(pixels: Image, out_dtype: np.dtype | type, *, alpha: int | No
 
 def describe(config: str | None = None) -> dict[str, object]:
     """What a config offers: colour spaces (aliases), linear ones, displays/views, roles."""
-    return io.ocio_describe(config_name(config))
+    return ocio.ocio_describe(config_name(config))
 
 
 def output_chromaticities(space: str, config: str | None = None) -> Sequence[float]:
     """Chromaticities to record in an EXR written in ``space`` (empty if none)."""
-    return io.ocio_chromaticities(config_name(config), space)
+    return ocio.ocio_chromaticities(config_name(config), space)

@@ -16,7 +16,8 @@ import numpy as np
 
 from . import colour
 from .errors import OptionError, validate_choice
-from .io import ImageInfo, ocio_display_colorspace
+from .io import ImageInfo
+from .ocio import ocio_display_colorspace
 
 __all__ = ["DEPTHS", "ColourOptions", "ColourPlan", "output_dtype", "plan_colour"]
 

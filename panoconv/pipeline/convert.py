@@ -19,9 +19,9 @@ from ..errors import LayoutError, OptionError, check_positive_int, validate_choi
 from ..io import (
     ImageReader,
     ImageWriter,
-    _read,
     check_output_path,
     output_format,
+    read_pixels,
     write_images,
 )
 from ..layouts import (
@@ -212,7 +212,7 @@ def _to_equirect(inputs: list[str], out_path: str, in_layout: str, stereo: bool 
                  quality: int, colour: ColourOptions) -> dict[str, Any]:
     from ..reproject import cube2equi
 
-    images = [_read(p) for p in inputs]
+    images = [read_pixels(p) for p in inputs]
     pixels, info = images[0]
     out_format = output_format(out_path)
     plan = plan_colour(info, pixels.shape[2], out_format, out_path, colour)

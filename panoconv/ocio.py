@@ -1,0 +1,118 @@
+"""OpenColorIO, through OpenImageIO's colour API (its wheel carries OCIO and the
+built-in ``ocio://default`` config): the only module that calls OCIO.
+
+Part of the colour layer; failures raise :class:`~panoconv.errors.ColourSpaceError`.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import numpy as np
+import OpenImageIO as oiio
+
+from .errors import ColourSpaceError
+
+__all__ = [
+    "ocio_apply",
+    "ocio_chromaticities",
+    "ocio_config",
+    "ocio_describe",
+    "ocio_display_colorspace",
+    "ocio_resolve",
+]
+
+
+
+@functools.lru_cache(maxsize=4)
+def ocio_config(name: str) -> Any:
+    """Load an OCIO config (a path or a built-in ``ocio://`` URI), cached.
+
+    Raises
+    ------
+    ColourSpaceError
+        If it cannot be loaded.
+    """
+    config = oiio.ColorConfig(name)
+    error = config.geterror() if hasattr(config, "geterror") else ""
+    if error or config.getNumColorSpaces() == 0:
+        raise ColourSpaceError(f"cannot load OCIO config {name!r}: {error or 'no colour spaces'}")
+    return config
+
+
+def ocio_describe(name: str) -> dict[str, Any]:
+    """Colour spaces (with aliases), displays and their views, and roles of a config."""
+    config = ocio_config(name)
+    spaces = list(config.getColorSpaceNames())
+    return {
+        "config": name,
+        "colorspaces": {s: list(config.getAliases(s)) for s in spaces},
+        "linear": [s for s in spaces if config.isColorSpaceLinear(s)],
+        "displays": {d: list(config.getViewNames(d)) for d in config.getDisplayNames()},
+        "default_display": config.getDefaultDisplayName(),
+        "roles": {r: config.getColorSpaceNameByRole(r) for r in config.getRoles()},
+    }
+
+
+def ocio_resolve(name: str, colorspace: str) -> str:
+    """The canonical name of a colour space, alias or role in a config, or ``""``."""
+    config = ocio_config(name)
+    resolved = str(config.resolve(colorspace))
+    return resolved if resolved in config.getColorSpaceNames() else ""
+
+
+def ocio_display_colorspace(name: str, display: str, view: str) -> str:
+    """The colour space a display/view produces, or ``""`` if the config names none."""
+    try:
+        return str(ocio_config(name).getDisplayViewColorSpaceName(display, view))
+    except Exception:  # configs without display colour spaces
+        return ""
+
+
+def ocio_chromaticities(name: str, colorspace: str) -> tuple[float, ...]:
+    """(rx, ry, gx, gy, bx, by, wx, wy) of a colour space, or () if it has none."""
+    values = ocio_config(name).get_chromaticities(colorspace)
+    return tuple(float(v) for v in values) if values else ()
+
+
+def ocio_apply(
+    pixels: np.ndarray,
+    config: str,
+    source: str,
+    target: str = "",
+    display: str = "",
+    view: str = "",
+) -> np.ndarray:
+    """Apply an OCIO colour-space conversion, or a display/view transform, to float pixels.
+
+    Parameters
+    ----------
+    pixels
+        ``(H, W, C)`` float32, C ≥ 3 (channels past the third are left alone).
+    config, source
+        OCIO config and the pixels' colour space.
+    target
+        Destination colour space, or
+    display, view
+        a display and view.
+
+    Returns
+    -------
+    ndarray
+        float32, same shape.
+    """
+    pixels = np.ascontiguousarray(pixels, np.float32)
+    buf = oiio.ImageBuf(pixels)
+    roi = oiio.ROI(0, pixels.shape[1], 0, pixels.shape[0], 0, 1, 0, 3)
+    if display:
+        out = oiio.ImageBufAlgo.ociodisplay(buf, display, view, source, unpremult=False,
+                                            colorconfig=config, roi=roi)
+    else:
+        out = oiio.ImageBufAlgo.colorconvert(buf, source, target, unpremult=False,
+                                             colorconfig=config, roi=roi)
+    if out.has_error:
+        raise ColourSpaceError(f"OCIO transform failed: {out.geterror()}")
+    result = pixels.copy()
+    result[..., :3] = np.asarray(out.get_pixels(oiio.FLOAT)).reshape(pixels.shape[:2] + (-1,))[..., :3]
+    return result
