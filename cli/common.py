@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import functools
+import math
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -10,10 +12,31 @@ import click
 
 import panoconv
 from panoconv.errors import OptionError, PanoconvError
+from panoconv.options import CONVENTIONS, FORMATS, INTERPOLATIONS, PACKINGS
 
-INTERPS = ("nearest", "bilinear", "bicubic", "lanczos")
-CONVENTIONS = ("gearvr", "lefthanded", "kartavr")
-PACKINGS = ("tb", "bt", "lr", "rl")
+INTERPS = INTERPOLATIONS
+
+__all__ = [
+    "CONVENTIONS",
+    "FORMATS",
+    "INTERPS",
+    "PACKINGS",
+    "Failure",
+    "colour_options",
+    "common",
+    "make_colour",
+    "print_result",
+    "report",
+    "resolve_stereo",
+    "rotation_of",
+    "rotation_options",
+    "shared_options",
+    "stereo_flag",
+]
+
+# Library parameters whose flag is not the parameter's name with dashes.
+FLAG_NAMES = {"packing": "--in-stereo", "out_packing": "--out-stereo", "source": "--from",
+              "out_convention": "--convention", "to": "--to"}
 
 
 class Failure(Exception):
@@ -23,8 +46,17 @@ class Failure(Exception):
         self.code = code
 
 
-def report(func: Callable[..., None]) -> Callable[..., None]:
-    """Turn library errors into one stderr line and exit code 1 (``--debug``: raise)."""
+def report(func: Callable[..., None] | None = None, *,
+           flags: dict[str, str] | None = None) -> Any:
+    """Turn library errors into one stderr line and an exit code (``--debug``: raise).
+
+    An :class:`~panoconv.errors.OptionError` is a usage error (exit 2), every
+    other error exits 1. ``flags`` maps library parameters to this command's
+    flags where they differ from :data:`FLAG_NAMES`.
+    """
+    if func is None:
+        return functools.partial(report, flags=flags)
+    names = dict(FLAG_NAMES, **(flags or {}))
 
     @functools.wraps(func)
     def wrapper(*args: Any, debug: bool = False, **kwargs: Any) -> None:
@@ -33,7 +65,7 @@ def report(func: Callable[..., None]) -> Callable[..., None]:
         except PanoconvError as exc:
             if debug:
                 raise
-            click.echo(f"panoconv: error: {cli_message(exc)}", err=True)
+            click.echo(f"panoconv: error: {cli_message(exc, names)}", err=True)
             raise Failure(2 if isinstance(exc, OptionError) else 1) from exc
         except (KeyboardInterrupt, SystemExit, BrokenPipeError):
             raise
@@ -49,12 +81,13 @@ def report(func: Callable[..., None]) -> Callable[..., None]:
     return wrapper
 
 
-def cli_message(exc: PanoconvError) -> str:
+def cli_message(exc: PanoconvError, flags: dict[str, str] | None = None) -> str:
     """The error's message with its library parameter named by the command-line flag."""
     message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
     parameter = getattr(exc, "parameter", None)
     if parameter:
-        message = message.replace(parameter, "--" + parameter.replace("_", "-"))
+        flag = (flags or FLAG_NAMES).get(parameter, "--" + parameter.replace("_", "-"))
+        message = re.sub(rf"(?<![\w-]){re.escape(parameter)}(?![\w-])", flag, message)
     return message
 
 
@@ -64,19 +97,49 @@ def common(func: Callable[..., None]) -> Callable[..., None]:
 
 
 def stereo_flag(func: Callable[..., None]) -> Callable[..., None]:
-    return click.option(
-        "--stereo/--mono",
-        "stereo",
-        default=None,
-        help="Require a stereo (or mono) input; default: detect from name and shape.",
-    )(func)
+    """``--stereo`` and ``--mono`` (both at once is a usage error; see :func:`resolve_stereo`)."""
+    func = click.option("--mono", "mono_flag", is_flag=True,
+                        help="Require a mono input.")(func)
+    return click.option("--stereo", "stereo_flag", is_flag=True,
+                        help="Require a stereo input [default: detect from metadata, name "
+                             "and shape].")(func)
+
+
+def resolve_stereo(kwargs: dict[str, Any]) -> bool | None:
+    """Pop ``--stereo``/``--mono`` from a command's arguments: True, False or None."""
+    stereo, mono = kwargs.pop("stereo_flag"), kwargs.pop("mono_flag")
+    if stereo and mono:
+        raise click.UsageError("--stereo and --mono contradict each other")
+    return True if stereo else False if mono else None
+
+
+def rotation_options(func: Callable[..., None]) -> Callable[..., None]:
+    """``--yaw/--pitch/--roll``: turn the camera, as a head turns (CONVENTIONS.md §11)."""
+    for name, text in reversed([
+        ("--yaw", "Turn right by DEG (about the world's up axis; the content moves left)."),
+        ("--pitch", "Then look up by DEG (about the view's horizontal axis)."),
+        ("--roll", "Then tilt the view clockwise by DEG (about the view direction)."),
+    ]):
+        func = click.option(name, type=float, default=0.0, metavar="DEG", show_default=True,
+                            callback=_finite, help=text)(func)
+    return func
+
+
+def _finite(ctx: click.Context, param: click.Parameter, value: float) -> float:
+    if value is not None and not math.isfinite(value):
+        raise click.BadParameter(f"must be a finite number, got {value}")
+    return value
+
+
+def rotation_of(kwargs: dict[str, Any]) -> tuple[float, float, float] | None:
+    """Pop ``yaw``, ``pitch``, ``roll``: the library's ``rotation`` (None when all 0)."""
+    turn = (kwargs.pop("yaw"), kwargs.pop("pitch"), kwargs.pop("roll"))
+    return None if turn == (0.0, 0.0, 0.0) else turn
 
 
 def shared_options(func: Callable[..., None]) -> Callable[..., None]:
     for option in reversed(
         [
-            click.option("--convention", type=click.Choice(CONVENTIONS), default="gearvr",
-                         show_default=True, help="Cube face convention (see CONVENTIONS.md)."),
             click.option("--interp", type=click.Choice(INTERPS), default="bilinear",
                          show_default=True, help="Interpolation."),
             click.option("--quality", type=click.IntRange(1, 100), default=95,

@@ -1,72 +1,152 @@
-"""``panoconv equi2cube`` and ``panoconv cube2equi``: file conversions."""
+"""File conversions: ``panoconv convert`` (any format to any format) and its Gear VR
+shorthands ``equi2cube`` and ``cube2equi``; ``panoconv formats`` lists the formats."""
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import click
 
 import panoconv
+from panoconv.options import GEARVR_LAYOUTS
 
 from .common import (
+    CONVENTIONS,
+    FORMATS,
     PACKINGS,
     colour_options,
     common,
     make_colour,
     print_result,
     report,
+    resolve_stereo,
+    rotation_of,
+    rotation_options,
     shared_options,
     stereo_flag,
 )
 
+_CONVENTION_HELP = "Gear VR cube face convention (CONVENTIONS.md §3–4)"
+
+
+def _paths(func: Any) -> Any:
+    func = click.argument("out_path", metavar="OUT", type=click.Path(dir_okay=False))(func)
+    return click.argument("in_path", metavar="IN", type=click.Path(dir_okay=False))(func)
+
 
 @click.command("equi2cube")
-@click.argument("in_path", metavar="IN", type=click.Path(dir_okay=False))
-@click.argument("out_path", metavar="OUT", type=click.Path(dir_okay=False))
+@_paths
 @stereo_flag
 @click.option("--in-stereo", type=click.Choice(PACKINGS + ("auto",)), default="auto",
               show_default=True, help="Input eye packing; tb = left eye on top.")
 @click.option("--face-size", type=click.IntRange(min=1), default=1536, show_default=True,
               help="Face edge in pixels.")
-@click.option("--layout", type=click.Choice(("strip", "hstrip", "faces")), default="strip",
+@click.option("--layout", type=click.Choice(GEARVR_LAYOUTS), default="strip",
               show_default=True, help="Output packing (faces: OUT_px.jpg … files).")
+@click.option("--convention", type=click.Choice(CONVENTIONS), default="gearvr",
+              show_default=True, help=f"{_CONVENTION_HELP} of the output.")
+@rotation_options
 @shared_options
 @colour_options
 @common
-@report
-def equi2cube_cmd(in_path: str, out_path: str, stereo: bool | None, in_stereo: str,
-                  face_size: int, layout: str, convention: str, interp: str, quality: int,
-                  quiet: bool, **colour: Any) -> None:
-    """Equirect IN (mono, tb, bt, lr, rl) → cube OUT (stereo: right eye first)."""
+@report(flags={"to": "--layout", "out_convention": "--convention"})
+def equi2cube_cmd(in_path: str, out_path: str, in_stereo: str, face_size: int, layout: str,
+                  convention: str, interp: str, quality: int, quiet: bool,
+                  **options: Any) -> None:
+    """Equirect IN (mono, tb, bt, lr, rl) → Gear VR cube OUT (stereo: right eye first)."""
     result = panoconv.convert(
-        in_path, out_path, to="cube", stereo=stereo, in_stereo=in_stereo,
-        face_size=face_size, layout=layout, convention=convention, interp=interp,
-        quality=quality, colour=make_colour(colour),
+        in_path, out_path, to=layout, source="equirect", stereo=resolve_stereo(options),
+        packing=None if in_stereo == "auto" else in_stereo, face_size=face_size,
+        out_convention=convention, interp=interp, rotation=rotation_of(options),
+        quality=quality, colour=make_colour(options),
     )
     print_result(result, quiet)
 
 
 @click.command("cube2equi")
-@click.argument("in_path", metavar="IN", type=click.Path(dir_okay=False))
-@click.argument("out_path", metavar="OUT", type=click.Path(dir_okay=False))
+@_paths
 @stereo_flag
-@click.option("--in-layout", type=click.Choice(("auto", "strip", "hstrip", "faces")),
-              default="auto", show_default=True, help="Input cube packing.")
+@click.option("--in-layout", type=click.Choice(("auto",) + GEARVR_LAYOUTS), default="auto",
+              show_default=True, help="Input cube packing [auto: metadata, names, shape].")
 @click.option("--out-stereo", type=click.Choice(PACKINGS), default="tb", show_default=True,
               help="Output eye packing for stereo input; tb = left eye on top.")
 @click.option("--width", type=click.IntRange(min=2), default=None,
               help="Width of one output eye (even); default 4 × face size.")
+@click.option("--convention", type=click.Choice(CONVENTIONS), default=None,
+              help=f"{_CONVENTION_HELP} of the input [default: the file's, else gearvr].")
+@rotation_options
 @shared_options
 @colour_options
 @common
-@report
-def cube2equi_cmd(in_path: str, out_path: str, stereo: bool | None, in_layout: str,
-                  out_stereo: str, width: int | None, convention: str, interp: str,
-                  quality: int, quiet: bool, **colour: Any) -> None:
-    """Cube IN (strip, hstrip or face set) → equirect OUT."""
+@report(flags={"source": "--in-layout"})
+def cube2equi_cmd(in_path: str, out_path: str, in_layout: str, out_stereo: str,
+                  width: int | None, convention: str | None, interp: str, quality: int,
+                  quiet: bool, **options: Any) -> None:
+    """Gear VR cube IN (strip, hstrip or face set) → equirect OUT."""
     result = panoconv.convert(
-        in_path, out_path, to="equirect", stereo=stereo, in_layout=in_layout,
-        out_stereo=out_stereo, width=width, convention=convention, interp=interp,
-        quality=quality, colour=make_colour(colour),
+        in_path, out_path, to="equirect", source=None if in_layout == "auto" else in_layout,
+        candidates=GEARVR_LAYOUTS, stereo=resolve_stereo(options), out_packing=out_stereo,
+        width=width, convention=convention, interp=interp, rotation=rotation_of(options),
+        quality=quality, colour=make_colour(options),
     )
     print_result(result, quiet)
+
+
+@click.command("convert")
+@_paths
+@click.option("--to", "to", type=click.Choice(FORMATS), required=True,
+              help="Output format (see 'panoconv formats').")
+@click.option("--from", "source", type=click.Choice(FORMATS), default=None,
+              help="Input format [default: metadata, then shape].")
+@stereo_flag
+@click.option("--in-stereo", type=click.Choice(PACKINGS), default=None,
+              help="Input eye packing [default: metadata, name suffix, shape].")
+@click.option("--out-stereo", type=click.Choice(PACKINGS), default=None,
+              help="Output eye packing [default: the format's; Gear VR strips right first].")
+@click.option("--face-size", type=click.IntRange(min=1), default=None,
+              help="Face edge of a cube output [default: the input's, or 1536].")
+@click.option("--width", type=click.IntRange(min=2), default=None,
+              help="Eye width of an equirect or VR180 output [default: keeps resolution].")
+@click.option("--convention", type=click.Choice(CONVENTIONS), default=None,
+              help=f"{_CONVENTION_HELP} of the input [default: the file's, else gearvr].")
+@click.option("--out-convention", type=click.Choice(CONVENTIONS), default=None,
+              help=f"{_CONVENTION_HELP} of the output [default: the input's].")
+@rotation_options
+@shared_options
+@colour_options
+@common
+@report(flags={"packing": "--in-stereo", "out_convention": "--out-convention"})
+def convert_cmd(in_path: str, out_path: str, to: str, source: str | None,
+                in_stereo: str | None, out_stereo: str | None, face_size: int | None,
+                width: int | None, convention: str | None, out_convention: str | None,
+                interp: str, quality: int, quiet: bool, **options: Any) -> None:
+    """Convert IN of any format into OUT of format --to (rotated with --yaw/--pitch/--roll)."""
+    result = panoconv.convert(
+        in_path, out_path, to=to, source=source, stereo=resolve_stereo(options),
+        packing=in_stereo, out_packing=out_stereo, face_size=face_size, width=width,
+        convention=convention, out_convention=out_convention, interp=interp,
+        rotation=rotation_of(options), quality=quality, colour=make_colour(options),
+    )
+    print_result(result, quiet)
+
+
+@click.command("formats")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@common
+@report
+def formats_cmd(as_json: bool) -> None:
+    """List the panorama formats: eye aspect, stereo packing, size option."""
+    from panoconv.projections import FORMATS as INFO
+
+    rows = {name: {"description": f.description, "eye_aspect": list(f.eye_aspect),
+                   "stereo": f.stereo, "size": f.size.replace("_", "-"), "family": f.family}
+            for name, f in INFO.items()}
+    if as_json:
+        click.echo(json.dumps(rows, ensure_ascii=False))
+        return
+    click.echo(f"{'format':10}{'eye':>6}  {'stereo':8}{'size':12}description")
+    for name, row in rows.items():
+        aspect = "{}:{}".format(*row["eye_aspect"])
+        click.echo(f"{name:10}{aspect:>6}  {row['stereo']:8}--{row['size']:10}"
+                   f"{row['description']}")

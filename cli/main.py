@@ -19,7 +19,7 @@ import click
 import panoconv
 
 from .common import Failure
-from .convert_cmds import cube2equi_cmd, equi2cube_cmd
+from .convert_cmds import convert_cmd, cube2equi_cmd, equi2cube_cmd, formats_cmd
 from .info_cmds import colorspaces_cmd, info_cmd
 from .stmap_cmd import stmap_cmd
 from .synth_cmd import synth_cmd
@@ -28,10 +28,12 @@ from .synth_cmd import synth_cmd
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(panoconv.__version__, prog_name="panoconv")
 def cli() -> None:
-    """Convert stereo panoramas: equirect ⇄ Gear VR cube strip."""
+    """Convert stereo panoramas between formats: equirect ⇄ Gear VR cube strip, EAC,
+    3×2 and 6×1 cubes, crosses, VR180."""
 
 
-for _command in (equi2cube_cmd, cube2equi_cmd, synth_cmd, stmap_cmd, colorspaces_cmd, info_cmd):
+for _command in (equi2cube_cmd, cube2equi_cmd, convert_cmd, formats_cmd, synth_cmd, stmap_cmd,
+                 colorspaces_cmd, info_cmd):
     cli.add_command(_command)
 
 

@@ -38,15 +38,20 @@ __all__ = [
     "CUBE_CONVENTIONS",
     "FACE_NAMES",
     "FACE_SLOTS",
+    "camera_rotation",
     "cube_pixel_to_direction",
     "cube_uv_to_direction",
     "cube_uv_to_pixel",
+    "cube_uv_to_xyz",
     "direction_to_cube_uv",
     "direction_to_lonlat",
     "equirect_pixel_to_direction",
     "lonlat_to_direction",
     "lonlat_to_pixel",
+    "lonlat_to_xyz",
     "pixel_to_lonlat",
+    "xyz_to_cube_uv",
+    "xyz_to_lonlat",
 ]
 
 FACE_NAMES: tuple[str, ...] = ("px", "nx", "py", "ny", "pz", "nz")
@@ -175,11 +180,15 @@ def lonlat_to_direction(lon: FloatArray, lat: FloatArray) -> FloatArray:
     ndarray
         ``(..., 3)`` unit vectors ``(cos φ sin λ, sin φ, −cos φ cos λ)``.
     """
-    return np.stack(np.broadcast_arrays(*_lonlat_to_xyz(lon, lat)), axis=-1)
+    return np.stack(np.broadcast_arrays(*lonlat_to_xyz(lon, lat)), axis=-1)
 
 
-def _lonlat_to_xyz(lon: FloatArray, lat: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """:func:`lonlat_to_direction` as separate components; y keeps lat's shape."""
+def lonlat_to_xyz(lon: FloatArray, lat: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """:func:`lonlat_to_direction` as separate components; y keeps lat's shape.
+
+    Components may broadcast rather than share one shape: with lon of shape
+    (1, W) and lat (H, 1), y stays (H, 1). Table builders rely on this.
+    """
     lon = np.asarray(lon)
     lat = np.asarray(lat)
     cos_lat = np.cos(lat)
@@ -201,11 +210,14 @@ def direction_to_lonlat(direction: FloatArray) -> tuple[FloatArray, FloatArray]:
     """
     direction = np.asarray(direction)
     _check_last_axis_3(direction)
-    return _xyz_to_lonlat(direction[..., 0], direction[..., 1], direction[..., 2])
+    return xyz_to_lonlat(direction[..., 0], direction[..., 1], direction[..., 2])
 
 
-def _xyz_to_lonlat(x: FloatArray, y: FloatArray, z: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """:func:`direction_to_lonlat` on separate components (they may broadcast)."""
+def xyz_to_lonlat(x: FloatArray, y: FloatArray, z: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """:func:`direction_to_lonlat` on separate components (they may broadcast).
+
+    lon depends on x and z only, so it keeps their broadcast shape.
+    """
     return np.arctan2(x, -z), np.arctan2(y, np.hypot(x, z))
 
 
@@ -267,7 +279,7 @@ def cube_uv_to_direction(
     dtype = np.result_type(np.asarray(u), np.asarray(v), np.float32)
     signs = np.asarray(_signs(convention), dtype=dtype)
     if np.ndim(slot) == 0 and not fold:  # one face: no (…, 6, 3, 3) frame gather
-        xyz = _cube_uv_to_xyz(int(slot), np.asarray(u, dtype), np.asarray(v, dtype), convention)
+        xyz = cube_uv_to_xyz(int(slot), np.asarray(u, dtype), np.asarray(v, dtype), convention)
         return np.stack(np.broadcast_arrays(*xyz), axis=-1).astype(dtype, copy=False)
     frames = _FACE_FRAMES.astype(dtype)[np.asarray(slot)]
     u = np.asarray(u, dtype=dtype)[..., None]
@@ -282,7 +294,7 @@ def cube_uv_to_direction(
     return d * signs
 
 
-def _cube_uv_to_xyz(
+def cube_uv_to_xyz(
     slot: int, u: FloatArray, v: FloatArray, convention: str = "gearvr"
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """:func:`cube_uv_to_direction` for one face, as separate components.
@@ -326,13 +338,14 @@ def direction_to_cube_uv(
     """
     direction = np.asarray(direction)
     _check_last_axis_3(direction)
-    return _xyz_to_cube_uv(direction[..., 0], direction[..., 1], direction[..., 2], convention)
+    return xyz_to_cube_uv(direction[..., 0], direction[..., 1], direction[..., 2], convention)
 
 
-def _xyz_to_cube_uv(
+def xyz_to_cube_uv(
     x: FloatArray, y: FloatArray, z: FloatArray, convention: str = "gearvr"
 ) -> tuple[np.ndarray, FloatArray, FloatArray]:
-    """:func:`direction_to_cube_uv` on separate components (they may broadcast)."""
+    """:func:`direction_to_cube_uv` on separate components (they may broadcast to
+    one shape, which the results take)."""
     sx, sy, sz = _signs(convention)
     # Into the table's frame (the sign flips are their own inverse).
     x, y, z = np.broadcast_arrays(x * sx, y * sy, z * sz)
@@ -403,3 +416,49 @@ def cube_uv_to_pixel(
     col = (np.asarray(u) + 1.0) * (face_size / 2) - 0.5
     row = (np.asarray(v) + 1.0) * (face_size / 2) - 0.5
     return col, row
+
+
+def camera_rotation(yaw_deg: float = 0.0, pitch_deg: float = 0.0,
+                    roll_deg: float = 0.0) -> FloatArray:
+    """Rotation matrix of a camera turned as a head turns.
+
+    Yaw turns about the world's up axis (positive turns right, toward +X), then
+    pitch about the view's own horizontal axis (positive looks up), then roll
+    about the view direction (positive tilts the view clockwise). The matrix
+    takes a direction in the turned camera's frame to the world:
+    ``d_world = R @ d_camera``. So a conversion with ``yaw_deg=30`` samples, for
+    its output's front, the input's direction 30° to the right.
+
+    Parameters
+    ----------
+    yaw_deg, pitch_deg, roll_deg
+        Degrees.
+
+    Returns
+    -------
+    ndarray
+        ``(3, 3)`` float64 orthonormal matrix, determinant +1.
+
+    Notes
+    -----
+    In the world frame of CONVENTIONS.md §1 (+Y up, forward −Z, +X right),
+    ``R = Ry(−yaw) · Rx(pitch) · Rz(−roll)``, with ``Ra(θ)`` the right-handed
+    rotation by θ about axis a.
+
+    Examples
+    --------
+    >>> R = camera_rotation(90.0)
+    >>> np.round(R @ [0, 0, -1], 6).tolist()   # the front now looks right
+    [1.0, 0.0, 0.0]
+    """
+    y, p, r = np.radians([yaw_deg, pitch_deg, roll_deg])
+
+    def about(axis: int, angle: float) -> np.ndarray:
+        c, s = np.cos(angle), np.sin(angle)
+        i, j = [(1, 2), (2, 0), (0, 1)][axis]  # right-handed: i → j by +angle
+        m = np.eye(3)
+        m[i, i] = m[j, j] = c
+        m[j, i], m[i, j] = s, -s
+        return m
+
+    return about(1, -y) @ about(0, p) @ about(2, -r)

@@ -37,8 +37,11 @@ __all__ = [
     "equirect_eye_shape",
     "equirect_eye_slices",
     "equirect_shape",
+    "eye_regions",
+    "eye_shape",
     "face_paths",
     "guess_layout",
+    "packed_shape",
     "packing_from_filename",
     "parse_face_path",
 ]
@@ -66,7 +69,7 @@ def _aspect_is(width: int, height: int, ratio: float) -> bool:
 
 
 def equirect_eye_shape(height: int, width: int, packing: str | None) -> tuple[int, int]:
-    """Return the (height, width) of one eye of an equirect image.
+    """Return the (height, width) of one eye of an image (any format) packed as ``packing``.
 
     Parameters
     ----------
@@ -89,13 +92,50 @@ def equirect_eye_shape(height: int, width: int, packing: str | None) -> tuple[in
 
 
 def equirect_shape(eye_height: int, eye_width: int, packing: str | None) -> tuple[int, int]:
-    """Return the (height, width) of a whole equirect image from one eye's size."""
+    """Return the (height, width) of a whole image (any format) from one eye's size."""
     if packing is None:
         return eye_height, eye_width
     validate_choice("stereo packing", packing, STEREO_PACKINGS)
     if packing in ("tb", "bt"):
         return 2 * eye_height, eye_width
     return eye_height, 2 * eye_width
+
+
+eye_shape = equirect_eye_shape
+packed_shape = equirect_shape
+
+
+def eye_regions(height: int, width: int, packing: str | None) -> dict[str, Slices]:
+    """Locate each eye inside an image of any format packed as ``packing``.
+
+    The stereo layer is the same for every format: ``tb`` left eye on top,
+    ``bt`` right eye on top (how the Gear VR strip stacks its two cubes, right
+    first), ``lr`` left eye on the left, ``rl`` right on the left (the Gear VR
+    hstrip).
+
+    Parameters
+    ----------
+    height, width
+        Size of the whole image, pixels.
+    packing
+        ``None`` for mono, else one of :data:`STEREO_PACKINGS`.
+
+    Returns
+    -------
+    dict
+        ``{"mono": (rows, cols)}`` or ``{"left": ..., "right": ...}`` in the
+        order the eyes appear in the image (top or left first).
+    """
+    eh, ew = equirect_eye_shape(height, width, packing)
+    first = (slice(0, eh), slice(0, ew))
+    if packing is None:
+        return {"mono": first}
+    second = (slice(eh, 2 * eh), slice(0, ew)) if packing in ("tb", "bt") else (
+        slice(0, eh), slice(ew, 2 * ew)
+    )
+    if packing in ("tb", "lr"):
+        return {"left": first, "right": second}
+    return {"right": first, "left": second}
 
 
 def equirect_eye_slices(
@@ -116,16 +156,7 @@ def equirect_eye_slices(
         ``{"mono": (rows, cols)}`` or ``{"left": ..., "right": ...}``, each a
         pair of slices to index the image with.
     """
-    eh, ew = equirect_eye_shape(height, width, packing)
-    first = (slice(0, eh), slice(0, ew))
-    if packing is None:
-        return {"mono": first}
-    second = (slice(eh, 2 * eh), slice(0, ew)) if packing in ("tb", "bt") else (
-        slice(0, eh), slice(ew, 2 * ew)
-    )
-    if packing in ("tb", "lr"):
-        return {"left": first, "right": second}
-    return {"right": first, "left": second}
+    return eye_regions(height, width, packing)
 
 
 def cube_shape(face_size: int, layout: str, stereo: bool) -> tuple[int, ...]:
@@ -167,17 +198,12 @@ def cube_eye_slices(face_size: int, layout: str, stereo: bool) -> dict[str, Slic
         ``{"mono": ...}`` or ``{"right": ..., "left": ...}`` (right eye first).
     """
     validate_choice("cube layout", layout, CUBE_LAYOUTS)
-    n6 = 6 * face_size
-    names = CUBE_EYE_ORDER if stereo else ("mono",)
-    out: dict[str, Slices] = {}
-    for k, name in enumerate(names):
-        if layout == "strip":
-            out[name] = (slice(k * n6, (k + 1) * n6), slice(0, face_size))
-        elif layout == "hstrip":
-            out[name] = (slice(0, face_size), slice(k * n6, (k + 1) * n6))
-        else:
-            out[name] = (slice(6 * k, 6 * (k + 1)), slice(None))
-    return out
+    if layout == "faces":
+        names = CUBE_EYE_ORDER if stereo else ("mono",)
+        return {name: (slice(6 * k, 6 * (k + 1)), slice(None)) for k, name in enumerate(names)}
+    packing = ("bt" if layout == "strip" else "rl") if stereo else None
+    height, width = cube_shape(face_size, layout, stereo)
+    return eye_regions(height, width, packing)
 
 
 def cube_face_slices(face_size: int, layout: str) -> list[Slices]:

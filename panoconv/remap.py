@@ -1,29 +1,26 @@
 """Remap tables: for every output pixel, where to sample the source.
 
-A :class:`RemapTable` describes one job: (source projection, size) → (target
-layout, size, convention). It is built once, vectorised in float32, cached in
-the process, read-only, and shared by both eyes of a stereo frame and by every
-frame of a sequence. Applying it is :mod:`panoconv.sampling`'s job (the split
-mirrors scikit-image's ``warp_coords`` / ``warp``).
+A :class:`RemapTable` describes one job — (source projection, size) → (target
+projection, size), optionally turned by a camera rotation — for one eye. It is
+built from the two projections' descriptions alone (:func:`remap_table`; see
+:mod:`panoconv.projections.base`): the target says which direction each of its
+pixels looks along, the source where that direction lands in the image it is
+sampled from. No code here knows any particular format. Tables are vectorised
+in float32, cached in the process and on disk, read-only, and shared by both
+eyes of a stereo frame and every frame of a sequence. Applying one is
+:mod:`panoconv.sampling`'s job (the split mirrors scikit-image's
+``warp_coords`` / ``warp``).
 
-Interpolation kernels never fall off an edge:
-
-* an equirect eye is sampled in place with OpenCV's wrapping border, which is
-  exactly the ±180° seam. Near the poles the row above the top row must be the
-  top row half a turn round, not the bottom row: the few output pixels whose
-  kernel reaches within :data:`PAD` rows of a pole (a small disc at the centre
-  of the top and bottom faces) are sampled again from a small *pole cap*, the
-  top and bottom rows padded across the poles (``patch_*`` and ``cap_*``);
-* a cube is laid out as an *atlas*, a 3 × 2 grid of faces each padded by
-  :data:`PAD` texels of its neighbours (folded over the cube edge), so that one
-  remap samples across face edges without seams (``pad_dst`` ← ``pad_src``).
-
-Both are derived from :mod:`panoconv.geometry`, like the main map.
+A table whose every coordinate falls on a source pixel centre (cube → cube
+between packings of one face size, an equirect turned by whole pixels) is
+*exact*: it is applied by copying pixels, bit for bit, whatever the
+interpolation asked for.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import os
 import shutil
@@ -35,8 +32,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import geometry
-from .errors import ImageIOError, OptionError, check_positive_int, validate_choice
-from .layouts import cube_face_slices
+from .errors import ImageIOError, OptionError, check_finite, validate_choice
+from .projections import CubeMap, Equirect, Projection, from_description
+from .projections.base import PolePatch
+from .projections.equirect import CAP, PAD
 
 __all__ = [
     "CAP",
@@ -44,75 +43,74 @@ __all__ = [
     "RemapTable",
     "cube_to_equirect_table",
     "equirect_to_cube_table",
+    "remap_table",
     "table_cache_dir",
 ]
 
-PAD = 4
-"""Source padding in pixels: enough for the widest kernel (Lanczos, 8 taps)."""
-
 _CV_LIMIT = 32767  # OpenCV's remap needs source sides below SHRT_MAX
-_FORMAT_VERSION = 2
+_FORMAT_VERSION = 3
+_EXACT_TOLERANCE = 1e-3  # pixels: closer than this to a pixel centre counts as on it
+
+Rotation = tuple[float, float, float]
+_NO_ROTATION: Rotation = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True, eq=False)
 class RemapTable:
-    """Per-output-pixel source coordinates for one conversion job.
+    """Per-output-pixel source coordinates for one conversion job, one eye.
 
     Attributes
     ----------
     map_x, map_y
-        ``(rows, cols)`` float32 source column and row of every output pixel of
-        one eye (pixel centres at integers): in the equirect eye itself, or in
-        the padded cube atlas.
-    source
-        ``"equirect"`` or ``"cube"``.
-    source_size
-        Unpadded source size of one eye: ``(height, width)`` of the equirect
-        eye, or ``(N, N)`` for a cube.
-    target
-        ``"strip"``, ``"hstrip"`` (faces use the strip table) or ``"equirect"``.
-    convention
-        Cube convention of the cube side of the job.
-    padded_shape
-        ``(rows, cols)`` of the image the maps index: the eye (equirect) or the
-        padded atlas (cube).
-    pad_src, pad_dst
-        Cube: flat atlas indices, ``atlas[pad_dst] = atlas[pad_src]`` fills the
-        padding from the interior. Empty for equirect sources.
-    patch_dst, patch_x, patch_y
-        Equirect: flat output indices of the pixels near the poles, and their
-        coordinates in the pole cap. Empty for cube sources.
-    cap_src
-        Equirect: ``(cap rows, cap cols)`` flat eye indices that make the pole
-        cap (rows −PAD … CAP−1 and H−CAP … H+PAD−1, padded across the seam).
+        ``(rows, cols)`` float32 column and row, in the source's sampling image
+        (the eye itself, or a cube's padded atlas), of every output pixel
+        (pixel centres at integers).
+    source, target
+        The two projections.
+    rotation
+        ``(yaw, pitch, roll)`` degrees of the camera turn applied (see
+        :func:`panoconv.geometry.camera_rotation`).
+    patch
+        Output pixels resampled from the source's pole cap (equirect sources).
+    invalid
+        Flat output indices with no source: written black (alpha 0).
+    exact
+        Every valid coordinate is a source pixel centre: sampled by copying.
     """
 
     map_x: NDArray[np.float32]
     map_y: NDArray[np.float32]
-    source: str
-    source_size: tuple[int, int]
-    target: str
-    convention: str
-    padded_shape: tuple[int, int]
-    pad_src: NDArray[np.intp]
-    pad_dst: NDArray[np.intp]
-    patch_dst: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, np.intp))
-    patch_x: NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
-    patch_y: NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
-    cap_src: NDArray[np.intp] = field(default_factory=lambda: np.zeros((0, 0), np.intp))
+    source: Projection
+    target: Projection
+    rotation: Rotation = _NO_ROTATION
+    patch: PolePatch | None = None
+    invalid: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, np.intp))
+    exact: bool = False
     _fixed: dict[bool, tuple[np.ndarray, np.ndarray]] = field(
         default_factory=dict, repr=False, compare=False
     )
     _lock: Any = field(default_factory=threading.Lock, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        for name in _ARRAY_FIELDS:
-            getattr(self, name).setflags(write=False)
+        for array in self._arrays().values():
+            array.setflags(write=False)
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        arrays = {"map_x": self.map_x, "map_y": self.map_y, "invalid": self.invalid}
+        if self.patch is not None:
+            arrays.update(patch_dst=self.patch.dst, patch_x=self.patch.x,
+                          patch_y=self.patch.y, cap_src=self.patch.cap_src)
+        return arrays
 
     @property
     def shape(self) -> tuple[int, int]:
         """``(rows, cols)`` of one eye's output."""
         return (int(self.map_x.shape[0]), int(self.map_x.shape[1]))
+
+    @property
+    def padded_shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of the image the maps index (the source's sampling image)."""
+        return self.source.sampler().shape
 
     def fixed_point_maps(self, nearest: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Return OpenCV fixed-point maps (``CV_16SC2`` + ``CV_16UC1``), cached.
@@ -123,7 +121,7 @@ class RemapTable:
         Parameters
         ----------
         nearest
-            Round to the nearest pixel (for nearest-neighbour sampling).
+            Round to the nearest pixel (for nearest-neighbour and exact sampling).
         """
         with self._lock:
             if nearest not in self._fixed:
@@ -140,11 +138,11 @@ class RemapTable:
             return self._fixed[nearest]
 
     def source_coordinates(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """Return the maps in unpadded source coordinates of one eye.
+        """Return the maps in coordinates of the source's eye image.
 
-        For an equirect source these are pixel coordinates in the eye image. For
-        a cube source they are coordinates in the eye's vertical strip (face k
-        occupies rows kN…kN+N−1), the layout an STMap would point into.
+        For a source sampled in place (equirect) these are the maps themselves;
+        for a cube, coordinates in its packing's eye image (for the Gear VR
+        strip: face k occupies rows kN … kN+N−1), the image an STMap points into.
 
         Returns
         -------
@@ -152,27 +150,10 @@ class RemapTable:
             ``(x, y)`` float32 arrays of shape :attr:`shape`; pixel centres at
             integers.
         """
-        if self.source == "equirect":
+        if self.source.sampler().in_place:
             return self.map_x, self.map_y
-        n = self.source_size[0]
-        cell = n + 2 * PAD
-        gx, gy = self.map_x / cell, self.map_y / cell
-        col, row = np.floor(gx), np.floor(gy)
-        slot = (row * 3 + col).astype(np.float32)
-        x = self.map_x - col * cell - PAD
-        y = self.map_y - row * cell - PAD + slot * n
-        return x.astype(np.float32), y.astype(np.float32)
-
-    def _meta(self) -> dict[str, Any]:
-        return {
-            "version": _FORMAT_VERSION,
-            "source": self.source,
-            "source_size": list(self.source_size),
-            "target": self.target,
-            "convention": self.convention,
-            "padded_shape": list(self.padded_shape),
-            "pad": PAD,
-        }
+        assert isinstance(self.source, CubeMap)
+        return self.source.atlas_to_eye(self.map_x, self.map_y)
 
     def to_stmap(self, origin: str = "bottom-left") -> NDArray[np.float32]:
         """The table as a Nuke-style STMap of one eye.
@@ -186,9 +167,9 @@ class RemapTable:
         Returns
         -------
         ndarray
-            ``(rows, cols, 4)`` float32: R = s, G = t (normalised source position,
-            pixel centres at (i + ½)/size), B = 0, A = 1. The source is the eye's
-            equirect, or for a cube the eye's vertical strip (faces in slot order).
+            ``(rows, cols, 4)`` float32: R = s, G = t (normalised position in the
+            source's eye image, pixel centres at (i + ½)/size), B = 0, A = 1
+            where the output has a source (0 where it has none).
 
         Notes
         -----
@@ -196,18 +177,26 @@ class RemapTable:
         or past a face edge of a strip, sample the wrong neighbours. panoconv's
         own remap pads the source and has neither problem.
         """
-        validate_choice("STMap origin", origin, ("bottom-left", "top-left"))
+        validate_choice("STMap origin", origin, ("bottom-left", "top-left"), "origin")
         x, y = self.source_coordinates()
-        if self.source == "equirect":
-            height, width = self.source_size
-        else:
-            width, height = self.source_size[0], 6 * self.source_size[0]
+        height, width = self.source.shape
         st = np.zeros(self.shape + (4,), np.float32)
         st[..., 0] = (x + 0.5) / width
         t = (y + 0.5) / height
         st[..., 1] = 1 - t if origin == "bottom-left" else t
         st[..., 3] = 1
+        st.reshape(-1, 4)[self.invalid] = 0
         return st
+
+    def _meta(self) -> dict[str, Any]:
+        return {
+            "version": _FORMAT_VERSION,
+            "source": self.source.describe(),
+            "target": self.target.describe(),
+            "rotation": list(self.rotation),
+            "exact": self.exact,
+            "pad": PAD,
+        }
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the table to an ``.npz`` file (uncompressed, loads fast).
@@ -219,11 +208,9 @@ class RemapTable:
         """
         from .io import atomic_path
 
-        meta = self._meta()
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
-                arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAY_FIELDS}
-                np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
+                np.savez(fh, meta=np.array(json.dumps(self._meta())), **self._arrays())
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> RemapTable:
@@ -237,30 +224,197 @@ class RemapTable:
         try:
             with np.load(os.fspath(path), allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
-                arrays = {k: data[k] for k in _ARRAY_FIELDS}
+                arrays = {k: data[k] for k in data.files if k != "meta"}
         except (OSError, KeyError, ValueError) as exc:
             raise ImageIOError(f"cannot read remap table {os.fspath(path)!r}: {exc}") from exc
         if meta.get("version") != _FORMAT_VERSION or meta.get("pad") != PAD:
-            raise ImageIOError(f"{os.fspath(path)!r} is not a panoconv v{_FORMAT_VERSION} remap table")
-        return _from_arrays(meta, arrays)
+            raise ImageIOError(f"{os.fspath(path)!r} is not a panoconv v{_FORMAT_VERSION} "
+                               "remap table")
+        try:
+            return _from_arrays(from_description(meta["source"]),
+                                from_description(meta["target"]), meta, arrays)
+        except (KeyError, ValueError) as exc:
+            raise ImageIOError(f"{os.fspath(path)!r} is a damaged remap table: {exc}") from exc
 
 
-_ARRAY_FIELDS = ("map_x", "map_y", "pad_src", "pad_dst", "patch_dst", "patch_x", "patch_y",
-                 "cap_src")
-_ARRAY_DTYPES = {"map_x": np.float32, "map_y": np.float32, "patch_x": np.float32,
-                 "patch_y": np.float32}
-
-
-def _from_arrays(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> RemapTable:
+def _from_arrays(source: Projection, target: Projection, meta: dict[str, Any],
+                 arrays: dict[str, np.ndarray]) -> RemapTable:
     """A table from saved metadata and arrays (memory-mapped arrays stay mapped)."""
-    typed = {name: arrays[name].astype(_ARRAY_DTYPES.get(name, np.intp), copy=False)
-             for name in _ARRAY_FIELDS}
-    return RemapTable(
-        source=meta["source"], source_size=tuple(meta["source_size"]),  # type: ignore[arg-type]
-        target=meta["target"], convention=meta["convention"],
-        padded_shape=tuple(meta["padded_shape"]),  # type: ignore[arg-type]
-        **typed,
+    patch = None
+    if "patch_dst" in arrays:
+        patch = PolePatch(arrays["patch_dst"].astype(np.intp, copy=False),
+                          arrays["patch_x"].astype(np.float32, copy=False),
+                          arrays["patch_y"].astype(np.float32, copy=False),
+                          arrays["cap_src"].astype(np.intp, copy=False))
+    table = RemapTable(
+        map_x=arrays["map_x"].astype(np.float32, copy=False),
+        map_y=arrays["map_y"].astype(np.float32, copy=False),
+        source=source, target=target, rotation=tuple(meta["rotation"]),  # type: ignore[arg-type]
+        patch=patch, invalid=arrays["invalid"].astype(np.intp, copy=False),
+        exact=bool(meta["exact"]),
     )
+    if table.shape != target.shape:
+        raise ValueError(f"maps of shape {table.shape} for a {target.shape} target")
+    return table
+
+
+# ---- building a table from two projections ----
+
+
+def _check_rotation(rotation: object) -> Rotation:
+    if rotation is None:
+        return _NO_ROTATION
+    try:
+        values = tuple(rotation)  # type: ignore[arg-type]
+    except TypeError:
+        raise OptionError(f"rotation must be (yaw, pitch, roll) degrees, got {rotation!r}",
+                          "rotation") from None
+    if len(values) != 3:
+        raise OptionError(f"rotation must be (yaw, pitch, roll) degrees, got {rotation!r}",
+                          "rotation")
+    names = ("yaw", "pitch", "roll")
+    return tuple(check_finite(n, v) + 0.0 for n, v in zip(names, values))  # type: ignore[return-value]
+
+
+def _build(source: Projection, target: Projection, rotation: Rotation) -> RemapTable:
+    """Compute a table (see :func:`remap_table`)."""
+    sampler = source.sampler()
+    if max(source.shape) >= _CV_LIMIT and sampler.in_place:
+        raise OptionError(f"source images up to {_CV_LIMIT - 1} pixels a side are supported "
+                          f"per eye, got {source.label()}", "width")
+    shape = target.shape
+    map_x = np.zeros(shape, np.float32)
+    map_y = np.zeros(shape, np.float32)
+    has_source = np.zeros(shape, bool)
+    turn = None if rotation == _NO_ROTATION else geometry.camera_rotation(*rotation)
+    for block in target.blocks():
+        x, y, z = block.x, block.y, block.z
+        if turn is not None:
+            x, y, z = np.broadcast_arrays(x, y, z)
+            r = turn.astype(np.float32)
+            x, y, z = (r[0, 0] * x + r[0, 1] * y + r[0, 2] * z,
+                       r[1, 0] * x + r[1, 1] * y + r[1, 2] * z,
+                       r[2, 0] * x + r[2, 1] * y + r[2, 2] * z)
+        found = source.source_coordinates(x, y, z)
+        map_x[block.rows, block.cols] = found.col
+        map_y[block.rows, block.cols] = found.row
+        valid = np.ones(block.shape, bool)
+        if block.valid is not None:
+            valid &= block.valid
+        if found.covered is not None:
+            valid &= np.broadcast_to(found.covered, block.shape)
+        has_source[block.rows, block.cols] = valid
+    invalid = np.flatnonzero(~has_source)
+    map_x.ravel()[invalid] = 0  # any in-range position; the pixels are zeroed after
+    map_y.ravel()[invalid] = 0
+    exact = _is_exact(map_x, map_y)
+    return RemapTable(map_x=map_x, map_y=map_y, source=source, target=target,
+                      rotation=rotation, patch=source.pole_patch(map_x, map_y),
+                      invalid=invalid.astype(np.intp), exact=exact)
+
+
+def _is_exact(map_x: np.ndarray, map_y: np.ndarray) -> bool:
+    """True when every coordinate lies on a pixel centre (checked band by band)."""
+    band = max(1, (1 << 22) // max(1, map_x.shape[1]))
+    for r0 in range(0, map_x.shape[0], band):
+        for m in (map_x[r0 : r0 + band], map_y[r0 : r0 + band]):
+            if np.abs(m - np.rint(m)).max() > _EXACT_TOLERANCE:
+                return False
+    return True
+
+
+@functools.lru_cache(maxsize=8)
+def _remap_table(source: Projection, target: Projection, rotation: Rotation) -> RemapTable:
+    return _cached(source, target, rotation)
+
+
+def remap_table(source: Projection, target: Projection, *,
+                rotation: tuple[float, float, float] | None = None) -> RemapTable:
+    """Build, or fetch from the process or disk cache, the table of a job.
+
+    Parameters
+    ----------
+    source, target
+        One eye's projection of each side (see :func:`panoconv.projections.make_projection`).
+    rotation
+        ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11):
+        the output's front shows the input's direction yaw degrees to the right.
+
+    Returns
+    -------
+    RemapTable
+        Output of one eye, ``target.shape``. The same object for the same
+        arguments within a process; on disk across processes
+        (see :func:`table_cache_dir`).
+
+    Raises
+    ------
+    OptionError
+        For a rotation that is not three finite numbers, or a source too large
+        for OpenCV's remap.
+    """
+    return _remap_table(source, target, _check_rotation(rotation))
+
+
+def _gearvr_layout(layout: str) -> str:
+    # A face set is the strip in memory: one table for both.
+    validate_choice("cube layout", layout, ("strip", "hstrip", "faces"), "layout")
+    return "strip" if layout == "faces" else layout
+
+
+def equirect_to_cube_table(
+    eye_width: int,
+    eye_height: int,
+    face_size: int,
+    layout: str = "strip",
+    convention: str = "gearvr",
+) -> RemapTable:
+    """The table of an equirect → Gear VR cube job (see :func:`remap_table`).
+
+    Parameters
+    ----------
+    eye_width, eye_height
+        Size of one equirect eye, pixels (2:1).
+    face_size
+        Output face edge ``N``, pixels.
+    layout
+        ``"strip"`` (also used for ``"faces"``) or ``"hstrip"``.
+    convention
+        One of :data:`panoconv.options.CONVENTIONS`.
+
+    Returns
+    -------
+    RemapTable
+        Output of one eye: ``(6N, N)`` for strip, ``(N, 6N)`` for hstrip.
+    """
+    source = Equirect(eye_width, eye_height)
+    return remap_table(source, CubeMap(_gearvr_layout(layout), face_size, convention))
+
+
+def cube_to_equirect_table(
+    face_size: int, eye_width: int, eye_height: int, convention: str = "gearvr"
+) -> RemapTable:
+    """The table of a Gear VR strip → equirect job (see :func:`remap_table`).
+
+    Parameters
+    ----------
+    face_size
+        Source face edge ``N``, pixels.
+    eye_width, eye_height
+        Size of one output equirect eye, pixels.
+    convention
+        One of :data:`panoconv.options.CONVENTIONS`.
+
+    Returns
+    -------
+    RemapTable
+        Output of one eye, ``(eye_height, eye_width)``; the maps index the
+        padded 3 × 2 face atlas.
+    """
+    return remap_table(CubeMap("strip", face_size, convention), Equirect(eye_width, eye_height))
+
+
+# ---- the on-disk cache ----
 
 
 def table_cache_dir() -> str | None:
@@ -280,16 +434,18 @@ def table_cache_dir() -> str | None:
 
 
 _DISK_MIN_PIXELS = 1 << 20  # smaller tables build faster than they load
-_DISK_ARRAYS = _ARRAY_FIELDS + ("fixed_m1", "fixed_m2")
 
 
-def _disk_key(kind: str, *args: object) -> str:
+def _disk_key(source: Projection, target: Projection, rotation: Rotation) -> str:
     from . import __version__
 
-    return "-".join([kind, *map(str, args), f"v{_FORMAT_VERSION}", __version__])
+    description = json.dumps({"source": source.source_key(), "target": target.describe(),
+                              "rotation": list(rotation)}, sort_keys=True)
+    digest = hashlib.sha256(description.encode()).hexdigest()[:20]
+    return f"{target.format}-{digest}-v{_FORMAT_VERSION}-{__version__}"
 
 
-def _load_cached(key: str) -> RemapTable | None:
+def _load_cached(key: str, source: Projection, target: Projection) -> RemapTable | None:
     folder = table_cache_dir()
     if folder is None:
         return None
@@ -297,14 +453,14 @@ def _load_cached(key: str) -> RemapTable | None:
     try:
         with open(os.path.join(path, "meta.json"), encoding="utf-8") as fh:
             meta = json.load(fh)
-        arrays = {
-            name: np.load(os.path.join(path, f"{name}.npy"), mmap_mode="r")
-            for name in _DISK_ARRAYS
-        }
-    except (OSError, ValueError):
+        names = [n[:-4] for n in os.listdir(path) if n.endswith(".npy")]
+        arrays = {name: np.load(os.path.join(path, f"{name}.npy"), mmap_mode="r")
+                  for name in names}
+        table = _from_arrays(source, target, meta, arrays)
+    except (OSError, ValueError, KeyError):
         return None
-    table = _from_arrays(meta, arrays)
-    table._fixed[False] = (arrays["fixed_m1"], arrays["fixed_m2"])
+    if "fixed_m1" in arrays and "fixed_m2" in arrays:
+        table._fixed[table.exact] = (arrays["fixed_m1"], arrays["fixed_m2"])
     return table
 
 
@@ -315,9 +471,8 @@ def _store_cached(key: str, table: RemapTable) -> None:
         return
     final = os.path.join(folder, key)
     tmp = os.path.join(folder, f".{key}.{os.getpid()}-{threading.get_ident()}")
-    m1, m2 = table.fixed_point_maps()
-    arrays = {name: getattr(table, name) for name in _ARRAY_FIELDS}
-    arrays.update(fixed_m1=m1, fixed_m2=m2)
+    m1, m2 = table.fixed_point_maps(nearest=table.exact)
+    arrays = dict(table._arrays(), fixed_m1=m1, fixed_m2=m2)
     try:
         os.makedirs(tmp, exist_ok=True)
         for name, array in arrays.items():
@@ -329,222 +484,13 @@ def _store_cached(key: str, table: RemapTable) -> None:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _cached(kind: str, build: Any, *args: object) -> RemapTable:
-    key = _disk_key(kind, *args)
-    table = _load_cached(key)
+def _cached(source: Projection, target: Projection, rotation: Rotation) -> RemapTable:
+    key = _disk_key(source, target, rotation)
+    table = _load_cached(key, source, target)
     if table is None:
-        table = build(*args)
+        table = _build(source, target, rotation)
         folder = table_cache_dir()
         if folder is not None:  # replace a broken or partial entry, if any
             shutil.rmtree(os.path.join(folder, key), ignore_errors=True)
         _store_cached(key, table)
     return table
-
-
-CAP = 2 * PAD
-"""Rows of the eye at each pole that the pole cap holds (plus PAD rows across)."""
-
-
-def _pole_patch(
-    map_x: np.ndarray, map_y: np.ndarray, height: int, width: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(patch_dst, patch_x, patch_y, cap_src) for an equirect-source table.
-
-    The cap stacks padded rows −PAD … CAP−1 over rows H−CAP … H+PAD−1, each
-    PAD columns wider on both sides; a cap pixel beyond the eye is the eye pixel
-    the equirect formula reaches across the seam or the pole.
-    """
-    p, cap = PAD, CAP
-    if height <= 2 * cap:  # a tiny eye: the cap is the whole eye, padded
-        patch_dst = np.arange(map_y.size)
-        py = map_y.ravel() + p
-        rows = np.arange(-p, height + p)
-    else:
-        near = (map_y < p) | (map_y > height - 1 - p)
-        patch_dst = np.flatnonzero(near)
-        py = map_y.ravel()[patch_dst]
-        bottom = py > height - 1 - p
-        # Top texels index cap rows from −PAD; bottom ones from H−CAP, after the top.
-        py = np.where(bottom, py - (height - cap) + (p + cap), py + p)
-        rows = np.concatenate([np.arange(-p, cap), np.arange(height - cap, height + p)])
-    px = map_x.ravel()[patch_dst] + p
-    cols = np.arange(-p, width + p)
-    r, c = np.meshgrid(rows, cols, indexing="ij")
-    # The equirect formula beyond its range crosses the seam and the poles.
-    direction = geometry.equirect_pixel_to_direction(c, r, width, height)
-    sc, sr = geometry.lonlat_to_pixel(*geometry.direction_to_lonlat(direction), width, height)
-    sc = np.clip(np.rint(sc), 0, width - 1).astype(np.intp)
-    sr = np.clip(np.rint(sr), 0, height - 1).astype(np.intp)
-    return patch_dst.astype(np.intp), px.astype(np.float32), py.astype(np.float32), sr * width + sc
-
-
-def _atlas_origin(slot: np.ndarray | int, face_size: int) -> tuple[Any, Any]:
-    """(row, col) of a face's first interior texel in the 3 × 2 atlas."""
-    cell = face_size + 2 * PAD
-    rows = np.array([0, 0, 0, 1, 1, 1], np.float32) * cell + PAD
-    cols = np.array([0, 1, 2, 0, 1, 2], np.float32) * cell + PAD
-    if np.ndim(slot) == 0:
-        return int(rows[int(slot)]), int(cols[int(slot)])
-    return np.take(rows, slot), np.take(cols, slot)
-
-
-def _cube_padding(face_size: int, convention: str) -> tuple[np.ndarray, np.ndarray]:
-    """Flat (src, dst) indices filling each atlas face's padding from neighbours."""
-    n, p = face_size, PAD
-    atlas_cols = 3 * (n + 2 * p)
-    idx = np.arange(-p, n + p)
-    j, i = np.meshgrid(idx, idx, indexing="ij")
-    outside = (i < 0) | (i >= n) | (j < 0) | (j >= n)
-    i, j = i[outside], j[outside]
-    src, dst = [], []
-    for slot in range(6):
-        u = 2.0 * (i + 0.5) / n - 1.0
-        v = 2.0 * (j + 0.5) / n - 1.0
-        direction = geometry.cube_uv_to_direction(slot, u, v, convention, fold=True)
-        s2, u2, v2 = geometry.direction_to_cube_uv(direction, convention)
-        c2, r2 = geometry.cube_uv_to_pixel(u2, v2, n)
-        c2 = np.clip(np.rint(c2), 0, n - 1).astype(np.intp)
-        r2 = np.clip(np.rint(r2), 0, n - 1).astype(np.intp)
-        orow, ocol = _atlas_origin(s2, n)
-        src.append((orow.astype(np.intp) + r2) * atlas_cols + ocol.astype(np.intp) + c2)
-        drow, dcol = _atlas_origin(slot, n)
-        dst.append((drow + j) * atlas_cols + dcol + i)
-    return np.concatenate(src), np.concatenate(dst)
-
-
-@functools.lru_cache(maxsize=4)
-def equirect_to_cube_table(
-    eye_width: int,
-    eye_height: int,
-    face_size: int,
-    layout: str = "strip",
-    convention: str = "gearvr",
-) -> RemapTable:
-    """Build, or fetch from the process or disk cache, an equirect → cube table.
-
-    Parameters
-    ----------
-    eye_width, eye_height
-        Size of one equirect eye, pixels (2:1).
-    face_size
-        Output face edge ``N``, pixels.
-    layout
-        ``"strip"`` (also used for ``"faces"``) or ``"hstrip"``.
-    convention
-        One of :data:`~panoconv.geometry.CUBE_CONVENTIONS`.
-
-    Returns
-    -------
-    RemapTable
-        Output of one eye: ``(6N, N)`` for strip, ``(N, 6N)`` for hstrip. The
-        same object for the same arguments within a process; on disk across
-        processes (see :func:`table_cache_dir`).
-    """
-    if layout == "faces":
-        layout = "strip"
-    check_positive_int("face_size", face_size)
-    check_positive_int("eye_width", eye_width)
-    check_positive_int("eye_height", eye_height)
-    validate_choice("cube layout", layout, ("strip", "hstrip"))
-    validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
-    return _cached("e2c", _build_equirect_to_cube, int(eye_width), int(eye_height),
-                   int(face_size), layout, convention)
-
-
-def _build_equirect_to_cube(eye_width: int, eye_height: int, face_size: int, layout: str,
-                            convention: str) -> RemapTable:
-    """Compute an equirect → cube table (see :func:`equirect_to_cube_table`)."""
-    n, w, h = face_size, eye_width, eye_height
-    if max(w, h) >= _CV_LIMIT:
-        raise OptionError(f"equirect eyes up to {_CV_LIMIT - 1} pixels wide are supported, "
-                          f"got {w}")
-    shape = (6 * n, n) if layout == "strip" else (n, 6 * n)
-    map_x = np.empty(shape, np.float32)
-    map_y = np.empty(shape, np.float32)
-    centres = (np.arange(n, dtype=np.float32) + 0.5) * np.float32(2.0 / n) - np.float32(1.0)
-    u, v = centres[None, :], centres[:, None]  # broadcast: side faces' lon is 1-D
-    for slot, (rows, cols) in enumerate(cube_face_slices(n, layout)):
-        xyz = geometry._cube_uv_to_xyz(slot, u, v, convention)
-        col, row = geometry.lonlat_to_pixel(*geometry._xyz_to_lonlat(*xyz), w, h)
-        map_x[rows, cols] = col
-        map_y[rows, cols] = row
-    patch_dst, patch_x, patch_y, cap_src = _pole_patch(map_x, map_y, h, w)
-    empty = np.zeros(0, np.intp)
-    return RemapTable(
-        map_x=map_x,
-        map_y=map_y,
-        source="equirect",
-        source_size=(h, w),
-        target=layout,
-        convention=convention,
-        padded_shape=(h, w),
-        pad_src=empty,
-        pad_dst=empty.copy(),
-        patch_dst=patch_dst,
-        patch_x=patch_x,
-        patch_y=patch_y,
-        cap_src=cap_src,
-    )
-
-
-@functools.lru_cache(maxsize=4)
-def cube_to_equirect_table(
-    face_size: int, eye_width: int, eye_height: int, convention: str = "gearvr"
-) -> RemapTable:
-    """Build, or fetch from the process or disk cache, a cube → equirect table.
-
-    Parameters
-    ----------
-    face_size
-        Source face edge ``N``, pixels.
-    eye_width, eye_height
-        Size of one output equirect eye, pixels.
-    convention
-        One of :data:`~panoconv.geometry.CUBE_CONVENTIONS`.
-
-    Returns
-    -------
-    RemapTable
-        Output of one eye, ``(eye_height, eye_width)``; the maps index the
-        padded 3 × 2 face atlas.
-    """
-    check_positive_int("face_size", face_size)
-    check_positive_int("eye_width", eye_width)
-    check_positive_int("eye_height", eye_height)
-    validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
-    return _cached("c2e", _build_cube_to_equirect, int(face_size), int(eye_width),
-                   int(eye_height), convention)
-
-
-def _build_cube_to_equirect(face_size: int, eye_width: int, eye_height: int,
-                            convention: str) -> RemapTable:
-    """Compute a cube → equirect table (see :func:`cube_to_equirect_table`)."""
-    n, w, h = face_size, eye_width, eye_height
-    cell = n + 2 * PAD
-    if 3 * cell >= _CV_LIMIT:
-        raise OptionError(f"cube faces up to {(_CV_LIMIT - 1) // 3 - 2 * PAD} pixels are supported, got {n}")
-    map_x = np.empty((h, w), np.float32)
-    map_y = np.empty((h, w), np.float32)
-    lon, _ = geometry.pixel_to_lonlat(np.arange(w, dtype=np.float32), np.float32(0), w, h)
-    band = max(1, (1 << 21) // w)  # bound the temporaries to ~2 M directions
-    for r0 in range(0, h, band):
-        rows = np.arange(r0, min(h, r0 + band), dtype=np.float32)
-        _, lat = geometry.pixel_to_lonlat(np.float32(0), rows, w, h)
-        xyz = geometry._lonlat_to_xyz(lon[None, :], lat[:, None])  # y is (rows, 1)
-        slot, u, v = geometry._xyz_to_cube_uv(*xyz, convention)
-        col, row = geometry.cube_uv_to_pixel(u, v, n)
-        orow, ocol = _atlas_origin(slot, n)
-        map_x[r0 : r0 + len(rows)] = col + ocol
-        map_y[r0 : r0 + len(rows)] = row + orow
-    pad_src, pad_dst = _cube_padding(n, convention)
-    return RemapTable(
-        map_x=map_x,
-        map_y=map_y,
-        source="cube",
-        source_size=(n, n),
-        target="equirect",
-        convention=convention,
-        padded_shape=(2 * cell, 3 * cell),
-        pad_src=pad_src,
-        pad_dst=pad_dst,
-    )

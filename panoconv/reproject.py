@@ -1,30 +1,70 @@
-"""Whole reprojections of arrays: equirect ⇄ cube, composing layouts, remap and sampling."""
+"""Whole reprojections of arrays between any two formats.
+
+:func:`reproject` converts an image of one format (mono, or two eyes packed as
+``tb``/``bt``/``lr``/``rl``) into another, composing the stereo layer
+(:mod:`panoconv.layouts`), the projections (:mod:`panoconv.projections`), the
+tables (:mod:`panoconv.remap`) and the sampler (:mod:`panoconv.sampling`).
+:func:`equi2cube` and :func:`cube2equi` are its Gear VR shorthands, and
+:func:`reproject_bands` its streaming core (the file pipeline writes bands as
+they finish).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 
 import numpy as np
 
 from ._typing import Image
-from .errors import OptionError, ShapeError, check_positive_int, validate_choice
-from .geometry import CUBE_CONVENTIONS
+from .errors import LayoutError, OptionError, ShapeError, check_positive_int, validate_choice
 from .layouts import (
-    CUBE_EYE_ORDER,
-    CUBE_LAYOUTS,
-    STEREO_PACKINGS,
-    cube_eye_slices,
-    cube_face_slices,
-    cube_shape,
     detect_cube_layout,
     detect_equirect_packing,
-    equirect_eye_slices,
-    equirect_shape,
+    eye_regions,
+    packed_shape,
 )
-from .remap import cube_to_equirect_table, equirect_to_cube_table
-from .sampling import INTERPOLATIONS, apply_remap, pad_cube, working_dtype
+from .options import CONVENTIONS, FORMATS, GEARVR_LAYOUTS, INTERPOLATIONS, PACKINGS
+from .projections import FORMATS as FORMAT_INFO
+from .projections import Projection, make_projection, projection_of_eye
+from .remap import remap_table
+from .sampling import apply_remap, sampling_image, working_dtype
 
-__all__ = ["cube2equi", "equi2cube", "equi2cube_bands"]
+__all__ = [
+    "Side",
+    "cube2equi",
+    "equi2cube",
+    "packed_eye",
+    "reproject",
+    "reproject_bands",
+    "source_side",
+    "target_side",
+]
+
+
+@dataclass(frozen=True)
+class Side:
+    """One side of a conversion: a format's eye projection and how eyes are packed.
+
+    Attributes
+    ----------
+    projection
+        One eye's projection (for ``faces``, the strip it is held as in memory).
+    packing
+        ``None`` for mono, else the stereo packing of the whole image.
+    """
+
+    projection: Projection
+    packing: str | None
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(height, width)`` of the whole (packed) image."""
+        return packed_shape(*self.projection.shape, self.packing)
+
+    def regions(self) -> dict[str, tuple[slice, slice]]:
+        """Each eye's rows and columns in the packed image."""
+        return eye_regions(*self.shape, self.packing)
 
 
 def _check_image(image: Image, ndims: tuple[int, ...] = (2, 3)) -> np.ndarray:
@@ -39,26 +79,334 @@ def _check_image(image: Image, ndims: tuple[int, ...] = (2, 3)) -> np.ndarray:
     return image
 
 
-def equi2cube(
-    image: Image,
+def _check_stereo(stereo: object) -> bool | None:
+    if stereo is not None and not isinstance(stereo, bool):
+        raise OptionError(f"stereo must be True, False or None (detect), got {stereo!r}; "
+                          "name a packing with packing='tb'", "stereo")
+    return stereo
+
+
+def _check_packing(name: str, packing: object) -> str | None:
+    if packing is None:
+        return None
+    return validate_choice("stereo packing", packing, PACKINGS, name)  # type: ignore[arg-type]
+
+
+def source_side(height: int, width: int, format: str, *, stereo: bool | None = None,
+                packing: str | None = None, convention: str = "gearvr",
+                filename: str | None = None) -> Side:
+    """Work out the eyes and projection of an image of a known format from its shape.
+
+    Parameters
+    ----------
+    height, width
+        Size of the whole image, pixels.
+    format
+        A :data:`panoconv.options.FORMATS` name (``faces``: the strip they make).
+    stereo
+        ``True``/``False`` to require stereo/mono, ``None`` to detect.
+    packing
+        The stereo packing if known; else by the equirect filename suffix
+        (``_TB`` …) or the aspect: one eye's aspect is mono; twice as tall is
+        stacked (``tb``; the Gear VR strip's ``bt``, right eye first); twice as
+        wide side by side (``lr``; the hstrip's ``rl``).
+    convention
+        Gear VR convention of strip, hstrip and faces.
+    filename
+        Name to read a ``_TB/_BT/_LR/_RL`` suffix from (equirect family).
+
+    Raises
+    ------
+    LayoutError
+        If the shape fits no packing of the format (or not the one asked for).
+    """
+    validate_choice("format", format, FORMATS, "format")
+    if format == "equirect":
+        packing = detect_equirect_packing(height, width, stereo=stereo, packing=packing,
+                                          filename=filename)
+        return Side(projection_of_eye(format, *packed_eye(height, width, packing)), packing)
+    if format in GEARVR_LAYOUTS and packing is None:
+        found = detect_cube_layout(height, width, layout="hstrip" if format == "hstrip" else
+                                   "strip", stereo=stereo)
+        packing = ("bt" if found.layout == "strip" else "rl") if found.stereo else None
+        return Side(make_projection("strip" if format == "faces" else format, found.face_size,
+                                    convention), packing)
+    info = FORMAT_INFO[format]
+    candidates = [packing] if packing is not None else (
+        [None] if stereo is False else ([] if stereo else [None]) + ["tb", "lr"])
+    if packing is None and info.stereo in ("bt", "rl"):
+        candidates = [info.stereo if c == ("tb" if info.stereo == "bt" else "lr") else c
+                      for c in candidates]
+    tried = []
+    for candidate in candidates:
+        eh, ew = packed_eye(height, width, candidate)
+        try:
+            return Side(projection_of_eye(format, eh, ew, convention), candidate)
+        except LayoutError as exc:
+            tried.append(str(exc))
+    aw, ah = info.eye_aspect
+    kinds = {None: f"{aw}:{ah} mono", "tb": f"{aw}:{2 * ah} stacked", "bt": f"{aw}:{2 * ah} "
+             "stacked", "lr": f"{2 * aw}:{ah} side by side", "rl": f"{2 * aw}:{ah} side by side"}
+    raise LayoutError(f"a {format} image must be {' or '.join(kinds[c] for c in candidates)}, "
+                      f"got {width}×{height}")
+
+
+def packed_eye(height: int, width: int, packing: str | None) -> tuple[int, int]:
+    """``(eye_height, eye_width)`` of an image packed as ``packing`` (odd splits refused)."""
+    if packing in ("tb", "bt") and height % 2 or packing in ("lr", "rl") and width % 2:
+        raise LayoutError(f"a {packing} image needs an even split, got {width}×{height}")
+    if packing in ("tb", "bt"):
+        return height // 2, width
+    if packing in ("lr", "rl"):
+        return height, width // 2
+    return height, width
+
+
+def target_side(format: str, *, stereo: bool, packing: str | None = None,
+                size: int, convention: str = "gearvr") -> Side:
+    """The target of a conversion: ``format`` at ``size``, mono or stereo.
+
+    ``packing`` defaults to the format's own (:data:`panoconv.projections.FORMATS`):
+    ``tb`` for equirect, EAC and the 3×2/6×1/cross cubes, ``lr`` for VR180, and
+    right eye first for the Gear VR strips.
+    """
+    validate_choice("format", format, FORMATS, "format")
+    info = FORMAT_INFO[format]
+    if stereo:
+        packing = info.stereo if packing is None else packing
+    else:
+        packing = None
+    projection = make_projection("strip" if format == "faces" else format, size, convention)
+    return Side(projection, packing)
+
+
+def reproject_bands(
+    image: np.ndarray,
+    out: np.ndarray,
+    source: Side,
+    target: Side,
     *,
-    stereo: str | None = None,
-    face_size: int = 1536,
-    layout: str = "strip",
-    convention: str = "gearvr",
     interp: str = "bilinear",
-) -> np.ndarray:
-    """Convert an equirect panorama (mono or stereo) to a packed cube.
+    rotation: tuple[float, float, float] | None = None,
+    ready: Callable[[int], None] | None = None,
+    prepare: Callable[[np.ndarray], np.ndarray] | None = None,
+    band_rows: int | None = None,
+) -> Iterator[tuple[int, int]]:
+    """Fill ``out`` band by band, yielding finished output rows in order.
+
+    The streaming core of :func:`reproject`: a caller can encode and write rows
+    ``[r0, r1)`` of ``out`` as soon as they are yielded, while later bands are
+    still being resampled. Eyes are processed in the order their source rows
+    become available, so with ``ready`` the left eye of an over/under frame is
+    resampled while its bottom half is still being decoded.
 
     Parameters
     ----------
     image
-        ``(H, W[, C])`` equirect: 2:1 mono, or two 2:1 eyes packed as ``stereo``
-        says. uint8, uint16, float16, float32 or float64; values are resampled
-        as they are (no colour conversion).
+        The whole source image, ``source.shape`` (+ channels).
+    out
+        ``target.shape`` (+ channels) array of the working dtype, filled in place.
+    source, target
+        The two sides (:func:`source_side`, :func:`target_side`). A mono source
+        fills every eye of a stereo target.
+    interp, rotation
+        As for :func:`reproject`.
+    ready
+        ``ready(stop)`` blocks until rows ``[0, stop)`` of ``image`` are valid.
+    prepare
+        ``prepare(eye) -> eye`` turns each source eye's view into working pixels
+        before it is sampled (repair NaN/Inf, decode to linear light); the
+        result's dtype must be ``out``'s.
+    band_rows
+        Output rows per band; default one eye's whole block (fastest: OpenCV
+        parallelises large remaps better). Streaming callers pass smaller bands.
+
+    Yields
+    ------
+    tuple of int
+        ``(r0, r1)``: rows of ``out`` complete, contiguous and in order.
+    """
+    table = remap_table(source.projection, target.projection, rotation=rotation)
+    src_regions = source.regions()
+    blocks = target.regions()
+    needed = np.zeros(out.shape[0], np.int16)  # eyes covering each output row
+    for block_rows, _ in blocks.values():
+        needed[block_rows] += 1
+    got = np.zeros_like(needed)
+    emitted = 0
+    band_rows = table.shape[0] if band_rows is None else max(1, int(band_rows))
+
+    def from_eye(eye: str) -> str:
+        return eye if eye in src_regions else "mono"
+
+    for eye in sorted(blocks, key=lambda e: src_regions[from_eye(e)][0].stop):
+        region = src_regions[from_eye(eye)]
+        if ready is not None:
+            ready(region[0].stop)
+        eye_pixels = image[region]
+        if prepare is not None:
+            eye_pixels = prepare(eye_pixels)
+        sampled = sampling_image(eye_pixels, table)
+        del eye_pixels
+        block_rows, block_cols = blocks[eye]
+        for r0 in range(0, table.shape[0], band_rows):
+            band = slice(r0, min(table.shape[0], r0 + band_rows))
+            rows = slice(block_rows.start + band.start, block_rows.start + band.stop)
+            apply_remap(sampled, table, interp, out=out[rows, block_cols], rows=band)
+            got[rows] += 1
+            frontier = emitted
+            while frontier < len(got) and got[frontier] == needed[frontier]:
+                frontier += 1
+            if frontier > emitted:
+                yield emitted, frontier
+                emitted = frontier
+        del sampled
+
+
+def _default_size(source: Side, target_format: str) -> int:
+    """A target size that keeps about the source's resolution."""
+    info = FORMAT_INFO[target_format]
+    src = source.projection
+    face = getattr(src, "face_size", None)
+    if info.size == "face_size":
+        return face if face is not None else max(1, src.shape[1] // 4)
+    if face is not None:
+        return 4 * face
+    if src.format == "vr180" and target_format == "equirect":
+        return 2 * src.shape[1]
+    if src.format == "equirect" and target_format == "vr180":
+        return src.shape[1] // 2
+    return src.shape[1]
+
+
+def reproject(
+    image: Image,
+    *,
+    source: str,
+    target: str,
+    stereo: bool | None = None,
+    packing: str | None = None,
+    out_packing: str | None = None,
+    face_size: int | None = None,
+    width: int | None = None,
+    convention: str = "gearvr",
+    out_convention: str | None = None,
+    interp: str = "bilinear",
+    rotation: tuple[float, float, float] | None = None,
+) -> np.ndarray:
+    """Convert a panorama array from one format to another.
+
+    Parameters
+    ----------
+    image
+        ``(H, W[, C])`` image of format ``source``: mono, or two eyes packed as
+        ``packing`` says (detected from the shape when None). A ``faces``
+        source is ``(6·e, N, N[, C])``. uint8, uint16, float16, float32 or
+        float64; values are resampled as they are (no colour conversion).
+    source, target
+        :data:`panoconv.options.FORMATS` names.
     stereo
-        ``None`` for mono, else the packing: ``"tb"`` (left eye on top),
-        ``"bt"``, ``"lr"`` (left eye on the left) or ``"rl"``.
+        ``True``/``False`` to require a stereo/mono source, ``None`` to detect.
+        A stereo source gives a stereo target, a mono one a mono target.
+    packing, out_packing
+        Stereo packings of the source and target (``tb`` left eye on top, ``bt``,
+        ``lr`` left eye on the left, ``rl``); the target's defaults to its
+        format's (Gear VR strips: right eye first).
+    face_size, width
+        The target's size: face edge for cube formats, one eye's width for
+        equirect and VR180. Default: about the source's resolution (cube
+        targets of an equirect source: width/4).
+    convention, out_convention
+        Gear VR conventions of a strip/hstrip/faces source and target
+        (``out_convention`` defaults to ``convention``).
+    interp
+        ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
+    rotation
+        ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
+
+    Returns
+    -------
+    ndarray
+        The target image, same dtype and channels as ``image``; ``faces``
+        targets are ``(6·e, N, N[, C])``, right eye first.
+
+    Raises
+    ------
+    LayoutError
+        If the shape fits no packing of the source format.
+    OptionError
+        For unknown option values or sizes ≤ 0.
+    """
+    validate_choice("format", source, FORMATS, "source")
+    validate_choice("format", target, FORMATS, "target")
+    validate_choice("cube convention", convention, CONVENTIONS, "convention")
+    out_convention = convention if out_convention is None else out_convention
+    validate_choice("cube convention", out_convention, CONVENTIONS, "out_convention")
+    validate_choice("interpolation", interp, INTERPOLATIONS, "interp")
+    stereo = _check_stereo(stereo)
+    packing = _check_packing("packing", packing)
+    out_packing = _check_packing("out_packing", out_packing)
+    image = np.asarray(image)
+    if source == "faces":
+        image = _faces_to_strip(image, stereo)
+    image = _check_image(image)
+    src = source_side(image.shape[0], image.shape[1], source, stereo=stereo, packing=packing,
+                      convention=convention)
+    size = face_size if FORMAT_INFO[target].size == "face_size" else width
+    size = _default_size(src, target) if size is None else check_positive_int(
+        FORMAT_INFO[target].size, size)
+    tgt = target_side(target, stereo=src.packing is not None, packing=out_packing, size=size,
+                      convention=out_convention)
+    out = np.empty(tgt.shape + image.shape[2:], working_dtype(image.dtype))
+    for _ in reproject_bands(image, out, src, tgt, interp=interp, rotation=rotation):
+        pass
+    if target == "faces":
+        n = tgt.projection.shape[1]
+        out = out.reshape((-1, n, n) + image.shape[2:])
+    return out.astype(image.dtype, copy=False)
+
+
+def _faces_to_strip(image: np.ndarray, stereo: bool | None) -> np.ndarray:
+    if image.ndim not in (3, 4) or image.shape[0] not in (6, 12) or (
+        image.shape[1] != image.shape[2]
+    ):
+        raise ShapeError(
+            f"a face set must be (6 or 12, N, N[, C]), got {image.shape}",
+            expected="(6e, N, N[, C])",
+            actual=image.shape,
+        )
+    is_stereo = image.shape[0] == 12
+    if stereo is not None and stereo != is_stereo:
+        want = "12 faces (stereo)" if stereo else "6 faces (mono)"
+        raise ShapeError(f"{want} expected, got {image.shape[0]}", actual=image.shape)
+    return image.reshape((-1, image.shape[2]) + image.shape[3:])
+
+
+def equi2cube(
+    image: Image,
+    *,
+    stereo: bool | None = None,
+    packing: str | None = None,
+    face_size: int = 1536,
+    layout: str = "strip",
+    convention: str = "gearvr",
+    interp: str = "bilinear",
+    rotation: tuple[float, float, float] | None = None,
+) -> np.ndarray:
+    """Convert an equirect panorama (mono or stereo) to a Gear VR cube.
+
+    Parameters
+    ----------
+    image
+        ``(H, W[, C])`` equirect: 2:1 mono, or two 2:1 eyes (1:1 is taken as
+        ``tb``, 4:1 as ``lr`` unless ``packing`` says otherwise). uint8, uint16,
+        float16, float32 or float64; values are resampled as they are.
+    stereo
+        ``True``/``False`` to require a stereo/mono input, ``None`` to detect
+        it from the shape, as the command line does.
+    packing
+        The input's stereo packing: ``"tb"`` (left eye on top), ``"bt"``,
+        ``"lr"`` (left eye on the left) or ``"rl"``.
     face_size
         Face edge ``N``, pixels (the Gear VR app wants 1536).
     layout
@@ -69,6 +417,8 @@ def equi2cube(
         CONVENTIONS.md.
     interp
         ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
+    rotation
+        ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
 
     Returns
     -------
@@ -80,7 +430,7 @@ def equi2cube(
     Raises
     ------
     LayoutError
-        If the shape does not fit the packing (or mono 2:1 when ``stereo`` is None).
+        If the shape fits no equirect packing (or not the one asked for).
     OptionError
         For unknown option values or a face size ≤ 0.
 
@@ -90,146 +440,24 @@ def equi2cube(
     >>> equi2cube(equi, face_size=4).shape
     (24, 4, 3)
     """
-    image = _check_image(image)
-    n = check_positive_int("face_size", face_size)
-    validate_choice("cube layout", layout, CUBE_LAYOUTS)
-    validate_choice("cube convention", convention, tuple(CUBE_CONVENTIONS))
-    validate_choice("interpolation", interp, tuple(INTERPOLATIONS))
-    if stereo is not None:
-        validate_choice("stereo packing", stereo, STEREO_PACKINGS)
-    height, width = image.shape[:2]
-    packing = detect_equirect_packing(
-        height, width, stereo=stereo is not None, packing=stereo
-    )
-    packed_layout = "strip" if layout == "faces" else layout
-    out = np.empty(cube_shape(n, packed_layout, packing is not None) + image.shape[2:],
-                   working_dtype(image.dtype))
-    for _ in equi2cube_bands(image, out, packing=packing, face_size=n, layout=packed_layout,
-                             convention=convention, interp=interp):
-        pass
-    if layout == "faces":
-        out = out.reshape((6 * (2 if packing else 1), n, n) + image.shape[2:])
-    return out.astype(image.dtype, copy=False)
-
-
-def equi2cube_bands(
-    image: np.ndarray,
-    out: np.ndarray,
-    *,
-    packing: str | None,
-    face_size: int,
-    layout: str = "strip",
-    convention: str = "gearvr",
-    interp: str = "bilinear",
-    ready: Callable[[int], None] | None = None,
-    prepare: Callable[[np.ndarray], np.ndarray] | None = None,
-    band_rows: int | None = None,
-) -> Iterator[tuple[int, int]]:
-    """Fill a packed cube band by band, yielding finished output rows in order.
-
-    The streaming core of :func:`equi2cube`: a caller can encode and write rows
-    ``[r0, r1)`` of ``out`` as soon as they are yielded, while later bands are
-    still being resampled. Eyes are processed in the order their source rows
-    become available, so with ``ready`` the left eye of an over/under frame is
-    resampled while its bottom half is still being decoded.
-
-    Parameters
-    ----------
-    image
-        ``(H, W[, C])`` equirect with the given ``packing`` (already checked).
-    out
-        ``cube_shape(face_size, layout, stereo)`` (+ channels) array of the
-        working dtype, filled in place.
-    packing, face_size, layout, convention, interp
-        As for :func:`equi2cube` (``layout`` is ``"strip"`` or ``"hstrip"``).
-    ready
-        ``ready(stop)`` blocks until rows ``[0, stop)`` of ``image`` are valid.
-    prepare
-        ``prepare(eye) -> eye`` turns each eye's view into working pixels before
-        it is sampled (repair NaN/Inf, decode to linear light); the result's dtype
-        must be ``out``'s.
-    band_rows
-        Output rows per band; default one eye's whole block (fastest: OpenCV
-        parallelises large remaps better). Streaming callers pass smaller bands.
-
-    Yields
-    ------
-    tuple of int
-        ``(r0, r1)``: rows of ``out`` complete, contiguous and in order.
-    """
-    height, width = image.shape[:2]
-    eyes = equirect_eye_slices(height, width, packing)
-    rows, cols = next(iter(eyes.values()))
-    table = equirect_to_cube_table(cols.stop - cols.start, rows.stop - rows.start, face_size,
-                                   layout, convention)
-    blocks = cube_eye_slices(face_size, layout, packing is not None)
-    needed = np.zeros(out.shape[0], np.int16)  # eyes covering each output row
-    for block_rows, _ in blocks.values():
-        needed[block_rows] += 1
-    got = np.zeros_like(needed)
-    emitted = 0
-    band_rows = table.shape[0] if band_rows is None else max(1, int(band_rows))
-    for eye in sorted(blocks, key=lambda e: eyes[e][0].stop):
-        if ready is not None:
-            ready(eyes[eye][0].stop)
-        source = image[eyes[eye]]
-        if prepare is not None:
-            source = prepare(source)
-        block_rows, block_cols = blocks[eye]
-        for r0 in range(0, table.shape[0], band_rows):
-            band = slice(r0, min(table.shape[0], r0 + band_rows))
-            target = out[block_rows.start + band.start : block_rows.start + band.stop, block_cols]
-            apply_remap(source, table, interp, out=target, rows=band)
-            got[block_rows.start + band.start : block_rows.start + band.stop] += 1
-            frontier = emitted
-            while frontier < len(got) and got[frontier] == needed[frontier]:
-                frontier += 1
-            if frontier > emitted:
-                yield emitted, frontier
-                emitted = frontier
-
-
-def _cube_faces(
-    image: np.ndarray, layout: str, stereo: bool | None
-) -> tuple[dict[str, list[np.ndarray]], int]:
-    """Split a packed cube into per-eye lists of six face views."""
-    if layout == "faces":
-        if image.ndim not in (3, 4) or image.shape[0] not in (6, 12) or (
-            image.shape[1] != image.shape[2]
-        ):
-            raise ShapeError(
-                f"a face set must be (6 or 12, N, N[, C]), got {image.shape}",
-                expected="(6e, N, N[, C])",
-                actual=image.shape,
-            )
-        is_stereo = image.shape[0] == 12
-        if stereo is not None and stereo != is_stereo:
-            want = "12 faces (stereo)" if stereo else "6 faces (mono)"
-            raise ShapeError(f"{want} expected, got {image.shape[0]}", actual=image.shape)
-        n = image.shape[1]
-        eyes = CUBE_EYE_ORDER if is_stereo else ("mono",)
-        return {e: [image[6 * k + s] for s in range(6)] for k, e in enumerate(eyes)}, n
-    image = _check_image(image)
-    found = detect_cube_layout(image.shape[0], image.shape[1], layout=layout, stereo=stereo)
-    n = found.face_size
-    faces = {}
-    for eye, block in cube_eye_slices(n, found.layout, found.stereo).items():
-        eye_block = image[block]
-        faces[eye] = [eye_block[s] for s in cube_face_slices(n, found.layout)]
-    return faces, n
+    validate_choice("cube layout", layout, GEARVR_LAYOUTS, "layout")
+    return reproject(image, source="equirect", target=layout, stereo=stereo, packing=packing,
+                     face_size=check_positive_int("face_size", face_size),
+                     convention=convention, interp=interp, rotation=rotation)
 
 
 def cube2equi(
     image: Image,
     *,
     stereo: bool | None = None,
-    out_stereo: str = "tb",
+    out_packing: str = "tb",
     width: int | None = None,
     layout: str = "strip",
     convention: str = "gearvr",
     interp: str = "bilinear",
+    rotation: tuple[float, float, float] | None = None,
 ) -> np.ndarray:
-    """Convert a packed cube (mono or stereo) back to an equirect panorama.
+    """Convert a Gear VR cube (mono or stereo) back to an equirect panorama.
 
     Parameters
     ----------
@@ -239,7 +467,7 @@ def cube2equi(
     stereo
         ``None`` to infer from the shape (12 faces = stereo), or ``True`` /
         ``False`` to require it.
-    out_stereo
+    out_packing
         Packing of a stereo output: ``"tb"`` (default, left eye on top), ``"bt"``,
         ``"lr"`` or ``"rl"``. Ignored for mono.
     width
@@ -250,12 +478,14 @@ def cube2equi(
         Cube convention of ``image``.
     interp
         ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
+    rotation
+        ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
 
     Returns
     -------
     ndarray
         Equirect of the input's dtype and channels: ``(W/2, W[, C])`` mono, or two
-        eyes packed as ``out_stereo`` says.
+        eyes packed as ``out_packing`` says.
 
     Examples
     --------
@@ -263,26 +493,12 @@ def cube2equi(
     >>> cube2equi(strip).shape
     (8, 16)
     """
-    image = np.asarray(image)
-    validate_choice("cube layout", layout, CUBE_LAYOUTS)
-    validate_choice("cube convention", convention, tuple(CUBE_CONVENTIONS))
-    validate_choice("interpolation", interp, tuple(INTERPOLATIONS))
-    validate_choice("output stereo packing", out_stereo, STEREO_PACKINGS)
-    working_dtype(image.dtype)
-    faces, n = _cube_faces(image, layout, stereo)
-    eye_w = 4 * n if width is None else width
-    if isinstance(eye_w, bool) or int(eye_w) != eye_w or eye_w < 2 or eye_w % 2:
-        raise OptionError(f"equirect width must be a positive even integer, got {width!r}")
-    eye_w = int(eye_w)
-    eye_h = eye_w // 2
-    table = cube_to_equirect_table(n, eye_w, eye_h, convention)
-    packing = out_stereo if "mono" not in faces else None
-    channels = faces[next(iter(faces))][0].shape[2:]
-    out_h, out_w = equirect_shape(eye_h, eye_w, packing)
-    out = np.empty((out_h, out_w) + channels, working_dtype(image.dtype))
-    slices = equirect_eye_slices(out_h, out_w, packing)
-    for eye, eye_faces in faces.items():
-        atlas = pad_cube(eye_faces, table)
-        apply_remap(atlas, table, interp, out=out[slices[eye]])
-        del atlas
-    return out.astype(image.dtype, copy=False)
+    validate_choice("cube layout", layout, GEARVR_LAYOUTS, "layout")
+    if width is not None and (isinstance(width, bool) or not isinstance(width, (int, np.integer))
+                              and not (isinstance(width, float) and width.is_integer())
+                              or width < 2 or width % 2):
+        raise OptionError(f"width must be a positive even integer, got {width!r}", "width")
+    return reproject(image, source=layout, target="equirect", stereo=stereo,
+                     out_packing=out_packing, width=None if width is None else int(width),
+                     convention=convention, interp=interp, rotation=rotation)
+

@@ -1,10 +1,13 @@
 """Apply a :class:`~panoconv.remap.RemapTable` to pixels with OpenCV.
 
-An equirect eye is sampled in place with a wrapping border (the ±180° seam),
-then the few output pixels near the poles are sampled again from a small pole
-cap; a cube is first laid out as the padded 3 × 2 face atlas (:func:`pad_cube`).
-One ``cv2.remap`` with the table's cached fixed-point maps does the bulk; all
-channels are remapped together.
+The table's source projection says how its eye image is sampled
+(:class:`~panoconv.projections.base.Sampler`): in place with a wrapping or
+replicating border, or through a padded image it builds
+(:func:`sampling_image`, e.g. a cube's face atlas). One ``cv2.remap`` with the
+table's cached fixed-point maps does the bulk; output pixels near an equirect's
+poles are then resampled from its pole cap, and pixels without a source are
+zeroed. Exact tables are applied by nearest-pixel copying. All channels are
+remapped together.
 """
 
 from __future__ import annotations
@@ -17,25 +20,25 @@ import numpy as np
 
 from ._typing import Image
 from .errors import ShapeError, validate_choice
-from .remap import RemapTable, _atlas_origin
+from .options import INTERPOLATIONS as _INTERP_NAMES
+from .projections import CubeMap
+from .remap import RemapTable
 
 __all__ = [
     "INTERPOLATIONS",
     "apply_remap",
     "pad_cube",
+    "sampling_image",
     "working_dtype",
 ]
 
 INTERPOLATIONS: Mapping[str, int] = MappingProxyType(
-    {
-        "nearest": cv2.INTER_NEAREST,
-        "bilinear": cv2.INTER_LINEAR,
-        "bicubic": cv2.INTER_CUBIC,
-        "lanczos": cv2.INTER_LANCZOS4,
-    }
+    dict(zip(_INTERP_NAMES, (cv2.INTER_NEAREST, cv2.INTER_LINEAR, cv2.INTER_CUBIC,
+                             cv2.INTER_LANCZOS4)))
 )
 """Interpolation names and the OpenCV flags they stand for."""
 
+_BORDERS = {"wrap": cv2.BORDER_WRAP, "replicate": cv2.BORDER_REPLICATE}
 _CV_DTYPES = (np.uint8, np.uint16, np.int16, np.float32, np.float64)
 _TILE = 16384  # OpenCV's remap needs output sides below SHRT_MAX; tile beyond this
 _MAX_CHANNELS = 4
@@ -60,46 +63,64 @@ def working_dtype(dtype: np.dtype) -> np.dtype:
     return dtype
 
 
-def _padded_empty(shape: tuple[int, int], like: np.ndarray) -> np.ndarray:
-    dtype = working_dtype(like.dtype)
-    return np.empty(shape + like.shape[2:], dtype)
+def sampling_image(eye: Image, table: RemapTable) -> np.ndarray:
+    """The image a table's maps index, made from one eye image of its source.
 
+    Parameters
+    ----------
+    eye
+        ``table.source.shape`` (+ channels) eye image (a view is fine).
+    table
+        The remap table.
 
-def _fill_padding(padded: np.ndarray, table: RemapTable) -> np.ndarray:
-    flat = padded.reshape(padded.shape[0] * padded.shape[1], -1)
-    flat[table.pad_dst] = flat[table.pad_src]
-    return padded
+    Returns
+    -------
+    ndarray
+        The eye itself for sources sampled in place; else the padded image
+        (``table.padded_shape``), in the working dtype.
+
+    Raises
+    ------
+    ShapeError
+        If ``eye`` is not of the source's shape.
+    """
+    eye = np.asarray(eye)
+    if eye.shape[:2] != table.source.shape:
+        raise ShapeError(f"source eye of shape {table.source.shape} expected, got "
+                         f"{eye.shape[:2]}", expected=str(table.source.shape),
+                         actual=eye.shape)
+    dtype = working_dtype(eye.dtype)
+    if eye.dtype != dtype:
+        eye = eye.astype(dtype)
+    return table.source.sampling_image(eye)
 
 
 def pad_cube(faces: Sequence[Image], table: RemapTable) -> np.ndarray:
-    """Lay out six faces as a 3 × 2 atlas, each face padded with its neighbours.
+    """Lay out six canonical faces as the padded 3 × 2 atlas of a cube-source table.
 
     Parameters
     ----------
     faces
-        Six ``(N, N[, C])`` faces in slot order (views are fine).
+        Six ``(N, N[, C])`` faces in Gear VR slot order (views are fine).
     table
-        A cube-source table.
+        A table whose source is a cube map.
 
     Returns
     -------
     ndarray
         The padded atlas, ``table.padded_shape`` plus channels, working dtype.
     """
-    n = table.source_size[0]
-    if table.source != "cube" or len(faces) != 6 or any(
-        f.shape[:2] != (n, n) for f in faces
+    source = table.source
+    n = source.face_size if isinstance(source, CubeMap) else 0
+    if not isinstance(source, CubeMap) or len(faces) != 6 or any(
+        np.shape(f)[:2] != (n, n) for f in faces
     ):
         raise ShapeError(
-            f"six {n}×{n} faces expected, got {[f.shape[:2] for f in faces]}",
+            f"six {n}×{n} faces expected, got {[np.shape(f)[:2] for f in faces]}",
             expected=f"6 × ({n}, {n})",
         )
-    atlas = _padded_empty(table.padded_shape, faces[0])
-    for slot, face in enumerate(faces):
-        row, col = _atlas_origin(slot, n)
-        atlas[row : row + n, col : col + n] = face
-    # The atlas cells' unused gaps stay uninitialised; no map points there.
-    return _fill_padding(atlas, table)
+    dtype = working_dtype(np.asarray(faces[0]).dtype)
+    return source.atlas([np.asarray(f, dtype) for f in faces])
 
 
 def _remap(src: np.ndarray, m1: np.ndarray, m2: np.ndarray, flag: int, dst: np.ndarray,
@@ -127,20 +148,32 @@ def _remap(src: np.ndarray, m1: np.ndarray, m2: np.ndarray, flag: int, dst: np.n
 
 def _patch_poles(eye: np.ndarray, table: RemapTable, flag: int, out: np.ndarray,
                  rows: slice) -> None:
-    """Resample the output pixels near the poles from the pole cap (see remap)."""
+    """Resample the output pixels near the poles from the pole cap (see projections)."""
+    patch = table.patch
+    if patch is None:
+        return
     cols = table.shape[1]
-    out_rows = table.patch_dst // cols
+    out_rows = patch.dst // cols
     sel = (out_rows >= rows.start) & (out_rows < rows.stop)
     if not sel.any():
         return
-    w = table.source_size[1]
-    cap = eye[table.cap_src // w, table.cap_src % w]  # (cap rows, cap cols[, C])
-    xs = np.ascontiguousarray(table.patch_x[sel][None, :])
-    ys = np.ascontiguousarray(table.patch_y[sel][None, :])
+    w = table.source.shape[1]
+    cap = eye[patch.cap_src // w, patch.cap_src % w]  # (cap rows, cap cols[, C])
+    xs = np.ascontiguousarray(patch.x[sel][None, :])
+    ys = np.ascontiguousarray(patch.y[sel][None, :])
     values = np.empty((1, xs.shape[1]) + eye.shape[2:], eye.dtype)
     m1, m2 = cv2.convertMaps(xs, ys, cv2.CV_16SC2, nninterpolation=flag == cv2.INTER_NEAREST)
     _remap(cap, m1, m2 if m2 is not None else np.zeros(0, np.uint16), flag, values)
-    out[out_rows[sel] - rows.start, table.patch_dst[sel] % cols] = values[0]
+    out[out_rows[sel] - rows.start, patch.dst[sel] % cols] = values[0]
+
+
+def _zero_invalid(table: RemapTable, out: np.ndarray, rows: slice) -> None:
+    if table.invalid.size == 0:
+        return
+    cols = table.shape[1]
+    lo, hi = np.searchsorted(table.invalid, [rows.start * cols, rows.stop * cols])
+    flat = table.invalid[lo:hi] - rows.start * cols
+    out[flat // cols, flat % cols] = 0
 
 
 def apply_remap(
@@ -155,12 +188,13 @@ def apply_remap(
     Parameters
     ----------
     source
-        For an equirect table, the ``(H, W[, C])`` eye itself (a view is fine);
-        for a cube table, the atlas from :func:`pad_cube`.
+        The table's sampling image: for sources sampled in place (equirect,
+        VR180, EAC) the ``(H, W[, C])`` eye itself (a view is fine); otherwise
+        :func:`sampling_image` of the eye (a cube's atlas, see :func:`pad_cube`).
     table
         The remap table.
     interp
-        One of :data:`INTERPOLATIONS`.
+        One of :data:`INTERPOLATIONS`. Exact tables copy pixels whatever it is.
     out
         Optional array of the output's shape (+ channels) and the working dtype
         to write into (a view into a larger image is fine).
@@ -171,9 +205,10 @@ def apply_remap(
     -------
     ndarray
         ``table.shape`` (or the band of it) plus the source's channel axis, in
-        the working dtype (float16 sources are sampled as float32).
+        the working dtype (float16 sources are sampled as float32). Pixels with
+        no source are 0.
     """
-    validate_choice("interpolation", interp, tuple(INTERPOLATIONS))
+    validate_choice("interpolation", interp, tuple(INTERPOLATIONS), "interp")
     if source.shape[:2] != table.padded_shape:
         raise ShapeError(
             f"source of shape {table.padded_shape} expected, got {source.shape[:2]}",
@@ -193,11 +228,11 @@ def apply_remap(
             expected=str(shape),
             actual=out.shape,
         )
-    m1, m2 = table.fixed_point_maps(nearest=interp == "nearest")
-    flag = INTERPOLATIONS[interp]
-    wrap = table.source == "equirect"
-    _remap(source, m1[rows], m2[rows] if m2.size else m2, flag, out,
-           cv2.BORDER_WRAP if wrap else cv2.BORDER_REPLICATE)
-    if wrap:
-        _patch_poles(source, table, flag, out, rows)
+    nearest = interp == "nearest" or table.exact
+    m1, m2 = table.fixed_point_maps(nearest=nearest)
+    flag = cv2.INTER_NEAREST if nearest else INTERPOLATIONS[interp]
+    border = _BORDERS[table.source.sampler().border]
+    _remap(source, m1[rows], m2[rows] if m2.size else m2, flag, out, border)
+    _patch_poles(source, table, flag, out, rows)
+    _zero_invalid(table, out, rows)
     return out

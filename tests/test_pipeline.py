@@ -51,7 +51,8 @@ class TestConvert:
         panoconv.convert(tb_exr, out, face_size=N)
         attrs = panoconv.read_image_info(out).attributes
         assert attrs["Artist"] == "lighter" and attrs["Copyright"] == "studio"
-        assert attrs["panoconv:layout"] == "strip" and attrs["panoconv:stereo"] == "right-first"
+        assert attrs["panoconv:format"] == "strip" and attrs["panoconv:stereo"] == "bt"
+        assert attrs["panoconv:layout"] == "strip"  # what earlier versions read
         assert attrs["Software"].startswith("panoconv")
 
     def test_hdr_values_clip_in_jpeg(self, tmp_path) -> None:
@@ -75,7 +76,7 @@ class TestConvert:
 
     def test_faces_out_and_back(self, tb_exr, tmp_path) -> None:
         out = tmp_path / "pano.png"
-        result = panoconv.convert(tb_exr, out, face_size=N, layout="faces")
+        result = panoconv.convert(tb_exr, out, face_size=N, to="faces")
         names = face_paths(out, stereo=True)
         assert result.outputs == tuple(names)
         assert all((tmp_path / n.split("/")[-1]).exists() for n in names)
@@ -84,7 +85,7 @@ class TestConvert:
         assert panoconv.read_image(back).shape == (W, W, 3)
         # A mono face set by its base name.
         panoconv.convert(tmp_path / "render_TB.exr", tmp_path / "m.png", face_size=8,
-                         layout="faces", stereo=True)
+                         to="faces", stereo=True)
         (tmp_path / "m_r_px.png").unlink()
         with pytest.raises(LayoutError, match="incomplete"):
             panoconv.convert(tmp_path / "m_l_px.png", tmp_path / "x.exr", to="equirect")
@@ -94,7 +95,7 @@ class TestConvert:
         panoconv.convert(tb_exr, strip, face_size=N)
         for packing in ("tb", "bt", "lr", "rl"):
             out = tmp_path / f"e_{packing}.exr"
-            result = panoconv.convert(strip, out, to="equirect", out_stereo=packing)
+            result = panoconv.convert(strip, out, to="equirect", out_packing=packing)
             img = panoconv.read_image(out)
             expected = {"tb": (W, W), "bt": (W, W), "lr": (W // 2, 2 * W),
                         "rl": (W // 2, 2 * W)}[packing]
@@ -103,7 +104,7 @@ class TestConvert:
         assert psnr(left_top, field_equirect(W)) > 40  # two trips, half: 43.6 dB
 
     def test_hstrip_input(self, tb_exr, tmp_path) -> None:
-        panoconv.convert(tb_exr, tmp_path / "h.exr", face_size=N, layout="hstrip")
+        panoconv.convert(tb_exr, tmp_path / "h.exr", face_size=N, to="hstrip")
         res = panoconv.convert(tmp_path / "h.exr", tmp_path / "e.exr", to="equirect", width=128)
         assert res.shape == (128, 128, 3) and "hstrip" in res.source_layout
 

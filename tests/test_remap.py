@@ -43,24 +43,25 @@ class TestEquirectToCubeTable:
             equirect_to_cube_table(64, 32, 0)
         with pytest.raises(OptionError):
             equirect_to_cube_table(64, 32, 8, convention="nope")
-        with pytest.raises(OptionError, match="wide"):
+        with pytest.raises(OptionError, match="32766 pixels a side"):
             equirect_to_cube_table(40000, 20000, 8)
 
     def test_pole_cap_crosses_seam_and_pole(self) -> None:
         w, h = 64, 32
         t = equirect_to_cube_table(w, h, 8)
-        cap_rows, cap_cols = t.cap_src.shape
+        assert t.patch is not None
+        cap_rows, cap_cols = t.patch.cap_src.shape
         assert (cap_rows, cap_cols) == (2 * (PAD + remap.CAP), w + 2 * PAD)
-        src_r, src_c = t.cap_src // w, t.cap_src % w
+        src_r, src_c = t.patch.cap_src // w, t.patch.cap_src % w
         # Cap row 0 is eye row −PAD: eye row PAD−1 half a turn round.
         assert (src_r[0] == PAD - 1).all()
         assert src_c[0, PAD + 3] == (3 + w // 2) % w
         # The column left of column 0 is column W−1, same row.
         assert src_c[PAD + 2, PAD - 1] == w - 1 and src_r[PAD + 2, PAD - 1] == 2
         # Only pixels near the poles are patched: a small share of the strip.
-        rows = t.patch_dst // t.shape[1]
+        rows = t.patch.dst // t.shape[1]
         assert set(np.unique(rows // 8)) <= {2, 3}  # the +Y and −Y faces
-        assert 0 < len(t.patch_dst) < 0.1 * t.map_x.size
+        assert 0 < len(t.patch.dst) < 0.1 * t.map_x.size
 
 
 class TestCubeToEquirectTable:
@@ -80,10 +81,12 @@ class TestCubeToEquirectTable:
     def test_padding_reads_neighbour_texels(self) -> None:
         # Pad column just right of +X's row j is the neighbouring face's texel
         # whose direction is closest to the folded point; check via geometry.
+        from panoconv.projections.cube import atlas_padding
+
         n = 8
-        t = cube_to_equirect_table(n, 32, 16)
-        assert len(t.pad_src) == len(t.pad_dst) == 6 * ((n + 2 * PAD) ** 2 - n * n)
-        assert len(np.unique(t.pad_dst)) == len(t.pad_dst)
+        pad_src, pad_dst = atlas_padding(n)
+        assert len(pad_src) == len(pad_dst) == 6 * ((n + 2 * PAD) ** 2 - n * n)
+        assert len(np.unique(pad_dst)) == len(pad_dst)
 
 
 class TestRemapTableSaveLoad:
@@ -92,9 +95,10 @@ class TestRemapTableSaveLoad:
         path = tmp_path / "table.npz"
         t.save(path)
         u = RemapTable.load(path)
-        assert u.source == "equirect" and u.target == "hstrip" and u.shape == t.shape
-        for name in ("map_x", "map_y", "patch_dst", "patch_x", "patch_y", "cap_src"):
-            assert np.array_equal(getattr(u, name), getattr(t, name))
+        assert u.source == t.source and u.target.format == "hstrip" and u.shape == t.shape
+        assert np.array_equal(u.map_x, t.map_x) and np.array_equal(u.map_y, t.map_y)
+        for name in ("dst", "x", "y", "cap_src"):
+            assert np.array_equal(getattr(u.patch, name), getattr(t.patch, name))
         equi = np.random.default_rng(0).random((32, 64, 3)).astype(np.float32)
         assert np.array_equal(apply_remap(equi, u), apply_remap(equi, t))
         assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
@@ -111,38 +115,38 @@ class TestRemapTableSaveLoad:
 class TestTableCacheDir:
     def test_fresh_process_loads_instead_of_building(self, tmp_path, monkeypatch) -> None:
         monkeypatch.setenv("PANOCONV_CACHE_DIR", str(tmp_path))
-        remap.equirect_to_cube_table.cache_clear()
+        remap._remap_table.cache_clear()
         built = equirect_to_cube_table(2048, 1024, 512)  # 1.5 M texels: cached on disk
         assert remap.table_cache_dir() == str(tmp_path)
         entries = [p for p in tmp_path.iterdir() if not p.name.startswith(".")]
         assert len(entries) == 1 and (entries[0] / "fixed_m1.npy").exists()
-        remap.equirect_to_cube_table.cache_clear()  # as a new process would start
+        remap._remap_table.cache_clear()  # as a new process would start
         loaded = equirect_to_cube_table(2048, 1024, 512)
         assert loaded is not built and isinstance(loaded.map_x, np.memmap)
         assert np.array_equal(loaded.map_x, built.map_x)
         equi = np.random.default_rng(1).random((1024, 2048, 3)).astype(np.float32)
         assert np.array_equal(apply_remap(equi, loaded), apply_remap(equi, built))
-        remap.equirect_to_cube_table.cache_clear()
+        remap._remap_table.cache_clear()
 
     def test_broken_entry_is_rebuilt(self, tmp_path, monkeypatch) -> None:
         monkeypatch.setenv("PANOCONV_CACHE_DIR", str(tmp_path))
-        remap.cube_to_equirect_table.cache_clear()
+        remap._remap_table.cache_clear()
         first = cube_to_equirect_table(256, 2048, 1024)
         (next(tmp_path.iterdir()) / "map_x.npy").write_bytes(b"garbage")
-        remap.cube_to_equirect_table.cache_clear()
+        remap._remap_table.cache_clear()
         again = cube_to_equirect_table(256, 2048, 1024)
         assert np.array_equal(np.asarray(again.map_x), first.map_x)
-        remap.cube_to_equirect_table.cache_clear()
+        remap._remap_table.cache_clear()
         healed = cube_to_equirect_table(256, 2048, 1024)  # the entry was rewritten
         assert isinstance(healed.map_x, np.memmap)
-        remap.cube_to_equirect_table.cache_clear()
+        remap._remap_table.cache_clear()
 
     def test_off(self, tmp_path, monkeypatch) -> None:
         monkeypatch.setenv("PANOCONV_CACHE_DIR", "off")
         assert remap.table_cache_dir() is None
-        remap.equirect_to_cube_table.cache_clear()
+        remap._remap_table.cache_clear()
         equirect_to_cube_table(2048, 1024, 512)
-        remap.equirect_to_cube_table.cache_clear()
+        remap._remap_table.cache_clear()
         monkeypatch.delenv("PANOCONV_CACHE_DIR")
         monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
         assert remap.table_cache_dir() == str(tmp_path / "panoconv" / "tables")

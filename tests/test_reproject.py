@@ -52,7 +52,7 @@ class TestEqui2cube:
 
     @pytest.mark.parametrize("packing", PACKINGS)
     def test_right_eye_first(self, packing: str) -> None:
-        strip = panoconv.equi2cube(_stereo_equirect(packing), stereo=packing, face_size=N)
+        strip = panoconv.equi2cube(_stereo_equirect(packing), packing=packing, face_size=N)
         assert strip.shape == (12 * N, N, 3)
         right_truth = field_cube(N, eye_shift=RIGHT_SHIFT)
         left_truth = field_cube(N, eye_shift=LEFT_SHIFT)
@@ -61,9 +61,9 @@ class TestEqui2cube:
 
     def test_layouts_hold_the_same_faces(self) -> None:
         equi = _stereo_equirect("tb")
-        strip = panoconv.equi2cube(equi, stereo="tb", face_size=N)
-        hstrip = panoconv.equi2cube(equi, stereo="tb", face_size=N, layout="hstrip")
-        faces = panoconv.equi2cube(equi, stereo="tb", face_size=N, layout="faces")
+        strip = panoconv.equi2cube(equi, packing="tb", face_size=N)
+        hstrip = panoconv.equi2cube(equi, packing="tb", face_size=N, layout="hstrip")
+        faces = panoconv.equi2cube(equi, packing="tb", face_size=N, layout="faces")
         assert hstrip.shape == (N, 12 * N, 3) and faces.shape == (12, N, N, 3)
         for k in range(12):
             assert np.array_equal(faces[k], strip[k * N : (k + 1) * N])
@@ -142,13 +142,17 @@ class TestEqui2cube:
         with pytest.raises(OptionError, match="strip"):
             panoconv.equi2cube(equi, layout="cross")
         with pytest.raises(OptionError, match="tb"):
-            panoconv.equi2cube(equi, stereo="sbs")
+            panoconv.equi2cube(equi, packing="sbs")
+        with pytest.raises(OptionError, match="stereo must be True, False or None"):
+            panoconv.equi2cube(equi, stereo="yes")
 
     def test_bad_shapes(self) -> None:
         with pytest.raises(LayoutError, match="2:1"):
-            panoconv.equi2cube(np.zeros((16, 16, 3)))  # 1:1 without stereo="tb"
+            panoconv.equi2cube(np.zeros((16, 16, 3)), stereo=False)  # 1:1 is not mono
+        with pytest.raises(LayoutError, match="2:1"):
+            panoconv.equi2cube(np.zeros((16, 24, 3)))  # fits no packing
         with pytest.raises(LayoutError):
-            panoconv.equi2cube(np.zeros((8, 16, 3)), stereo="tb")
+            panoconv.equi2cube(np.zeros((8, 16, 3)), packing="tb")
         with pytest.raises(ShapeError):
             panoconv.equi2cube(np.zeros((8, 16, 3), np.int32))
         with pytest.raises(ShapeError):
@@ -162,11 +166,11 @@ class TestCube2equi:
         assert equi.shape == (W // 2, W, 3)
         assert psnr(equi, field_equirect(W)) > 55  # measured 58.7 dB
 
-    @pytest.mark.parametrize("out_stereo", PACKINGS)
-    def test_eye_order_out(self, out_stereo: str) -> None:
+    @pytest.mark.parametrize("out_packing", PACKINGS)
+    def test_eye_order_out(self, out_packing: str) -> None:
         strip = np.concatenate([field_cube(N, eye_shift=RIGHT_SHIFT), field_cube(N)])
-        equi = panoconv.cube2equi(strip, out_stereo=out_stereo)
-        expected = _stereo_equirect(out_stereo)
+        equi = panoconv.cube2equi(strip, out_packing=out_packing)
+        expected = _stereo_equirect(out_packing)
         assert equi.shape == expected.shape
         assert psnr(equi, expected) > 55
 
@@ -242,6 +246,6 @@ class TestRoundTrip:
 
     def test_stereo_tb_round_trip_keeps_eyes(self) -> None:
         equi = _stereo_equirect("tb", detail=2.5)
-        back = panoconv.cube2equi(panoconv.equi2cube(equi, stereo="tb", face_size=N))
+        back = panoconv.cube2equi(panoconv.equi2cube(equi, packing="tb", face_size=N))
         assert psnr(back[: W // 2], equi[: W // 2]) >= 38
         assert psnr(back[W // 2 :], equi[W // 2 :]) >= 38

@@ -33,7 +33,7 @@ class TestEquirectSampling:
         ours = apply_remap(eye, t, interp)
         ref = self._reference(eye, t, interp)
         assert np.abs(ours - ref).max() < 1e-5
-        assert len(t.patch_dst) > 0  # the pole discs were patched
+        assert t.patch is not None and len(t.patch.dst) > 0  # the pole discs were patched
 
     def test_tiny_eye(self) -> None:
         eye = np.arange(8 * 16, dtype=np.float32).reshape(8, 16)

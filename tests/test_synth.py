@@ -125,7 +125,7 @@ class TestFixtures:
     def test_equi2cube_matches_direct_strip(self) -> None:
         equi = panoconv.read_image(FIXTURES / "room_TB.exr")
         truth = np.clip(panoconv.read_image(FIXTURES / "room_strip.exr"), 0, 1)
-        cube = np.clip(panoconv.equi2cube(equi, stereo="tb", face_size=256), 0, 1)
+        cube = np.clip(panoconv.equi2cube(equi, packing="tb", face_size=256), 0, 1)
         n6 = 6 * 256
         for eye in (slice(0, n6), slice(n6, 2 * n6)):  # right eye, then left
             assert psnr(cube[eye], truth[eye]) >= 40  # measured 42.3 / 42.7 dB
@@ -142,7 +142,7 @@ class TestFixtures:
     def test_swapped_eyes_would_fail(self) -> None:
         equi = panoconv.read_image(FIXTURES / "room_TB.exr")
         truth = np.clip(panoconv.read_image(FIXTURES / "room_strip.exr"), 0, 1)
-        wrong = np.clip(panoconv.equi2cube(equi, stereo="bt", face_size=256), 0, 1)
+        wrong = np.clip(panoconv.equi2cube(equi, packing="bt", face_size=256), 0, 1)
         assert psnr(wrong[: 6 * 256], truth[: 6 * 256]) < 35
 
     def test_sizes(self) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from collections.abc import Mapping
 from typing import Any
 
 from .. import __version__
@@ -52,30 +53,38 @@ def out_paths(out_path: str, layout: str, stereo: bool) -> list[str]:
     return face_paths(out_path, stereo) if layout == "faces" else [out_path]
 
 
-def _attributes(info: ImageInfo, **panoconv: str) -> dict[str, Any]:
-    attrs = info.carried_attributes()
-    attrs["Software"] = f"panoconv {__version__}"
-    for key, value in panoconv.items():
-        attrs[f"panoconv:{key}"] = value
-    return attrs
+def gpano_attributes(width: int, height: int, full_width: int | None = None) -> dict[str, str]:
+    """Google Photo Sphere XMP for a mono equirect (strings: PNG keeps only those).
 
-
-def gpano_attributes(width: int, height: int) -> dict[str, str]:
-    """Google Photo Sphere XMP for a full mono equirect (strings: PNG keeps only those)."""
+    Parameters
+    ----------
+    width, height
+        The image, pixels.
+    full_width
+        Width of the whole 360° panorama the image is the centre of (a VR180
+        eye is the middle half of one ``2·width`` wide); default ``width``.
+    """
+    full = width if full_width is None else full_width
     return {
         "GPano:ProjectionType": "equirectangular",
         "GPano:UsePanoramaViewer": "True",
-        "GPano:FullPanoWidthPixels": str(width),
+        "GPano:FullPanoWidthPixels": str(full),
         "GPano:FullPanoHeightPixels": str(height),
         "GPano:CroppedAreaImageWidthPixels": str(width),
         "GPano:CroppedAreaImageHeightPixels": str(height),
-        "GPano:CroppedAreaLeftPixels": "0",
+        "GPano:CroppedAreaLeftPixels": str((full - width) // 2),
         "GPano:CroppedAreaTopPixels": "0",
     }
 
 
-def write_attributes(info: ImageInfo, plan: ColourPlan, **meta: str) -> dict[str, Any]:
-    attributes = _attributes(info, **meta)
+def write_attributes(info: ImageInfo | None, plan: ColourPlan,
+                     panorama: Mapping[str, str]) -> dict[str, Any]:
+    """The metadata of an output: what still applies of the input's, panoconv's
+    panorama keys (:func:`panoconv.metadata.panorama_attributes`) and the colour
+    plan's."""
+    attributes: dict[str, Any] = info.carried_attributes() if info is not None else {}
+    attributes["Software"] = f"panoconv {__version__}"
+    attributes.update(panorama)
     attributes.pop("chromaticities", None)  # the plan says what the output holds
     attributes.update(plan.attributes)
     if plan.alpha is not None and plan.encoder.to_integer:

@@ -1,107 +1,170 @@
-"""File → file conversion: read, detect the layout, reproject, encode, write.
+"""File → file conversion between any two formats: read, detect, reproject, encode, write.
 
-:func:`convert` is what ``panoconv equi2cube`` and ``cube2equi`` call. An
-equirect → cube job streams (decode ‖ remap ‖ encode, :func:`_to_cube`); a
-cube → equirect job reads the faces, reprojects, then writes (:func:`_to_equirect`).
+:func:`convert` is what ``panoconv convert``, ``equi2cube`` and ``cube2equi``
+call. Its path:
+
+1. :func:`_inputs` — which files: one image, a face set (``NAME_px.jpg`` …), or
+   one file per eye;
+2. :func:`panoconv.detect.describe_input` — what the input is (option, then
+   panoconv's metadata, then the name, then the aspect);
+3. :func:`panoconv.colourplan.plan_colour` — what happens to colour;
+4. :func:`_stream` — a single-file input into a single-file output is resampled
+   band by band while it decodes, each band encoded and written as soon as it is
+   done; other jobs (:func:`_whole`) read their inputs, reproject, then write
+   all their outputs at once (all-or-nothing).
 """
 
 from __future__ import annotations
 
 import os
 import time
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from ..colourplan import ColourOptions, plan_colour
+from ..colourplan import ColourOptions, ColourPlan, plan_colour
+from ..detect import InputDescription, describe_input, describe_side
 from ..errors import LayoutError, OptionError, check_positive_int, validate_choice
-from ..io import (
-    ImageReader,
-    ImageWriter,
-    check_output_path,
-    output_format,
-    read_pixels,
-    write_images,
-)
-from ..layouts import (
-    STEREO_PACKINGS,
-    CubeLayout,
-    cube_shape,
-    detect_cube_layout,
-    detect_equirect_packing,
-    face_paths,
-    parse_face_path,
-)
+from ..io import ImageInfo, ImageReader, ImageWriter, check_output_path, output_format, write_images
+from ..layouts import face_paths, parse_face_path
+from ..metadata import panorama_attributes
+from ..options import FORMATS, PACKINGS
+from ..projections import FORMATS as FORMAT_INFO
 from .common import ConvertResult, gpano_attributes, out_paths, write_attributes
 
 __all__ = ["convert"]
 
+PathLike = str | os.PathLike[str]
+EyePaths = Mapping[str, PathLike]
 
-def _resolve_cube_input(
-    in_path: str, in_layout: str, stereo: bool | None
-) -> tuple[str, list[str], bool | None]:
-    """Decide whether the input is a face set; return (layout, files, stereo)."""
+
+@dataclass(frozen=True)
+class _Inputs:
+    """The files of a job's input: ``kind`` is ``"file"``, ``"faces"`` or ``"eyes"``."""
+
+    kind: str
+    paths: tuple[str, ...]
+    stereo: bool | None = None
+
+
+def _face_set(in_path: str, stereo: bool | None) -> _Inputs | None:
+    """The face set ``in_path`` names (``NAME.ext`` or a member), if it names one."""
     parsed = parse_face_path(in_path)
     looks_like_set = parsed is not None or not os.path.exists(in_path) and any(
         os.path.exists(face_paths(in_path, stereo_set)[0]) for stereo_set in (False, True)
     )
-    if in_layout == "faces" or (in_layout == "auto" and looks_like_set):
-        if stereo is None:
-            stereo = os.path.exists(face_paths(in_path, True)[0]) or (
-                parsed is not None and parsed[2] is not None
-            )
-        paths = face_paths(in_path, stereo)
-        missing = [p for p in paths if not os.path.exists(p)]
-        if missing:
-            raise LayoutError(
-                f"face set incomplete: {len(missing)} of {len(paths)} files missing, "
-                f"first {missing[0]}"
-            )
-        return "faces", paths, stereo
-    return in_layout, [in_path], stereo
+    if not looks_like_set:
+        return None
+    if stereo is None:
+        stereo = os.path.exists(face_paths(in_path, True)[0]) or (
+            parsed is not None and parsed[2] is not None
+        )
+    paths = face_paths(in_path, stereo)
+    missing = [p for p in paths if not os.path.exists(p)]
+    if missing:
+        raise LayoutError(
+            f"face set incomplete: {len(missing)} of {len(paths)} files missing, "
+            f"first {missing[0]}"
+        )
+    return _Inputs("faces", tuple(paths), stereo)
+
+
+def _inputs(in_path: PathLike | EyePaths, source: str | None,
+            candidates: Sequence[str] | None, stereo: bool | None) -> _Inputs:
+    if isinstance(in_path, Mapping):
+        if set(in_path) != {"left", "right"}:
+            raise OptionError(f"per-eye inputs need 'left' and 'right', got {sorted(in_path)}",
+                              "in_path")
+        if stereo is False:
+            raise OptionError("stereo=False contradicts per-eye input files", "stereo")
+        return _Inputs("eyes", (os.fspath(in_path["left"]), os.fspath(in_path["right"])), True)
+    path = os.fspath(in_path)
+    faces_possible = source in (None, "faces") and (candidates is None or "faces" in candidates)
+    if faces_possible:
+        found = _face_set(path, stereo)
+        if found is not None:
+            return found
+        if source == "faces":
+            raise LayoutError(f"no face set named by {path}: expected {face_paths(path, False)[0]} …")
+    return _Inputs("file", (path,), stereo)
+
+
+def _outputs(out_path: PathLike | EyePaths, target: str, stereo: bool) -> list[str]:
+    if isinstance(out_path, Mapping):
+        if set(out_path) != {"left", "right"}:
+            raise OptionError(f"per-eye outputs need 'left' and 'right', got {sorted(out_path)}",
+                              "out_path")
+        return [os.fspath(out_path["left"]), os.fspath(out_path["right"])]
+    return out_paths(os.fspath(out_path), target, stereo)
+
+
+def _check_quality(quality: object) -> int:
+    if isinstance(quality, bool) or not isinstance(quality, (int, np.integer)) or not (
+            1 <= quality <= 100):
+        raise OptionError(f"quality must be an integer 1..100, got {quality!r}", "quality")
+    return int(quality)
 
 
 def convert(
-    in_path: str | os.PathLike[str],
-    out_path: str | os.PathLike[str],
+    in_path: PathLike | EyePaths,
+    out_path: PathLike | EyePaths,
     *,
-    to: str = "cube",
+    to: str = "strip",
+    source: str | None = None,
+    candidates: Sequence[str] | None = None,
     stereo: bool | None = None,
-    in_stereo: str = "auto",
-    in_layout: str = "auto",
-    face_size: int = 1536,
-    layout: str = "strip",
-    convention: str = "gearvr",
-    out_stereo: str = "tb",
+    packing: str | None = None,
+    out_packing: str | None = None,
+    face_size: int | None = None,
     width: int | None = None,
+    convention: str | None = None,
+    out_convention: str | None = None,
     interp: str = "bilinear",
+    rotation: tuple[float, float, float] | None = None,
     quality: int = 95,
     colour: ColourOptions | None = None,
 ) -> ConvertResult:
-    """Convert a panorama file: equirect → cube (``to="cube"``) or back (``"equirect"``).
+    """Convert a panorama file into another format.
 
     Parameters
     ----------
     in_path
-        Input image. For a face-set input, ``NAME.ext`` or any member file.
+        Input image; for a face set, ``NAME.ext`` or any member file; for one
+        file per eye, ``{"left": path, "right": path}``.
     out_path
-        Output image; its extension picks the format. For ``layout="faces"`` the
-        name is a template: ``NAME_px.ext`` … (stereo ``NAME_r_px.ext`` …).
+        Output image; its extension picks the file format. For ``to="faces"``
+        a name template (``NAME_px.ext`` …, stereo ``NAME_r_px.ext`` …); for one
+        file per eye of a stereo output, ``{"left": path, "right": path}``.
     to
-        ``"cube"`` or ``"equirect"``.
+        Target format, a :data:`panoconv.options.FORMATS` name.
+    source
+        The input's format if known; else detected (metadata, then aspect).
+    candidates
+        Formats the input may be when ``source`` is None (``equi2cube`` says
+        equirect, ``cube2equi`` the Gear VR cubes); default: every format.
     stereo
         ``True``/``False`` to require a stereo/mono input, ``None`` to detect it.
-    in_stereo
-        Equirect input packing ``"tb"``, ``"bt"``, ``"lr"``, ``"rl"`` or
-        ``"auto"`` (filename suffix ``_TB`` …, else aspect: 2:1 mono, 1:1 tb,
-        4:1 lr).
-    in_layout
-        Cube input layout ``"strip"``, ``"hstrip"``, ``"faces"`` or ``"auto"``.
-    face_size, layout, convention, interp
-        As for :func:`~panoconv.equi2cube`.
-    out_stereo, width
-        As for :func:`~panoconv.cube2equi`.
+    packing
+        The input's stereo packing ``"tb"``, ``"bt"``, ``"lr"``, ``"rl"``;
+        default: metadata, then a ``_TB``… name suffix, then the aspect.
+    out_packing
+        The output's stereo packing; default the target format's (Gear VR
+        strips: right eye first; equirect, EAC and other cubes: ``tb``; VR180:
+        ``lr``).
+    face_size, width
+        The output's size: face edge (cube formats; default 1536 from an
+        equirect, else the source's) or one eye's width (equirect, VR180;
+        default 4 × the source's face size, or the source's width).
+    convention, out_convention
+        Gear VR conventions of the input (default: its metadata, else gearvr)
+        and output (default: the input's).
+    interp
+        ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
+    rotation
+        ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
     quality
         JPEG quality 1–100.
     colour
@@ -118,131 +181,240 @@ def convert(
         Any input, option or I/O problem, before an output file is touched.
     """
     start = time.perf_counter()
-    validate_choice("target", to, ("cube", "equirect"))
-    if not 1 <= int(quality) <= 100:
-        raise OptionError(f"JPEG quality must be 1..100, got {quality}")
-    in_path = os.fspath(in_path)
-    out_path = os.fspath(out_path)
-    if to == "cube":
-        validate_choice("input stereo packing", in_stereo, STEREO_PACKINGS + ("auto",))
-        face_size = check_positive_int("face_size", face_size)
-        inputs = [in_path]
+    validate_choice("format", to, FORMATS, "to")
+    for name, value in (("packing", packing), ("out_packing", out_packing)):
+        if value is not None:
+            validate_choice("stereo packing", value, PACKINGS, name)
+    if stereo is not None and not isinstance(stereo, bool):
+        raise OptionError(f"stereo must be True, False or None (detect), got {stereo!r}",
+                          "stereo")
+    quality = _check_quality(quality)
+    for name, value in (("face_size", face_size), ("width", width)):
+        if value is not None:
+            check_positive_int(name, value)
+    if to == "equirect" and width is not None and width % 2:
+        raise OptionError(f"width must be a positive even integer, got {width}", "width")
+    inputs = _inputs(in_path, source, candidates, stereo)
+    # Output checks come before reading a single pixel (a cheap, early error):
+    # every name the output may take, mono or stereo, against every input.
+    names = {p for stereo_set in (False, True) if inputs.stereo in (None, stereo_set)
+             for p in _outputs(out_path, to, stereo_set)}
+    for candidate in sorted(names):
+        check_output_path(candidate, inputs.paths)
+    job = _Job(to=to, source=source, candidates=candidates, stereo=inputs.stereo,
+               packing=packing, out_packing=out_packing, face_size=face_size, width=width,
+               convention=convention, out_convention=out_convention, interp=interp,
+               rotation=rotation, quality=quality, colour=colour or ColourOptions())
+    if inputs.kind == "file" and not isinstance(out_path, Mapping) and to != "faces":
+        done = _stream(inputs.paths[0], os.fspath(out_path), job)
     else:
-        validate_choice("input layout", in_layout, ("auto", "strip", "hstrip", "faces"))
-        in_layout, inputs, stereo = _resolve_cube_input(in_path, in_layout, stereo)
-    # Output checks come before reading a single pixel (a cheap, early error).
-    out_stereo_guess = bool(stereo) if stereo is not None else False
-    for candidate in out_paths(out_path, layout if to == "cube" else "strip", out_stereo_guess):
-        check_output_path(candidate, inputs)
-    options = dict(convention=convention, interp=interp, quality=quality,
-                   colour=colour or ColourOptions())
-    if to == "cube":
-        packing = None if in_stereo == "auto" else in_stereo
-        done = _to_cube(in_path, out_path, stereo, packing, face_size, layout, **options)
-    else:
-        done = _to_equirect(inputs, out_path, in_layout, stereo, out_stereo, width, **options)
-    return ConvertResult(inputs=tuple(inputs), seconds=time.perf_counter() - start, **done)
+        done = _whole(inputs, out_path, job)
+    return ConvertResult(inputs=inputs.paths, seconds=time.perf_counter() - start, **done)
 
 
-def _to_cube(in_path: str, out_path: str, stereo: bool | None, packing: str | None,
-             face_size: int, layout: str, **options: Any) -> dict[str, Any]:
+@dataclass(frozen=True)
+class _Job:
+    """The options of one conversion, checked."""
+
+    to: str
+    source: str | None
+    candidates: Sequence[str] | None
+    stereo: bool | None
+    packing: str | None
+    out_packing: str | None
+    face_size: int | None
+    width: int | None
+    convention: str | None
+    out_convention: str | None
+    interp: str
+    rotation: tuple[float, float, float] | None
+    quality: int
+    colour: ColourOptions
+
+    def target(self, found: InputDescription) -> Any:
+        """The target side of this job for a detected input."""
+        from ..reproject import target_side
+
+        info = FORMAT_INFO[self.to]
+        size = self.face_size if info.size == "face_size" else self.width
+        if size is None:
+            size = _default_size(found, self.to)
+        conv = self.out_convention or found.convention or "gearvr"
+        if self.to == "equirect" and size % 2:
+            raise OptionError(f"width must be a positive even integer, got {size}", "width")
+        return target_side(self.to, stereo=found.packing is not None, packing=self.out_packing,
+                           size=size, convention=conv)
+
+
+def _default_size(found: InputDescription, to: str) -> int:
+    projection = found.side.projection
+    face = getattr(projection, "face_size", None)
+    if FORMAT_INFO[to].size == "face_size":
+        return 1536 if face is None else int(face)
+    if face is not None:
+        return 4 * int(face)
+    width = projection.shape[1]
+    if found.format == "vr180" and to == "equirect":
+        return 2 * width
+    if found.format == "equirect" and to == "vr180":
+        return width // 2
+    return width
+
+
+def _describe(path: str, info: ImageInfo, height: int, width: int,
+              job: _Job) -> InputDescription:
+    return describe_input(height, width, filename=path, attributes=info.attributes,
+                          source="strip" if job.source == "faces" else job.source,
+                          candidates=job.candidates, stereo=job.stereo, packing=job.packing,
+                          convention=job.convention)
+
+
+def _panorama(target: Any, plan: ColourPlan, out_format: str, fmt: str) -> dict[str, str]:
+    """panoconv's keys plus GPano where a standard exists (mono equirect, VR180)."""
+    convention = getattr(target.projection, "convention", "") or ""
+    attrs = panorama_attributes(fmt, target.packing, convention, out_format)
+    h, w = target.shape
+    if target.packing is None and out_format in ("jpeg", "png"):
+        if fmt == "equirect":
+            attrs.update(gpano_attributes(w, h))
+        elif fmt == "vr180":
+            attrs.update(gpano_attributes(w, h, full_width=2 * w))
+    return attrs
+
+
+def _carry_compression(info: ImageInfo, out_format: str, attributes: dict[str, Any]) -> None:
+    """An EXR keeps the input EXR's compression (dwaa stays dwaa)."""
+    compression = info.attributes.get("compression")
+    if out_format == "openexr" and info.file_format == "openexr" and compression:
+        attributes.setdefault("compression", compression)
+
+
+def _layout_words(side: Any, fmt: str, whole: tuple[int, int] | None = None) -> str:
+    """The result's description, phrased as earlier versions did for the Gear VR family."""
+    projection = side.projection
+    stereo = "stereo" if side.packing is not None else "mono"
+    if fmt == "equirect":
+        h, w = whole if whole is not None else side.shape
+        return f"equirect {side.packing or 'mono'} {w}×{h}"
+    if fmt in ("strip", "hstrip", "faces"):
+        return f"cube {fmt} {stereo}, face {projection.face_size}, {projection.convention}"
+    return describe_side(side, fmt)
+
+
+def _stream(in_path: str, out_path: str, job: _Job) -> dict[str, Any]:
     reader = ImageReader(in_path).start()
     try:
-        return _to_cube_from(reader, in_path, out_path, stereo, packing, face_size, layout,
-                             **options)
+        return _stream_from(reader, in_path, out_path, job)
     finally:
         reader.cancel()  # a no-op once decoded; stops the thread after an error
 
 
-def _to_cube_from(reader: ImageReader, in_path: str, out_path: str, stereo: bool | None,
-                  packing: str | None, face_size: int, layout: str, *, convention: str,
-                  interp: str, quality: int, colour: ColourOptions) -> dict[str, Any]:
+def _stream_from(reader: ImageReader, in_path: str, out_path: str, job: _Job) -> dict[str, Any]:
     # Imported once decoding runs: OpenCV's import overlaps the decode.
-    from ..reproject import equi2cube_bands
+    from ..reproject import reproject_bands
 
     info = reader.info
     h, w, channels = reader.shape
-    packing = detect_equirect_packing(h, w, filename=in_path, stereo=stereo, packing=packing)
-    is_stereo = packing is not None
-    outputs = out_paths(out_path, layout, is_stereo)
-    for candidate in outputs[1:]:  # the stereo names of a face set
-        check_output_path(candidate, [in_path])
-    plan = plan_colour(info, channels, output_format(out_path), out_path, colour)
-    attributes = write_attributes(info, plan, layout=layout, convention=convention,
-                                   stereo="right-first" if is_stereo else "mono")
+    found = _describe(in_path, info, h, w, job)
+    target = job.target(found)
+    outputs = _outputs(out_path, job.to, target.packing is not None)
+    out_format = output_format(out_path)
+    plan = plan_colour(info, channels, out_format, out_path, job.colour)
+    attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to))
+    _carry_compression(info, out_format, attributes)
     names = info.channels[: plan.keep]
-    out = np.empty(cube_shape(face_size, "strip" if layout == "faces" else layout, is_stereo)
-                   + (channels,), plan.working_dtype)
-    bands = equi2cube_bands(reader.pixels, out, packing=packing, face_size=face_size,
-                            layout="strip" if layout == "faces" else layout,
-                            convention=convention, interp=interp, ready=reader.wait_rows,
-                            prepare=plan.prepare, band_rows=face_size)
-    if layout == "faces":
-        for _ in bands:
-            pass
-        faces = out.reshape((-1, face_size, face_size, channels))
-        encoded = [plan.encode(f) for f in faces]
-        write_images(outputs, encoded, quality=quality, attributes=attributes,
-                     channel_names=names)
-        shape, dtype = encoded[0].shape, encoded[0].dtype
-    else:
-        # Stream: resample band by band (the left eye of a tb frame while its
-        # bottom half still decodes) and encode + write each band as it is done.
-        shape, dtype = out.shape[:2] + (plan.keep,), plan.encoder.out_dtype
-        with ImageWriter(out_path, shape, dtype, quality=quality, attributes=attributes,
-                         channel_names=names) as writer, ThreadPoolExecutor(1) as pool:
-            def write(r0: int, r1: int) -> None:
-                writer.write_rows(plan.encode(out[r0:r1], r0))
+    out = np.empty(target.shape + (channels,), plan.working_dtype)
+    band = getattr(target.projection, "face_size", None) or max(1, (1 << 20) // target.shape[1])
+    bands = reproject_bands(reader.pixels, out, found.side, target, interp=job.interp,
+                            rotation=job.rotation, ready=reader.wait_rows,
+                            prepare=plan.prepare, band_rows=band)
+    # Resample band by band (the left eye of a tb frame while its bottom half
+    # still decodes) and encode + write each band as it is done.
+    shape, dtype = out.shape[:2] + (plan.keep,), plan.encoder.out_dtype
+    with ImageWriter(out_path, shape, dtype, quality=job.quality, attributes=attributes,
+                     channel_names=names) as writer, ThreadPoolExecutor(1) as pool:
+        def write(r0: int, r1: int) -> None:
+            writer.write_rows(plan.encode(out[r0:r1], r0))
 
-            pending = [pool.submit(write, r0, r1) for r0, r1 in bands]
-            for job in pending:
-                job.result()
-            writer.commit()
+        pending = [pool.submit(write, r0, r1) for r0, r1 in bands]
+        for done in pending:
+            done.result()
+        writer.commit()
     return dict(
         outputs=tuple(outputs), shape=tuple(shape), dtype=str(np.dtype(dtype)),
-        source_layout=f"equirect {packing or 'mono'} {w}×{h}",
-        target_layout=f"cube {layout} {'stereo' if is_stereo else 'mono'}, "
-                      f"face {face_size}, {convention}",
-        notes=tuple(plan.finish_notes()), colour=plan.summary,
+        source_layout=_layout_words(found.side, found.format, (h, w)),
+        target_layout=_layout_words(target, job.to),
+        notes=tuple(found.notes) + tuple(plan.finish_notes()), colour=plan.summary,
     )
 
 
-def _to_equirect(inputs: list[str], out_path: str, in_layout: str, stereo: bool | None,
-                 out_stereo: str, width: int | None, *, convention: str, interp: str,
-                 quality: int, colour: ColourOptions) -> dict[str, Any]:
-    from ..reproject import cube2equi
-
-    images = [read_pixels(p) for p in inputs]
-    pixels, info = images[0]
-    out_format = output_format(out_path)
-    plan = plan_colour(info, pixels.shape[2], out_format, out_path, colour)
-    if in_layout == "faces":
-        shapes = {p.shape for p, _ in images}
-        if len(shapes) != 1:
-            raise LayoutError(f"faces of a set must share one size, got {sorted(shapes)}")
-        n, m = pixels.shape[:2]
+def _read_inputs(inputs: _Inputs) -> tuple[np.ndarray, ImageInfo]:
+    """The whole input as one image: a face set as its strip, eyes stacked ``tb``."""
+    readers = [ImageReader(p) for p in inputs.paths]
+    try:
+        images = [r.result() for r in readers]
+    finally:
+        for r in readers:
+            r.cancel()
+    info = readers[0].info
+    shapes = {im.shape for im in images}
+    if len(shapes) != 1:
+        what = "faces of a set" if inputs.kind == "faces" else "the eyes' files"
+        raise LayoutError(f"{what} must share one size and channel count, got {sorted(shapes)}")
+    if inputs.kind == "faces":
+        n, m = images[0].shape[:2]
         if n != m:
-            raise LayoutError(f"cube faces must be square, got {m}×{n} in {inputs[0]}")
-        cube = np.stack([plan.prepare(p) for p, _ in images])
-        found = CubeLayout("faces", len(images) == 12, n)
+            raise LayoutError(f"cube faces must be square, got {m}×{n} in {inputs.paths[0]}")
+    if len(images) > 1:  # faces make their strip, eyes a tb frame
+        return np.concatenate(images, axis=0), info
+    return images[0], info
+
+
+def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[str, Any]:
+    from ..reproject import reproject_bands
+
+    pixels, info = _read_inputs(inputs)
+    h, w, channels = pixels.shape
+    if inputs.kind == "faces":
+        job = _replace(job, source="strip", packing="bt" if inputs.stereo else None,
+                       stereo=bool(inputs.stereo))
+    elif inputs.kind == "eyes":
+        job = _replace(job, packing="tb", stereo=True)
+    found = _describe(inputs.paths[0], info, h, w, job)
+    target = job.target(found)
+    outputs = _outputs(out_path, job.to, target.packing is not None)
+    out_format = output_format(outputs[0])
+    plan = plan_colour(info, channels, out_format, outputs[0], job.colour)
+    attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to))
+    _carry_compression(info, out_format, attributes)
+    out = np.empty(target.shape + (channels,), plan.working_dtype)
+    for _ in reproject_bands(pixels, out, found.side, target, interp=job.interp,
+                             rotation=job.rotation, prepare=plan.prepare):
+        pass
+    del pixels
+    if job.to == "faces":
+        n = target.projection.shape[1]
+        parts = list(out.reshape((-1, n, n, channels)))
+    elif isinstance(out_path, Mapping):
+        if target.packing is None:
+            raise OptionError("per-eye output files need a stereo input", "out_path")
+        regions = target.regions()
+        parts = [out[regions["left"]], out[regions["right"]]]
     else:
-        found = detect_cube_layout(pixels.shape[0], pixels.shape[1],
-                                   layout=None if in_layout == "auto" else in_layout,
-                                   stereo=stereo)
-        cube = plan.prepare(pixels)
-    result = cube2equi(cube, stereo=stereo, out_stereo=out_stereo, width=width,
-                       layout=found.layout, convention=convention, interp=interp)
-    encoded = plan.encode(result)
-    packing = out_stereo if found.stereo else None
-    attributes = write_attributes(info, plan, layout=f"equirect-{packing or 'mono'}")
-    if packing is None and out_format in ("jpeg", "png"):
-        attributes.update(gpano_attributes(encoded.shape[1], encoded.shape[0]))
-    write_images([out_path], [encoded], quality=quality, attributes=attributes,
+        parts = [out]
+    encoded = [plan.encode(p) for p in parts]
+    write_images(outputs, encoded, quality=job.quality, attributes=attributes,
                  channel_names=info.channels[: plan.keep])
-    kind = "stereo" if found.stereo else "mono"
+    source_words = _layout_words(found.side, "faces" if inputs.kind == "faces" else found.format,
+                                 (h, w))
     return dict(
-        outputs=(out_path,), shape=tuple(encoded.shape), dtype=str(encoded.dtype),
-        source_layout=f"cube {found.layout} {kind}, face {found.face_size}, {convention}",
-        target_layout=f"equirect {packing or 'mono'} {encoded.shape[1]}×{encoded.shape[0]}",
-        notes=tuple(plan.finish_notes()), colour=plan.summary,
+        outputs=tuple(outputs), shape=tuple(encoded[0].shape), dtype=str(encoded[0].dtype),
+        source_layout=source_words, target_layout=_layout_words(target, job.to),
+        notes=tuple(found.notes) + tuple(plan.finish_notes()), colour=plan.summary,
     )
+
+
+def _replace(job: _Job, **changes: Any) -> _Job:
+    from dataclasses import replace
+
+    return replace(job, **changes)

@@ -100,7 +100,7 @@ def synthesize(
     encoded = [plan.encode(f) for f in frames]
     dtype = encoded[0].dtype
     what = "probe" if probe else f"ODS room, ipd {ipd}, pole merge {pole_merge}"
-    attributes = write_attributes(info, plan, layout=layout, synth=what)
+    attributes = write_attributes(info, plan, {"panoconv:layout": layout, "panoconv:synth": what})
     if out_format == "openexr":
         attributes["compression"] = "zip:9"  # fixtures: written once, read many times
     write_images(outputs, encoded, quality=quality, attributes=attributes,

@@ -1,0 +1,89 @@
+"""What panoconv records in its outputs so that it reads them back as written.
+
+Every output states its format, stereo packing and (for the Gear VR cube
+family) convention as ``panoconv:format``, ``panoconv:stereo`` and
+``panoconv:convention``. EXR and PNG keep such attributes as they are; JPEG and
+TIFF keep only standard tags, so there the same keys travel in the IPTC
+"Instructions" field as one line, ``panoconv: format=strip stereo=bt
+convention=gearvr`` (the first thing in it; other instructions follow after a
+``;``). :func:`read_panorama` reads either form, and the keys earlier versions
+wrote (``panoconv:layout`` = ``strip`` / ``equirect-tb`` …, ``panoconv:stereo`` =
+``right-first``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+__all__ = ["KEYS", "panorama_attributes", "read_panorama"]
+
+KEYS = ("format", "stereo", "convention")
+_IPTC = "IPTC:Instructions"
+_PREFIX = "panoconv:"
+
+
+def panorama_attributes(format: str, packing: str | None, convention: str = "",
+                        file_format: str = "", **extra: str) -> dict[str, str]:
+    """Attributes that describe a panorama output.
+
+    Parameters
+    ----------
+    format
+        Format name (:data:`panoconv.options.FORMATS`).
+    packing
+        Stereo packing, or None for mono.
+    convention
+        Gear VR convention (cube family), or ``""``.
+    file_format
+        OpenImageIO's format name of the output (``"jpeg"``, ``"tiff"`` …): JPEG
+        and TIFF get the IPTC form as well.
+    extra
+        Further ``panoconv:*`` keys (e.g. ``synth``), written as attributes only.
+
+    Returns
+    -------
+    dict
+        Attribute name → string value.
+    """
+    values = {"format": format, "stereo": packing or "mono"}
+    if convention:
+        values["convention"] = convention
+    attrs = {f"{_PREFIX}{k}": v for k, v in values.items()}
+    layout = f"equirect-{packing or 'mono'}" if format == "equirect" else format
+    attrs[f"{_PREFIX}layout"] = layout  # what earlier versions read
+    attrs.update({f"{_PREFIX}{k}": v for k, v in extra.items()})
+    if file_format in ("jpeg", "tiff"):
+        attrs[_IPTC] = "panoconv: " + " ".join(f"{k}={v}" for k, v in values.items())
+    return attrs
+
+
+def read_panorama(attributes: Mapping[str, Any]) -> dict[str, str]:
+    """What a file's attributes say about its panorama: ``format``, ``stereo``, ``convention``.
+
+    Returns
+    -------
+    dict
+        The keys found (a subset of :data:`KEYS`); ``stereo`` is a packing or
+        ``"mono"``. Empty for files panoconv did not write.
+    """
+    found: dict[str, str] = {}
+    instructions = str(attributes.get(_IPTC, ""))
+    if instructions.startswith("panoconv:"):
+        for item in instructions[len("panoconv:"):].split(";")[0].split():
+            key, _, value = item.partition("=")
+            if key in KEYS and value:
+                found[key] = value
+    for key in KEYS:
+        value = attributes.get(f"{_PREFIX}{key}")
+        if isinstance(value, str) and value:
+            found[key] = value
+    legacy = attributes.get(f"{_PREFIX}layout")
+    if "format" not in found and isinstance(legacy, str) and legacy:
+        fmt, _, packing = legacy.partition("-")
+        found["format"] = fmt
+        if packing and "stereo" not in found:
+            found["stereo"] = packing
+    if found.get("stereo") == "right-first":  # earlier versions' Gear VR stereo
+        found["stereo"] = "rl" if found.get("format") == "hstrip" else "bt"
+    return found

@@ -1,0 +1,190 @@
+"""Every panorama format panoconv knows, one module each, behind one model.
+
+:mod:`.base` defines the model (:class:`~.base.Projection`: pixels of one eye
+image ↔ world directions, and how the image is sampled across its seams);
+:mod:`.equirect` holds the full and half (VR180) equirect, :mod:`.cube` every
+cube packing, :mod:`.eac` YouTube's equi-angular cubemap. :data:`FORMATS`
+describes each format for detection, the command line and ``panoconv formats``;
+:func:`make_projection` builds one eye's projection at a size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..errors import LayoutError, OptionError, check_positive_int, validate_choice
+from ..options import FORMATS as _FORMAT_NAMES
+from .base import Block, Coverage, PolePatch, Projection, Sampler
+from .cube import CubeMap, cube_packing
+from .equirect import Equirect, VR180
+
+__all__ = [
+    "FORMATS",
+    "Block",
+    "Coverage",
+    "CubeMap",
+    "Equirect",
+    "FormatInfo",
+    "PolePatch",
+    "Projection",
+    "Sampler",
+    "VR180",
+    "eye_shape_of",
+    "from_description",
+    "make_projection",
+    "projection_of_eye",
+]
+
+
+@dataclass(frozen=True)
+class FormatInfo:
+    """What a format is, for detection, the command line and ``panoconv formats``.
+
+    Attributes
+    ----------
+    name
+        Format name.
+    description
+        One line for people.
+    eye_aspect
+        ``(width, height)`` ratio of one eye image, e.g. ``(2, 1)``.
+    stereo
+        Packing of a stereo image of this format when none is asked for
+        (``tb`` left eye on top … ; the Gear VR strips put the right eye first).
+    size
+        The size parameter that sets a target's resolution: ``"width"`` (of one
+        equirect eye) or ``"face_size"``.
+    family
+        ``"equirect"`` or ``"cube"`` (what ``equi2cube``/``cube2equi`` take).
+    primary
+        Shapes matching a primary format are taken as it without asking (the
+        product's own formats: equirect and the Gear VR strips); a shape that
+        fits several other formats needs ``--from`` or metadata.
+    """
+
+    name: str
+    description: str
+    eye_aspect: tuple[int, int]
+    stereo: str
+    size: str
+    family: str
+    primary: bool = False
+
+
+FORMATS: dict[str, FormatInfo] = {
+    info.name: info
+    for info in (
+        FormatInfo("equirect", "equirectangular, 360° × 180° per eye", (2, 1), "tb", "width",
+                   "equirect", primary=True),
+        FormatInfo("vr180", "VR180 half equirect, 180° × 180° per eye, front at the centre",
+                   (1, 1), "lr", "width", "equirect"),
+        FormatInfo("eac", "YouTube equi-angular cubemap, 3×2 as ffmpeg's v360 lays it out",
+                   (3, 2), "tb", "face_size", "cube"),
+        FormatInfo("strip", "Gear VR / Oculus 360 Photos strip: faces stacked vertically, "
+                   "right eye first", (1, 6), "bt", "face_size", "cube", primary=True),
+        FormatInfo("hstrip", "Gear VR strip laid horizontally, right eye first", (6, 1), "rl",
+                   "face_size", "cube", primary=True),
+        FormatInfo("faces", "one file per face, NAME_px … NAME_nz (stereo NAME_r_px …)",
+                   (1, 6), "bt", "face_size", "cube", primary=True),
+        FormatInfo("cube3x2", "Meta / Transform360 3×2: right left top / bottom front back",
+                   (3, 2), "tb", "face_size", "cube"),
+        FormatInfo("cbmp", "Google Spherical Video V2 cubemap layout 0 (3×2)", (3, 2), "tb",
+                   "face_size", "cube"),
+        FormatInfo("horizon", "py360convert 6×1: front right back left up down", (6, 1), "tb",
+                   "face_size", "cube"),
+        FormatInfo("meta6x1", "Meta Store 360 preview 6×1: left right up down front back",
+                   (6, 1), "tb", "face_size", "cube"),
+        FormatInfo("cross", "4×3 horizontal cross (py360convert dice), unused cells black",
+                   (4, 3), "tb", "face_size", "cube"),
+    )
+}
+assert tuple(FORMATS) == _FORMAT_NAMES, "options.FORMATS and the registry disagree"
+
+
+def eye_shape_of(format: str, size: int) -> tuple[int, int]:
+    """``(height, width)`` of one eye of ``format`` at ``size`` (its size parameter)."""
+    return make_projection(format, size).shape
+
+
+def make_projection(format: str, size: int, convention: str = "gearvr") -> Projection:
+    """One eye's projection of a format.
+
+    Parameters
+    ----------
+    format
+        A :data:`FORMATS` name.
+    size
+        The format's size parameter: the eye width for equirect and VR180 (an
+        equirect's must be even), the face size for cube formats.
+    convention
+        Gear VR convention of ``strip``, ``hstrip`` and ``faces``.
+
+    Raises
+    ------
+    OptionError
+        For an unknown format or a bad size.
+    """
+    validate_choice("format", format, _FORMAT_NAMES, "format")
+    info = FORMATS[format]
+    size = check_positive_int(info.size, size)
+    if format == "equirect":
+        if size % 2:
+            raise OptionError(f"width of an equirect eye must be even, got {size}", "width")
+        return Equirect(size, size // 2)
+    if format == "vr180":
+        return VR180(size, size)
+    if format == "eac":
+        from .eac import EAC
+
+        return EAC(size)
+    cube_packing(format, convention)  # validates the convention
+    return CubeMap(format, size, convention)
+
+
+def from_description(description: dict[str, object]) -> Projection:
+    """The projection a :meth:`~.base.Projection.describe` dictionary describes.
+
+    Raises
+    ------
+    OptionError
+        If it describes no projection panoconv knows.
+    """
+    try:
+        fmt = str(description["format"])
+        if fmt == "equirect":
+            return Equirect(int(description["width"]), int(description["height"]))  # type: ignore[call-overload]
+        if fmt == "vr180":
+            return VR180(int(description["width"]), int(description["height"]))  # type: ignore[call-overload]
+        return make_projection(fmt, int(description["face_size"]),  # type: ignore[call-overload]
+                               str(description.get("convention") or "gearvr"))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise OptionError(f"not a projection description: {description!r}") from exc
+
+
+def projection_of_eye(format: str, eye_height: int, eye_width: int,
+                      convention: str = "gearvr") -> Projection:
+    """The projection of an existing eye image of ``format`` (a conversion's source).
+
+    Raises
+    ------
+    LayoutError
+        If an eye of that shape cannot be of that format.
+    """
+    validate_choice("format", format, _FORMAT_NAMES, "format")
+    info = FORMATS[format]
+    aw, ah = info.eye_aspect
+    if format == "eac":
+        aw, ah = 3, 2
+    if info.size == "width":  # renders are exact; some cameras write 4000 × 2001
+        size_ok = eye_height > 0 and abs(eye_width / eye_height - aw / ah) <= 0.01 * aw / ah
+    else:
+        size_ok = eye_width * ah == eye_height * aw and eye_height % ah == 0
+    if not size_ok or eye_height <= 0:
+        raise LayoutError(
+            f"an eye of {format} must be {aw}:{ah}"
+            f"{'' if info.size == 'width' else f' ({aw}×{ah} faces)'}, got {eye_width}×{eye_height}")
+    if info.size == "width":
+        if format == "equirect":
+            return Equirect(eye_width, eye_height)
+        return VR180(eye_width, eye_height)
+    return make_projection(format, eye_height // ah, convention)
