@@ -1,7 +1,7 @@
 """Omni-directional stereo (ODS) rays for every panoconv layout.
 
-An ODS ray is a function of its direction alone (``../shared/reference/ods.md``
-§4): for a unit direction ``d`` with latitude ``φ`` and eye sign ``s`` (−1 left,
+An ODS ray is a function of its direction alone (``docs/ods.md``
+§3): for a unit direction ``d`` with latitude ``φ`` and eye sign ``s`` (−1 left,
 +1 right, 0 centre),
 
 .. math::
