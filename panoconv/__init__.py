@@ -6,14 +6,17 @@ Conventions: ``CONVENTIONS.md``.
 
 Public API
 ----------
-equi2cube, cube2equi
-    Reproject arrays.
+reproject, equi2cube, cube2equi
+    Reproject arrays between any two formats (equi2cube/cube2equi: the Gear VR
+    shorthands).
 convert
     Reproject a file into a file (what the ``panoconv`` command calls).
 read_image, read_image_info, write_image
     Image files through OpenImageIO.
-RemapTable, equirect_to_cube_table, cube_to_equirect_table
-    Cached, reusable coordinate tables.
+RemapTable, remap_table, equirect_to_cube_table, cube_to_equirect_table
+    Cached, reusable coordinate tables (``make_projection`` builds a side).
+describe_input
+    What an image is: format, stereo packing, convention, and why.
 synthesize
     Render the reference ODS room or orientation probe (``panoconv.ods``,
     ``panoconv.synth``) into a file with known ground truth.
@@ -50,15 +53,22 @@ _LAZY = {
     "RemapTable": "remap",
     "cube_to_equirect_table": "remap",
     "equirect_to_cube_table": "remap",
-    "cube2equi": "reproject",
-    "equi2cube": "reproject",
+    "cube2equi": "reprojection",
+    "equi2cube": "reprojection",
+    "reproject": "reprojection",
+    "remap_table": "remap",
+    "make_projection": "projections",
+    "describe_input": "detect",
 }
 
 if TYPE_CHECKING:
     from .io import ImageInfo, read_image, read_image_info, write_image
     from .pipeline import ConvertResult, convert, synthesize, write_stmap
     from .remap import RemapTable, cube_to_equirect_table, equirect_to_cube_table
-    from .reproject import cube2equi, equi2cube
+    from .detect import describe_input
+    from .projections import make_projection
+    from .remap import remap_table
+    from .reprojection import cube2equi, equi2cube, reproject
 
 
 def __getattr__(name: str) -> Any:
@@ -87,10 +97,14 @@ __all__ = [
     "convert",
     "cube2equi",
     "cube_to_equirect_table",
+    "describe_input",
     "equi2cube",
     "equirect_to_cube_table",
     "read_image",
+    "make_projection",
     "read_image_info",
+    "remap_table",
+    "reproject",
     "synthesize",
     "write_image",
     "write_stmap",

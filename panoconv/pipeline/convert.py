@@ -233,7 +233,7 @@ class _Job:
 
     def target(self, found: InputDescription) -> Any:
         """The target side of this job for a detected input."""
-        from ..reproject import target_side
+        from ..reprojection import target_side
 
         info = FORMAT_INFO[self.to]
         size = self.face_size if info.size == "face_size" else self.width
@@ -311,7 +311,7 @@ def _stream(in_path: str, out_path: str, job: _Job) -> dict[str, Any]:
 
 def _stream_from(reader: ImageReader, in_path: str, out_path: str, job: _Job) -> dict[str, Any]:
     # Imported once decoding runs: OpenCV's import overlaps the decode.
-    from ..reproject import reproject_bands
+    from ..reprojection import reproject_bands
 
     info = reader.info
     h, w, channels = reader.shape
@@ -371,7 +371,7 @@ def _read_inputs(inputs: _Inputs) -> tuple[np.ndarray, ImageInfo]:
 
 
 def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[str, Any]:
-    from ..reproject import reproject_bands
+    from ..reprojection import reproject_bands
 
     pixels, info = _read_inputs(inputs)
     h, w, channels = pixels.shape
