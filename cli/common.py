@@ -67,7 +67,7 @@ def report(func: Callable[..., None] | None = None, *,
                 raise
             click.echo(f"panoconv: error: {cli_message(exc, names)}", err=True)
             raise Failure(2 if isinstance(exc, OptionError) else 1) from exc
-        except (KeyboardInterrupt, SystemExit, BrokenPipeError):
+        except (KeyboardInterrupt, SystemExit, BrokenPipeError, click.ClickException):
             raise
         except Exception as exc:  # an unexpected bug: still one line unless --debug
             if debug:
@@ -144,6 +144,9 @@ def shared_options(func: Callable[..., None]) -> Callable[..., None]:
                          show_default=True, help="Interpolation."),
             click.option("--quality", type=click.IntRange(1, 100), default=95,
                          show_default=True, help="JPEG quality (4:4:4 chroma)."),
+            click.option("--max-memory", metavar="SIZE", default=None,
+                         help="Refuse jobs needing more memory, e.g. 8G [default: what is "
+                              "available]."),
             click.option("-q", "--quiet", is_flag=True, help="Print nothing on success."),
         ]
     ):

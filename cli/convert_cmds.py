@@ -60,6 +60,7 @@ def equi2cube_cmd(in_path: str, out_path: str, in_stereo: str, face_size: int, l
         packing=None if in_stereo == "auto" else in_stereo, face_size=face_size,
         out_convention=convention, interp=interp, rotation=rotation_of(options),
         quality=quality, colour=make_colour(options),
+        max_memory=options.pop("max_memory"),
     )
     print_result(result, quiet)
 
@@ -89,6 +90,7 @@ def cube2equi_cmd(in_path: str, out_path: str, in_layout: str, out_stereo: str,
         candidates=GEARVR_LAYOUTS, stereo=resolve_stereo(options), out_packing=out_stereo,
         width=width, convention=convention, interp=interp, rotation=rotation_of(options),
         quality=quality, colour=make_colour(options),
+        max_memory=options.pop("max_memory"),
     )
     print_result(result, quiet)
 
@@ -127,6 +129,7 @@ def convert_cmd(in_path: str, out_path: str, to: str, source: str | None,
         packing=in_stereo, out_packing=out_stereo, face_size=face_size, width=width,
         convention=convention, out_convention=out_convention, interp=interp,
         rotation=rotation_of(options), quality=quality, colour=make_colour(options),
+        max_memory=options.pop("max_memory"),
     )
     print_result(result, quiet)
 
@@ -145,8 +148,8 @@ def formats_cmd(as_json: bool) -> None:
     if as_json:
         click.echo(json.dumps(rows, ensure_ascii=False))
         return
-    click.echo(f"{'format':10}{'eye':>6}  {'stereo':8}{'size':12}description")
+    click.echo(f"{'format':10}{'eye':>4}  {'stereo':8}{'size':13}description")
     for name, row in rows.items():
         aspect = "{}:{}".format(*row["eye_aspect"])
-        click.echo(f"{name:10}{aspect:>6}  {row['stereo']:8}--{row['size']:10}"
+        click.echo(f"{name:10}{aspect:>4}  {row['stereo']:8}{'--' + row['size']:13}"
                    f"{row['description']}")

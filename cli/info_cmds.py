@@ -44,21 +44,31 @@ def colorspaces_cmd(ocio: str | None, as_json: bool) -> None:
 @common
 @report
 def info_cmd(path: str, as_json: bool) -> None:
-    """Size, channels, pixel type, colour space and guessed layout of FILE."""
-    from panoconv.layouts import guess_layout
+    """Size, channels, pixel type, colour space and panorama layout of FILE (or a face set).
 
-    info = panoconv.read_image_info(path)
-    fields = {
-        "file": info.path,
-        "format": info.file_format,
-        "size": f"{info.width}×{info.height}",
-        "channels": ",".join(info.channels),
-        "pixel_type": info.pixel_type,
-        "colorspace": info.colorspace or "(not stated)",
-        "layout": guess_layout(info.height, info.width, info.path),
-    }
+    The layout says where each part of the guess came from: an option, panoconv's
+    own metadata, the file name, or the aspect ratio.
+    """
+    described = panoconv.describe_file(path)
+    fields = described.as_dict()
     if as_json:
         click.echo(json.dumps(fields, ensure_ascii=False))
         return
-    for key, value in fields.items():
+    info = described.info
+    rows = [
+        ("file", fields["file"] + (f" (+{len(described.files) - 1} more faces)"
+                                   if len(described.files) > 1 else "")),
+        ("format", info.file_format),
+        ("size", f"{info.width}×{info.height}"),
+        ("channels", ",".join(info.channels)),
+        ("pixel_type", info.pixel_type),
+        ("colorspace", info.colorspace or "(not stated)"),
+        ("layout", fields["layout"]),
+    ]
+    panorama = fields["panorama"]
+    if panorama is not None:
+        rows.append(("convention", panorama["convention"] or "(none: not a Gear VR cube)"))
+        rows.append(("from", ", ".join(f"{k}: {v}" for k, v in panorama["evidence"].items()
+                                       if k != "convention" or panorama["convention"])))
+    for key, value in rows:
         click.echo(f"{key + ':':12}{value}")

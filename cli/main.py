@@ -25,11 +25,15 @@ from .stmap_cmd import stmap_cmd
 from .synth_cmd import synth_cmd
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(context_settings={"help_option_names": ["-h", "--help"]},
+             invoke_without_command=True)
 @click.version_option(panoconv.__version__, prog_name="panoconv")
-def cli() -> None:
+@click.pass_context
+def cli(ctx: click.Context) -> None:
     """Convert stereo panoramas between formats: equirect ⇄ Gear VR cube strip, EAC,
     3×2 and 6×1 cubes, crosses, VR180."""
+    if ctx.invoked_subcommand is None:  # plain `panoconv`: help, not an error
+        click.echo(ctx.get_help())
 
 
 for _command in (equi2cube_cmd, cube2equi_cmd, convert_cmd, formats_cmd, synth_cmd, stmap_cmd,

@@ -48,6 +48,8 @@ _LAZY = {
     "write_image": "io",
     "ConvertResult": "pipeline",
     "convert": "pipeline",
+    "FileDescription": "pipeline",
+    "describe_file": "pipeline",
     "synthesize": "pipeline",
     "write_stmap": "pipeline",
     "RemapTable": "remap",
@@ -63,7 +65,14 @@ _LAZY = {
 
 if TYPE_CHECKING:
     from .io import ImageInfo, read_image, read_image_info, write_image
-    from .pipeline import ConvertResult, convert, synthesize, write_stmap
+    from .pipeline import (
+        ConvertResult,
+        FileDescription,
+        convert,
+        describe_file,
+        synthesize,
+        write_stmap,
+    )
     from .remap import RemapTable, cube_to_equirect_table, equirect_to_cube_table
     from .detect import describe_input
     from .projections import make_projection
@@ -86,6 +95,7 @@ def __dir__() -> list[str]:
 __all__ = [
     "ColourSpaceError",
     "ConvertResult",
+    "FileDescription",
     "ImageIOError",
     "ImageInfo",
     "LayoutError",
@@ -97,6 +107,7 @@ __all__ = [
     "convert",
     "cube2equi",
     "cube_to_equirect_table",
+    "describe_file",
     "describe_input",
     "equi2cube",
     "equirect_to_cube_table",

@@ -159,8 +159,13 @@ class TestInfo:
         panoconv.write_image(tmp_path / "s.jpg", np.zeros((18432 // 16, 96, 3), np.uint8))
         code, out, _ = run_cli("info", tmp_path / "s.jpg", "--json")
         fields = json.loads(out)
-        assert code == 0 and fields["layout"] == "cube strip, stereo, face 96"
-        assert fields["pixel_type"] == "uint8"
+        assert code == 0 and fields["pixel_type"] == "uint8"
+        assert (fields["width"], fields["height"]) == (96, 1152)  # numbers, not "96×1152"
+        pano = fields["panorama"]
+        assert (pano["format"], pano["stereo"], pano["face_size"]) == ("strip", "bt", 96)
+        assert pano["evidence"] == {"format": "aspect", "stereo": "aspect",
+                                    "convention": "default"}
+        assert "right eye on top" in fields["layout"]
 
     def test_missing(self, run_cli, tmp_path) -> None:
         code, _, err = run_cli("info", tmp_path / "x.exr")
@@ -266,3 +271,59 @@ class TestStmap:
     def test_bad(self, run_cli, tmp_path) -> None:
         code, _, err = run_cli("stmap", tmp_path / "m.exr", "--width", 63)
         assert code == 2 and "even" in err and not (tmp_path / "m.exr").exists()
+
+
+class TestConvertCommand:
+    def test_every_format_from_the_cli(self, run_cli, equi_tb, tmp_path) -> None:
+        for fmt in ("eac", "cube3x2", "cbmp", "horizon", "meta6x1", "cross", "vr180", "strip"):
+            size = ["--width", "64"] if fmt == "vr180" else ["--face-size", "16"]
+            code, out, err = run_cli("convert", equi_tb, tmp_path / f"{fmt}.exr", "--to", fmt,
+                                     *size)
+            assert code == 0 and err == "" and fmt in out, (fmt, err)
+            code, out, _ = run_cli("info", tmp_path / f"{fmt}.exr")
+            assert code == 0 and f"layout:     {fmt}" in out and "format: metadata" in out
+
+    def test_from_settles_an_ambiguous_shape(self, run_cli, tmp_path) -> None:
+        panoconv.write_image(tmp_path / "a.png", np.zeros((32, 48, 3), np.uint8))
+        code, _, err = run_cli("convert", tmp_path / "a.png", tmp_path / "e.png", "--to",
+                               "equirect")
+        assert code == 1 and "eac, cube3x2, cbmp" in err and "--from" in err
+        code, out, _ = run_cli("convert", tmp_path / "a.png", tmp_path / "e.png", "--to",
+                               "equirect", "--from", "eac")
+        assert code == 0 and "from eac" in out
+
+    def test_rotation_flags(self, run_cli, tmp_path) -> None:
+        equi = field_equirect(64)
+        panoconv.write_image(tmp_path / "e.exr", equi)
+        code, _, _ = run_cli("convert", tmp_path / "e.exr", tmp_path / "r.exr", "--to",
+                             "equirect", "--yaw", "90", "-q")
+        assert code == 0
+        assert np.array_equal(panoconv.read_image(tmp_path / "r.exr"), np.roll(equi, -16, 1))
+        code, _, err = run_cli("convert", tmp_path / "e.exr", tmp_path / "s.exr", "--to",
+                               "equirect", "--yaw", "nan")
+        assert code == 2 and "finite" in err
+
+    def test_stereo_and_mono_together_is_a_usage_error(self, run_cli, equi_tb, tmp_path) -> None:
+        code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "o.jpg", "--stereo", "--mono")
+        assert code == 2 and "contradict" in err and not (tmp_path / "o.jpg").exists()
+
+    def test_formats(self, run_cli) -> None:
+        code, out, _ = run_cli("formats")
+        assert code == 0 and "eac" in out and "vr180" in out and "--face-size" in out
+        code, out, _ = run_cli("formats", "--json")
+        rows = json.loads(out)
+        assert rows["eac"]["eye_aspect"] == [3, 2] and rows["strip"]["stereo"] == "bt"
+
+    def test_no_command_prints_help(self) -> None:
+        done = subprocess.run([sys.executable, "-m", "panoconv"], capture_output=True,
+                              text=True)
+        assert done.returncode == 0 and "Commands:" in done.stdout and done.stderr == ""
+
+
+class TestResources:
+    def test_huge_face_size_is_refused_in_one_line(self, run_cli, equi_tb, tmp_path) -> None:
+        code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "o.jpg", "--face-size", 200000)
+        assert code == 1 and err.count("\n") == 1 and "needs about" in err
+        code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "o.jpg", "--max-memory", "1M")
+        assert code == 1 and "--max-memory" in err
+        assert not (tmp_path / "o.jpg").exists()

@@ -134,3 +134,105 @@ class TestConvert:
         inp = oiio.ImageInput.open(str(tmp_path / "o.jpg"))
         assert inp.spec().get_string_attribute("jpeg:subsampling") == "4:4:4"
         inp.close()
+
+
+class TestReadBackAsWritten:
+    """What panoconv wrote, panoconv reads back the same (issue: eyes swapped, faces
+    scrambled when the shape alone was trusted)."""
+
+    @pytest.mark.parametrize("packing", ["bt", "rl"])
+    def test_equirect_packing_survives(self, tb_exr, tmp_path, packing) -> None:
+        strip = tmp_path / "s.exr"
+        panoconv.convert(tb_exr, strip, face_size=N)
+        equi = tmp_path / f"e.exr"
+        panoconv.convert(strip, equi, to="equirect", out_packing=packing)
+        assert panoconv.describe_file(equi).panorama.packing == packing
+        again = tmp_path / "again.exr"
+        result = panoconv.convert(equi, again, face_size=N)  # no option: metadata
+        assert f"equirect {packing}" in result.source_layout
+        # Right eye first in both: the eyes were not swapped.
+        truth = np.concatenate([field_cube(N, eye_shift=0.4), field_cube(N)])
+        assert psnr(panoconv.read_image(again), truth) > 40
+
+    def test_convention_survives(self, tb_exr, tmp_path) -> None:
+        strip = tmp_path / "k.exr"
+        panoconv.convert(tb_exr, strip, face_size=N, out_convention="kartavr")
+        back = tmp_path / "back.exr"
+        result = panoconv.convert(strip, back, to="equirect")  # convention from metadata
+        assert "kartavr" in result.source_layout
+        assert psnr(panoconv.read_image(back)[: W // 2], field_equirect(W)) > 40
+
+    @pytest.mark.parametrize("ext", [".jpg", ".tif", ".png", ".exr"])
+    def test_every_file_format_says_what_it_is(self, tb_exr, tmp_path, ext) -> None:
+        out = tmp_path / f"h{ext}"
+        panoconv.convert(tb_exr, out, to="hstrip", face_size=16, out_convention="lefthanded")
+        described = panoconv.describe_file(out)
+        assert described.panorama.evidence == {"format": "metadata", "stereo": "metadata",
+                                               "convention": "metadata"}
+        assert (described.panorama.format, described.panorama.packing,
+                described.panorama.convention) == ("hstrip", "rl", "lefthanded")
+
+    @pytest.mark.parametrize("fmt", ["eac", "cube3x2", "cbmp", "horizon", "meta6x1", "cross",
+                                     "vr180", "strip"])
+    def test_every_format_is_read_back(self, tb_exr, tmp_path, fmt) -> None:
+        out = tmp_path / f"o_{fmt}.exr"
+        size = {"face_size": 16} if fmt != "vr180" else {"width": 64}
+        panoconv.convert(tb_exr, out, to=fmt, **size)
+        found = panoconv.describe_file(out).panorama
+        assert found.format == fmt and found.evidence["format"] == "metadata"
+        assert found.packing == ("lr" if fmt == "vr180" else "bt" if fmt == "strip" else "tb")
+
+    def test_explicit_option_contradicting_metadata_is_noted(self, tb_exr, tmp_path) -> None:
+        equi = tmp_path / "e.exr"
+        panoconv.convert(tb_exr, tmp_path / "s.exr", face_size=N)
+        panoconv.convert(tmp_path / "s.exr", equi, to="equirect", out_packing="bt")
+        result = panoconv.convert(equi, tmp_path / "x.exr", face_size=8, packing="tb")
+        assert any("says stereo bt" in note for note in result.notes)
+
+
+class TestGenericConvert:
+    def test_per_eye_files_in_and_out(self, tmp_path) -> None:
+        left, right = tmp_path / "shot_left.exr", tmp_path / "shot_right.exr"
+        panoconv.write_image(left, field_equirect(W))
+        panoconv.write_image(right, field_equirect(W, eye_shift=0.4))
+        strip = tmp_path / "s.exr"
+        panoconv.convert({"left": left, "right": right}, strip, face_size=N)
+        truth = np.concatenate([field_cube(N, eye_shift=0.4), field_cube(N)])
+        assert psnr(panoconv.read_image(strip), truth) > 48
+        outs = {"left": tmp_path / "l.exr", "right": tmp_path / "r.exr"}
+        result = panoconv.convert(strip, outs, to="equirect")
+        assert result.outputs == (str(outs["left"]), str(outs["right"]))
+        assert psnr(panoconv.read_image(outs["right"]), field_equirect(W, eye_shift=0.4)) > 40
+
+    def test_rotation(self, tmp_path) -> None:
+        equi = field_equirect(W)
+        panoconv.write_image(tmp_path / "e.exr", equi)
+        panoconv.convert(tmp_path / "e.exr", tmp_path / "r.exr", to="equirect",
+                         rotation=(90.0, 0.0, 0.0))
+        assert np.array_equal(panoconv.read_image(tmp_path / "r.exr"),
+                              np.roll(equi, -W // 4, axis=1))
+
+    def test_stereo_face_set_cannot_overwrite_its_input(self, tmp_path) -> None:
+        src = tmp_path / "shot_r_px.png"
+        panoconv.write_image(src, np.zeros((64, 64, 3), np.uint8))
+        before = src.read_bytes()
+        for out in ("shot.png", "shot_r_px.png"):
+            with pytest.raises(ImageIOError, match="overwrite the input"):
+                panoconv.convert(src, tmp_path / out, to="faces", face_size=8,
+                                 source="equirect")
+        assert src.read_bytes() == before
+
+
+class TestMemoryLimit:
+    def test_refused_before_anything_is_written(self, tb_exr, tmp_path) -> None:
+        from panoconv.errors import ResourceError
+
+        with pytest.raises(ResourceError, match=r"needs about .* but .* max_memory"):
+            panoconv.convert(tb_exr, tmp_path / "o.exr", face_size=N, max_memory="1M")
+        with pytest.raises(ResourceError, match="available"):
+            panoconv.convert(tb_exr, tmp_path / "o.exr", face_size=200_000)
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["render_TB.exr"]
+        assert panoconv.convert(tb_exr, tmp_path / "o.exr", face_size=N,
+                                max_memory="2G").outputs
+        with pytest.raises(OptionError, match="max_memory"):
+            panoconv.convert(tb_exr, tmp_path / "p.exr", max_memory="lots")

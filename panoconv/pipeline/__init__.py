@@ -5,7 +5,9 @@
 ``synthesize``
     the reference ODS room or probe rendered into a file (:mod:`.synthesize`);
 ``write_stmap``
-    a job's remap as an STMap (:mod:`.stmap`).
+    a job's remap as an STMap (:mod:`.stmap`);
+``describe_file``
+    what a file holds, for ``panoconv info`` (:mod:`.describe`).
 
 They compose :mod:`panoconv.io`, :mod:`panoconv.layouts`, :mod:`panoconv.reproject`
 and the colour layer, and never print.
@@ -15,7 +17,9 @@ from __future__ import annotations
 
 from .common import ConvertResult
 from .convert import convert
+from .describe import FileDescription, describe_file
 from .stmap import write_stmap
 from .synthesize import synthesize
 
-__all__ = ["ConvertResult", "convert", "synthesize", "write_stmap"]
+__all__ = ["ConvertResult", "FileDescription", "convert", "describe_file", "synthesize",
+           "write_stmap"]

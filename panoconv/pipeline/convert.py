@@ -33,6 +33,7 @@ from ..layouts import face_paths, parse_face_path
 from ..metadata import panorama_attributes
 from ..options import FORMATS, PACKINGS
 from ..projections import FORMATS as FORMAT_INFO
+from ..resources import check_memory, parse_size
 from .common import ConvertResult, gpano_attributes, out_paths, write_attributes
 
 __all__ = ["convert"]
@@ -126,6 +127,7 @@ def convert(
     rotation: tuple[float, float, float] | None = None,
     quality: int = 95,
     colour: ColourOptions | None = None,
+    max_memory: int | str | None = None,
 ) -> ConvertResult:
     """Convert a panorama file into another format.
 
@@ -170,6 +172,9 @@ def convert(
     colour
         Colour options (config, colour spaces, view, exposure, dither, depth …);
         default: the minimal path of CONVENTIONS.md §8 with dithered 8-bit output.
+    max_memory
+        Refuse the job if it needs more memory than this (bytes, or ``"4G"`` …);
+        default: the memory available now.
 
     Returns
     -------
@@ -177,11 +182,14 @@ def convert(
 
     Raises
     ------
+    ResourceError
+        If the job needs more memory than allowed (checked before it allocates).
     PanoconvError
         Any input, option or I/O problem, before an output file is touched.
     """
     start = time.perf_counter()
     validate_choice("format", to, FORMATS, "to")
+    limit = None if max_memory is None else parse_size(max_memory)
     for name, value in (("packing", packing), ("out_packing", out_packing)):
         if value is not None:
             validate_choice("stereo packing", value, PACKINGS, name)
@@ -204,7 +212,8 @@ def convert(
     job = _Job(to=to, source=source, candidates=candidates, stereo=inputs.stereo,
                packing=packing, out_packing=out_packing, face_size=face_size, width=width,
                convention=convention, out_convention=out_convention, interp=interp,
-               rotation=rotation, quality=quality, colour=colour or ColourOptions())
+               rotation=rotation, quality=quality, colour=colour or ColourOptions(),
+               max_memory=limit)
     if inputs.kind == "file" and not isinstance(out_path, Mapping) and to != "faces":
         done = _stream(inputs.paths[0], os.fspath(out_path), job)
     else:
@@ -230,6 +239,7 @@ class _Job:
     rotation: tuple[float, float, float] | None
     quality: int
     colour: ColourOptions
+    max_memory: int | None = None
 
     def target(self, found: InputDescription) -> Any:
         """The target side of this job for a detected input."""
@@ -259,6 +269,23 @@ def _default_size(found: InputDescription, to: str) -> int:
     if found.format == "equirect" and to == "vr180":
         return width // 2
     return width
+
+
+def _check_memory(job: _Job, source: Any, target: Any, channels: int, working: np.dtype,
+                  input_bytes: int, whole: bool) -> None:
+    """Refuse, before allocating, a job that cannot fit (see :mod:`panoconv.resources`)."""
+    out_pixels = target.shape[0] * target.shape[1]
+    eye_pixels = target.projection.shape[0] * target.projection.shape[1]
+    needs = {
+        "input": input_bytes,
+        "output": out_pixels * channels * working.itemsize,
+        # maps (2 × float32), fixed-point maps (6 B) and build temporaries (~12 B)
+        "remap table": eye_pixels * 26,
+        "sampling copy": int(np.prod(source.projection.sampler().shape)) * channels * 4,
+    }
+    if whole:  # encoded copies of every output file exist at once
+        needs["encoded output"] = out_pixels * channels * 4
+    check_memory(needs, job.max_memory)
 
 
 def _describe(path: str, info: ImageInfo, height: int, width: int,
@@ -320,6 +347,8 @@ def _stream_from(reader: ImageReader, in_path: str, out_path: str, job: _Job) ->
     outputs = _outputs(out_path, job.to, target.packing is not None)
     out_format = output_format(out_path)
     plan = plan_colour(info, channels, out_format, out_path, job.colour)
+    _check_memory(job, found.side, target, channels, plan.working_dtype,
+                  reader.pixels.nbytes, whole=False)
     attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to))
     _carry_compression(info, out_format, attributes)
     names = info.channels[: plan.keep]
@@ -385,6 +414,8 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
     outputs = _outputs(out_path, job.to, target.packing is not None)
     out_format = output_format(outputs[0])
     plan = plan_colour(info, channels, out_format, outputs[0], job.colour)
+    _check_memory(job, found.side, target, channels, plan.working_dtype, pixels.nbytes,
+                  whole=True)
     attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to))
     _carry_compression(info, out_format, attributes)
     out = np.empty(target.shape + (channels,), plan.working_dtype)

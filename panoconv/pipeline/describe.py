@@ -1,0 +1,121 @@
+"""Describe a panorama file without converting it (what ``panoconv info`` prints)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any
+
+from ..detect import InputDescription, describe_input, describe_side
+from ..errors import LayoutError
+from ..io import ImageInfo, read_image_info
+from .convert import _face_set
+
+__all__ = ["FileDescription", "describe_file"]
+
+
+@dataclass(frozen=True)
+class FileDescription:
+    """What a file (or a face set) holds.
+
+    Attributes
+    ----------
+    path
+        The path asked about.
+    files
+        The files that make the panorama: one, or a face set's six or twelve.
+    info
+        The first file's size, channels, pixel type and metadata.
+    height, width
+        Size of the whole panorama image (a face set: the strip its faces make).
+    panorama
+        Its format, packing and convention with the evidence for each, or None
+        when they cannot be decided.
+    problem
+        Why they cannot be decided (``""`` when they can).
+    """
+
+    path: str
+    files: tuple[str, ...]
+    info: ImageInfo
+    height: int
+    width: int
+    panorama: InputDescription | None
+    problem: str = ""
+
+    def layout_words(self) -> str:
+        """E.g. ``"strip bt (right eye on top), face 512, gearvr"`` or the problem."""
+        if self.panorama is None:
+            return f"unknown ({self.problem})"
+        fmt = "faces" if len(self.files) > 1 else self.panorama.format
+        return describe_side(self.panorama.side, fmt)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready fields; sizes are numbers."""
+        info = self.info
+        out: dict[str, Any] = {
+            "file": self.path,
+            "files": list(self.files),
+            "format": info.file_format,
+            "width": info.width,
+            "height": info.height,
+            "channels": list(info.channels),
+            "pixel_type": info.pixel_type,
+            "colorspace": info.colorspace or None,
+            "layout": self.layout_words(),
+        }
+        p = self.panorama
+        if p is not None:
+            projection = p.side.projection
+            eye_h, eye_w = projection.shape
+            out["panorama"] = {
+                "format": "faces" if len(self.files) > 1 else p.format,
+                "stereo": p.packing or "mono",
+                "convention": p.convention or None,
+                "eye_width": eye_w,
+                "eye_height": eye_h,
+                "face_size": getattr(projection, "face_size", None),
+                "evidence": dict(p.evidence),
+                "notes": list(p.notes),
+            }
+        else:
+            out["panorama"] = None
+            out["problem"] = self.problem
+        return out
+
+
+def describe_file(path: str | os.PathLike[str], *, source: str | None = None,
+                  stereo: bool | None = None, packing: str | None = None,
+                  convention: str | None = None) -> FileDescription:
+    """Read a file's header (or a face set's) and decide what panorama it holds.
+
+    Parameters
+    ----------
+    path
+        An image, or a face set by its base name (``NAME.jpg`` for
+        ``NAME_px.jpg`` …) or any member.
+    source, stereo, packing, convention
+        What the user says it is, as for :func:`panoconv.convert`.
+
+    Raises
+    ------
+    ImageIOError
+        If the file cannot be read as an image.
+    """
+    path = os.fspath(path)
+    faces = _face_set(path, stereo) if source in (None, "faces") else None
+    files = faces.paths if faces is not None else (path,)
+    info = read_image_info(files[0])
+    height, width = info.height * len(files), info.width
+    try:
+        if faces is not None:
+            found = describe_input(height, width, attributes=info.attributes, source="strip",
+                                   packing="bt" if faces.stereo else None,
+                                   stereo=bool(faces.stereo), convention=convention)
+        else:
+            found = describe_input(height, width, filename=path, attributes=info.attributes,
+                                   source=source, stereo=stereo, packing=packing,
+                                   convention=convention)
+    except LayoutError as exc:
+        return FileDescription(path, files, info, height, width, None, str(exc))
+    return FileDescription(path, files, info, height, width, found)

@@ -1,0 +1,105 @@
+"""How much memory a job needs, and whether the machine (or the user) allows it.
+
+A conversion that cannot fit is refused before it allocates anything, with one
+line that says how much it needs and what the limit is, instead of dying half
+way with a ``MemoryError`` (or the kernel's OOM killer).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from collections.abc import Mapping
+
+from .errors import OptionError, ResourceError
+
+__all__ = ["available_memory", "check_memory", "format_bytes", "parse_size"]
+
+_UNITS = {"": 1, "K": 1 << 10, "M": 1 << 20, "G": 1 << 30, "T": 1 << 40}
+
+
+def parse_size(value: object, parameter: str = "max_memory") -> int:
+    """Bytes from ``4G``, ``512M``, ``1.5GB``, ``2048`` (powers of 1024) or an int.
+
+    Raises
+    ------
+    OptionError
+        For anything else, or a size ≤ 0.
+    """
+    if isinstance(value, bool):
+        raise OptionError(f"{parameter} must be a size such as 4G, got {value!r}", parameter)
+    if isinstance(value, int):
+        size = value
+    else:
+        match = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*([KMGT]?)(?:i?B)?\s*", str(value),
+                             re.IGNORECASE)
+        if not match:
+            raise OptionError(f"{parameter} must be a size such as 4G or 512M, got {value!r}",
+                              parameter)
+        size = int(float(match.group(1)) * _UNITS[match.group(2).upper()])
+    if size <= 0:
+        raise OptionError(f"{parameter} must be positive, got {value!r}", parameter)
+    return size
+
+
+def format_bytes(size: float) -> str:
+    """``1536 MB``, ``14.2 GB``: sizes for people (powers of 1024)."""
+    for unit, scale in (("GB", 1 << 30), ("MB", 1 << 20), ("KB", 1 << 10)):
+        if size >= scale:
+            return f"{size / scale:.1f} {unit}" if size < 100 * scale else f"{size / scale:.0f} {unit}"
+    return f"{int(size)} B"
+
+
+def available_memory() -> int | None:
+    """Bytes the machine can give this process now (MemAvailable, within a cgroup's
+    limit), or None where it cannot be told."""
+    found = None
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    found = int(line.split()[1]) * 1024
+                    break
+    except OSError:
+        return None
+    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            with open(path, encoding="ascii") as fh:
+                text = fh.read().strip()
+        except OSError:
+            continue
+        if text.isdigit() and found is not None:
+            found = min(found, int(text))
+    return found
+
+
+def check_memory(needs: Mapping[str, int], limit: int | None = None) -> int:
+    """Refuse a job that needs more memory than ``limit`` (default: what is available).
+
+    Parameters
+    ----------
+    needs
+        What the job holds at its peak, by part (``{"output": bytes, …}``).
+    limit
+        The user's limit in bytes; default :func:`available_memory`.
+
+    Returns
+    -------
+    int
+        The total needed, bytes.
+
+    Raises
+    ------
+    ResourceError
+        If the total exceeds the limit.
+    """
+    total = int(sum(needs.values()))
+    cap = limit if limit is not None else available_memory()
+    if cap is not None and total > cap:
+        parts = ", ".join(f"{name} {format_bytes(size)}" for name, size in needs.items() if size)
+        what = "the max_memory limit" if limit is not None else "available"
+        error = ResourceError(f"this job needs about {format_bytes(total)} of memory ({parts}) "
+                              f"but {format_bytes(cap)} is {what}")
+        error.parameter = "max_memory"  # type: ignore[attr-defined]  # for the CLI's flag name
+        raise error
+    return total
