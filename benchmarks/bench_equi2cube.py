@@ -118,7 +118,7 @@ def main() -> None:
           f"{os.cpu_count()} cores; median of {args.repeat}")
 
     def cold_build() -> None:
-        remap.equirect_to_cube_table.cache_clear()
+        remap._remap_table.cache_clear()
         table = remap.equirect_to_cube_table(size, size // 2, n)
         table.fixed_point_maps()
 
@@ -130,8 +130,8 @@ def main() -> None:
     print(f"table build, cold, no disk cache (incl. fixed-point maps): {build:.3f} s   "
           f"(target ≤ 0.5 s); load from the disk cache: {load:.4f} s")
 
-    panoconv.equi2cube(image, stereo="tb", face_size=n)  # warm the cache
-    stage = median_time(lambda: panoconv.equi2cube(image, stereo="tb", face_size=n), args.repeat)
+    panoconv.equi2cube(image, packing="tb", face_size=n)  # warm the cache
+    stage = median_time(lambda: panoconv.equi2cube(image, packing="tb", face_size=n), args.repeat)
     table = remap.equirect_to_cube_table(size, size // 2, n)
     m1, m2 = table.fixed_point_maps()
     out = np.empty((12 * n, n, 3), np.uint8)
@@ -146,7 +146,7 @@ def main() -> None:
     print(f"remap stage, cached table: {stage:.3f} s   (target ≤ 0.25 s); "
           f"bare cv2.remap of the job {bare_t:.3f} s; ratio {stage / bare_t:.2f}")
 
-    strip = panoconv.equi2cube(image, stereo="tb", face_size=n)
+    strip = panoconv.equi2cube(image, packing="tb", face_size=n)
     strip_path = os.path.join(tmp, "strip.png")
     panoconv.write_image(strip_path, strip)
     cli = [sys.executable, "-m", "panoconv", "equi2cube", src, os.path.join(tmp, "out.jpg"), "-q"]

@@ -64,6 +64,7 @@ _LAZY = {
 }
 
 if TYPE_CHECKING:
+    from .detect import describe_input
     from .io import ImageInfo, read_image, read_image_info, write_image
     from .pipeline import (
         ConvertResult,
@@ -73,10 +74,13 @@ if TYPE_CHECKING:
         synthesize,
         write_stmap,
     )
-    from .remap import RemapTable, cube_to_equirect_table, equirect_to_cube_table
-    from .detect import describe_input
     from .projections import make_projection
-    from .remap import remap_table
+    from .remap import (
+        RemapTable,
+        cube_to_equirect_table,
+        equirect_to_cube_table,
+        remap_table,
+    )
     from .reprojection import cube2equi, equi2cube, reproject
 
 

@@ -17,7 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._typing import Image
-from .errors import LayoutError, OptionError, ShapeError, check_positive_int, validate_choice
+from .errors import (
+    LayoutError,
+    OptionError,
+    ShapeError,
+    check_positive_int,
+    validate_choice,
+)
 from .layouts import (
     detect_cube_layout,
     detect_equirect_packing,

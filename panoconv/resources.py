@@ -7,7 +7,6 @@ way with a ``MemoryError`` (or the kernel's OOM killer).
 
 from __future__ import annotations
 
-import os
 import re
 from collections.abc import Mapping
 

@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import field_equirect
+from conftest import field_equirect, psnr
 
 import panoconv
 
@@ -327,3 +327,37 @@ class TestResources:
         code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "o.jpg", "--max-memory", "1M")
         assert code == 1 and "--max-memory" in err
         assert not (tmp_path / "o.jpg").exists()
+
+
+class TestStmapWithOiiotool:
+    @pytest.mark.parametrize(("args", "source", "floor"), [
+        ((), "equirect", 55), (("--cube2equi", "--layout", "hstrip"), "hstrip", 33)])
+    def test_the_printed_oiiotool_line_works(self, run_cli, tmp_path, args, source,
+                                             floor) -> None:
+        # The exact line panoconv prints, run by the oiiotool OpenImageIO ships.
+        import os
+        import shlex
+
+        from test_projections import truth_of
+
+        w, n = 256, 32
+        src = field_equirect(w) if source == "equirect" else truth_of(source, n)
+        panoconv.write_image(tmp_path / "SRC.exr", src)
+        code, _, err = run_cli("stmap", tmp_path / "map.exr", "--width", w, "--face-size", n,
+                               *args)
+        assert code == 0
+        line = err.split("apply it with: ")[1].strip()
+        oiiotool = os.path.join(os.path.dirname(sys.executable), "oiiotool")
+        done = subprocess.run([oiiotool, *shlex.split(line)[1:]], cwd=tmp_path,
+                              capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+        out = panoconv.read_image(tmp_path / "OUT.exr")
+        if source == "equirect":
+            ours = panoconv.equi2cube(src, face_size=n)[: 6 * n]
+        else:
+            ours = panoconv.reproject(src, source=source, target="equirect", width=w)
+        assert out.shape == ours.shape
+        # Triangle filter against our bilinear: measured 63.5 dB from an equirect;
+        # 37.0 dB from an hstrip, whose face edges an STMap cannot pad. Without the
+        # --crop the map's lower faces come out black (< 25 dB).
+        assert psnr(out, ours) > floor

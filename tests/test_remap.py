@@ -167,10 +167,13 @@ class TestToStmap:
         top_left = t.to_stmap("top-left")
         assert np.allclose(top_left[..., 1], 1 - st[..., 1]) and (st[..., 3] == 1).all()
 
-    @pytest.mark.parametrize("to", ["cube", "equirect"])
+    @pytest.mark.parametrize("to", ["cube", "equirect", "hstrip", "cube3x2"])
     def test_oiio_st_warp_reproduces_our_remap(self, to: str) -> None:
         import OpenImageIO as oiio
-        from conftest import field_cube, field_equirect
+        from conftest import field_equirect
+        from test_projections import truth_of
+
+        from panoconv.projections import make_projection
 
         w, n = 256, 64
         if to == "cube":
@@ -178,20 +181,22 @@ class TestToStmap:
             src = field_equirect(w)
             ours = panoconv.equi2cube(src, face_size=n)
         else:
-            table = cube_to_equirect_table(n, w, w // 2)
-            src = field_cube(n)
-            ours = panoconv.cube2equi(src)
+            layout = "strip" if to == "equirect" else to
+            table = panoconv.remap_table(make_projection(layout, n),
+                                         make_projection("equirect", w))
+            src = truth_of(layout, n)
+            ours = panoconv.reproject(src, source=layout, target="equirect", width=w)
         st = table.to_stmap("bottom-left")
         buf = oiio.ImageBufAlgo.st_warp(oiio.ImageBuf(src), oiio.ImageBuf(st), "triangle",
                                         flip_t=True, roi=oiio.ImageBuf(st).roi)
         theirs = np.asarray(buf.get_pixels(oiio.FLOAT))[..., :3]
-        # Away from where an STMap cannot wrap (the seam, face edges in the strip),
+        # Away from where an STMap cannot wrap (the seam, face edges in the packing),
         # OpenImageIO's triangle filter and our bilinear remap agree.
         x, y = table.source_coordinates()
         if to == "cube":
             inside = (x > 1) & (x < w - 2) & (y > 1) & (y < w // 2 - 2)
         else:
-            fx, fy = x, y % n
+            fx, fy = x % n, y % n
             inside = (fx > 1) & (fx < n - 2) & (fy > 1) & (fy < n - 2)
         assert inside.mean() > 0.8
         # OpenCV quantises positions to 1/32 pixel and OpenImageIO widens its filter

@@ -28,7 +28,14 @@ import numpy as np
 from ..colourplan import ColourOptions, ColourPlan, plan_colour
 from ..detect import InputDescription, describe_input, describe_side
 from ..errors import LayoutError, OptionError, check_positive_int, validate_choice
-from ..io import ImageInfo, ImageReader, ImageWriter, check_output_path, output_format, write_images
+from ..io import (
+    ImageInfo,
+    ImageReader,
+    ImageWriter,
+    check_output_path,
+    output_format,
+    write_images,
+)
 from ..layouts import face_paths, parse_face_path
 from ..metadata import panorama_attributes
 from ..options import FORMATS, PACKINGS

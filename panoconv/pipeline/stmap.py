@@ -6,33 +6,43 @@ import os
 import time
 
 from .. import __version__
-from ..errors import OptionError, validate_choice
+from ..errors import validate_choice
 from ..io import check_output_path, write_images
+from ..options import FORMATS
 from .common import ConvertResult
 
-__all__ = ["write_stmap"]
+__all__ = ["oiiotool_command", "write_stmap"]
 
 
 def write_stmap(
     out_path: str | os.PathLike[str],
     *,
-    to: str = "cube",
+    source: str = "equirect",
+    target: str = "strip",
     width: int = 6144,
     face_size: int = 1536,
-    layout: str = "strip",
     convention: str = "gearvr",
+    rotation: tuple[float, float, float] | None = None,
     origin: str = "bottom-left",
 ) -> ConvertResult:
-    """Write the remap of a job as an STMap (float EXR) for Nuke or ``oiiotool --st_warp``.
+    """Write the remap of a job (one eye) as an STMap (float EXR) for Nuke or ``oiiotool --st_warp``.
 
     Parameters
     ----------
     out_path
         Output file, normally ``.exr`` (float32 so positions keep sub-pixel precision).
-    to
-        ``"cube"``: one equirect eye of ``width`` → faces of ``face_size`` in
-        ``layout`` (strip or hstrip, one eye); ``"equirect"``: one eye's vertical
-        strip of ``face_size`` faces → an equirect eye of ``width``.
+    source, target
+        Formats (:data:`panoconv.options.FORMATS`); e.g. ``equirect`` → ``strip``,
+        ``hstrip`` → ``equirect``. The map points into one eye of ``source`` as it
+        is packed (a strip's faces in its own order and orientation).
+    width
+        Eye width of the equirect or VR180 side(s).
+    face_size
+        Face edge of the cube side(s).
+    convention
+        Gear VR convention of a strip, hstrip or faces side.
+    rotation
+        ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
     origin
         ``"bottom-left"`` (Nuke) or ``"top-left"``.
 
@@ -40,32 +50,54 @@ def write_stmap(
     -------
     ConvertResult
         With no inputs.
+
+    Raises
+    ------
+    OptionError
+        For unknown formats, an odd equirect width, or sizes ≤ 0.
     """
-    from ..remap import cube_to_equirect_table, equirect_to_cube_table
+    from ..projections import FORMATS as INFO
+    from ..projections import make_projection
+    from ..remap import remap_table
 
     start = time.perf_counter()
-    validate_choice("target", to, ("cube", "equirect"))
-    if width <= 0 or width % 2 or face_size <= 0:
-        raise OptionError(f"width must be a positive even integer and face size positive, "
-                          f"got {width} and {face_size}")
+    validate_choice("format", source, FORMATS, "source")
+    validate_choice("format", target, FORMATS, "target")
+    sides = []
+    for fmt in (source, target):
+        size = width if INFO[fmt].size == "width" else face_size
+        sides.append(make_projection("strip" if fmt == "faces" else fmt, size, convention))
     out_path = os.fspath(out_path)
     check_output_path(out_path)
-    if to == "cube":
-        table = equirect_to_cube_table(width, width // 2, face_size, layout, convention)
-        source = f"equirect eye {width}×{width // 2}"
-        target = f"cube {layout} (one eye), face {face_size}, {convention}"
-    else:
-        table = cube_to_equirect_table(face_size, width, width // 2, convention)
-        source = f"cube strip (one eye), face {face_size}, {convention}"
-        target = f"equirect eye {width}×{width // 2}"
+    table = remap_table(sides[0], sides[1], rotation=rotation)
     st = table.to_stmap(origin)
+    words = f"{sides[0].label()} → {sides[1].label()} (one eye)"
+    line = oiiotool_command(sides[0].shape, st.shape[:2], origin, out_path)
     attributes = {
         "Software": f"panoconv {__version__}",
-        "panoconv:stmap": f"{source} → {target}; R = s, G = t, pixel centres at (i+0.5)/size, "
+        "panoconv:stmap": f"{words}; R = s, G = t, pixel centres at (i+0.5)/size, "
                           f"origin {origin}",
         "compression": "zip",
     }
     write_images([out_path], [st], attributes=attributes, channel_names=("R", "G", "B", "A"))
-    return ConvertResult(inputs=(), outputs=(out_path,), source_layout=source,
-                         target_layout=f"STMap of {target}", shape=st.shape, dtype="float32",
-                         seconds=time.perf_counter() - start)
+    return ConvertResult(inputs=(), outputs=(out_path,), source_layout=sides[0].label(),
+                         target_layout=f"STMap of {sides[1].label()}", shape=st.shape,
+                         dtype="float32", seconds=time.perf_counter() - start,
+                         notes=(f"apply it with: {line}",))
+
+
+def oiiotool_command(source_shape: tuple[int, int], map_shape: tuple[int, int], origin: str,
+                     map_path: str = "map.exr", src: str = "SRC.exr",
+                     out: str = "OUT.exr") -> str:
+    """The ``oiiotool`` line that applies an STMap to one source eye.
+
+    ``oiiotool --st_warp`` makes an image the size of the *source*, so the source's
+    data window is first grown to hold the map (``--crop``, black beyond the
+    source; the st coordinates stay relative to the source's display window) and
+    the result cut to the map's size.
+    """
+    sh, sw = source_shape
+    mh, mw = map_shape
+    flip = ":flip_t=1" if origin == "bottom-left" else ""
+    return (f"oiiotool {src} --crop 0,0,{max(sw, mw) - 1},{max(sh, mh) - 1} {map_path} "
+            f"--st_warp:filter=triangle{flip} --cut 0,0,{mw - 1},{mh - 1} -o {out}")

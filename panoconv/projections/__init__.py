@@ -16,7 +16,7 @@ from ..errors import LayoutError, OptionError, check_positive_int, validate_choi
 from ..options import FORMATS as _FORMAT_NAMES
 from .base import Block, Coverage, PolePatch, Projection, Sampler
 from .cube import CubeMap, cube_packing
-from .equirect import Equirect, VR180
+from .equirect import VR180, Equirect
 
 __all__ = [
     "FORMATS",
