@@ -1,38 +1,40 @@
-"""Output paths: atomic replacement and the checks made before any work is done."""
+"""Output paths: the checks made before any work is done, and atomic replacement of a file."""
 
 from __future__ import annotations
 
 import contextlib
 import os
-import secrets
 from collections.abc import Iterator, Sequence
 
 import OpenImageIO as oiio
 
 from ..errors import ImageIOError
+from .commit import check_replaceable, recover_folder, replace_file
 from .info import clear_oiio_error
+from .tempfiles import temp_path
 
-__all__ = ["atomic_path", "check_output_path", "tmp_name"]
-
-
-def tmp_name(path: str) -> str:
-    folder, name = os.path.split(path)
-    stem, ext = os.path.splitext(name)
-    return os.path.join(folder, f".{stem}.panoconv-{secrets.token_hex(4)}{ext}")
+__all__ = ["atomic_path", "check_output_path"]
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[str]:
     """Yield a temporary path beside ``path``; rename it over ``path`` on success.
 
-    The temporary file keeps the extension (writers pick formats by it) and is
-    removed if the block raises or the process is interrupted.
+    The temporary file keeps the extension (writers pick formats by it), names
+    its owner (see :mod:`.tempfiles`) and is removed if the block raises; the
+    leftovers of dead processes in the folder are removed first.
+
+    Raises
+    ------
+    ImageIOError
+        If ``path`` may not be replaced or the rename fails.
     """
     target = os.fspath(path)
-    tmp = tmp_name(target)
+    recover_folder(os.path.dirname(os.path.abspath(target)))
+    tmp = temp_path(target)
     try:
         yield tmp
-        os.replace(tmp, target)
+        replace_file(tmp, target)
     finally:
         with contextlib.suppress(FileNotFoundError):
             os.remove(tmp)
@@ -46,8 +48,9 @@ def check_output_path(
     Raises
     ------
     ImageIOError
-        If its folder does not exist, no writer knows its extension, or it is
-        the same file as one of ``inputs``.
+        If its folder does not exist or may not be written in, no writer knows
+        its extension, it is the same file as one of ``inputs``, or it exists
+        and this user could not write it in place (:func:`.check_replaceable`).
     """
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
@@ -55,6 +58,8 @@ def check_output_path(
         raise ImageIOError(f"output folder does not exist: {folder}")
     if os.path.isdir(path):
         raise ImageIOError(f"output is a folder, not a file name: {path}")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ImageIOError(f"cannot write in folder {folder}: permission denied")
     for other in inputs:
         other = os.fspath(other)
         same = os.path.realpath(path) == os.path.realpath(other)
@@ -67,4 +72,5 @@ def check_output_path(
         clear_oiio_error()
         ext = os.path.splitext(path)[1] or "(none)"
         raise ImageIOError(f"no image writer for extension {ext} of {path}")
+    check_replaceable(path)
     return path

@@ -1,9 +1,21 @@
-"""Encode arrays into image files, row band by row band, atomically."""
+"""Encode arrays into image files, row band by row band, checked, then committed atomically.
+
+A written file is trusted only once every OpenImageIO call succeeded *and*
+left no error message (libpng reports a full disk only as messages), the file
+is fsync'ed, and it reads back: the header's size matches and, for the formats
+that allow it cheaply, the last rows (EXR, TIFF) or the end marker (JPEG, PNG)
+are there. JPEGs are encoded into memory first (a ``memfd``): libjpeg, as
+OpenImageIO uses it, ends the whole process on a write error, so it must never
+meet one. The bytes are then copied to the temporary file with checked writes.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import math
+import numbers
 import os
+import shutil
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -11,11 +23,24 @@ import numpy as np
 import OpenImageIO as oiio
 
 from .._typing import Image
-from ..errors import ImageIOError
+from ..errors import ImageIOError, OptionError, ShapeError
+from .commit import commit_files, os_reason, recover_folder
 from .info import clear_oiio_error
-from .paths import tmp_name
+from .tempfiles import temp_path
 
-__all__ = ["ImageWriter", "output_format", "write_image", "write_images"]
+__all__ = ["EXR_COMPRESSIONS", "ImageWriter", "check_exr_compression", "check_quality",
+           "output_format", "write_image", "write_images"]
+
+#: Compression names every OpenEXR reader since 2.2 knows (``zip`` is the default).
+#: ``zip``/``zips`` take a level 1–9 (``"zip:9"``), ``dwaa``/``dwab`` a positive
+#: quality level (``"dwaa:45"``, OpenEXR's default 45). Newer codecs (zstd,
+#: htj2k) are left out: most compositing applications cannot read them yet.
+EXR_COMPRESSIONS = ("none", "rle", "zips", "zip", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab")
+
+# OpenImageIO 3.2's TIFF writer reports this when the Exif block has no tags it
+# writes there (an ordinary file with no Exif data): the image is unaffected.
+_HARMLESS_MESSAGES = ("failed TIFFWriteCustomDirectory() of the Exif data",)
+_TRAILERS = {"jpeg": b"\xff\xd9", "png": b"IEND\xaeB`\x82"}
 
 
 def output_format(path: str | os.PathLike[str]) -> str:
@@ -27,13 +52,65 @@ def output_format(path: str | os.PathLike[str]) -> str:
     return str(out.format_name())
 
 
+def check_quality(quality: object) -> int:
+    """Return the JPEG ``quality`` as an int if it is an integer 1–100, else raise OptionError."""
+    if (isinstance(quality, bool) or not isinstance(quality, numbers.Real)
+            or not math.isfinite(quality) or int(quality) != quality
+            or not 1 <= quality <= 100):
+        raise OptionError(f"quality must be an integer from 1 to 100, got {quality!r}",
+                          parameter="quality")
+    return int(quality)
+
+
+def check_exr_compression(compression: object) -> str:
+    """Return an OpenEXR compression name, optionally with a level (``"zip:9"``), checked.
+
+    Parameters
+    ----------
+    compression
+        One of :data:`EXR_COMPRESSIONS` (any case), ``zip``/``zips`` with a
+        level 1–9, or ``dwaa``/``dwab`` with a positive level.
+
+    Returns
+    -------
+    str
+        The value in lower case.
+
+    Raises
+    ------
+    OptionError
+        For any other value (``parameter="compression"``).
+    """
+    text = compression.strip().lower() if isinstance(compression, str) else ""
+    name, _, level = text.partition(":")
+    ok = name in EXR_COMPRESSIONS
+    if ok and level:
+        try:
+            number = float(level)
+        except ValueError:
+            number = math.nan
+        if name in ("zip", "zips"):
+            ok = number in range(1, 10) and level.isdigit()
+        elif name in ("dwaa", "dwab"):
+            ok = math.isfinite(number) and number > 0
+        else:
+            ok = False
+    if not ok:
+        raise OptionError(
+            f"unknown EXR compression {compression!r}; expected one of "
+            f"{', '.join(EXR_COMPRESSIONS)} (zip/zips may add a level 1-9 as 'zip:9', "
+            f"dwaa/dwab a positive level as 'dwaa:45')", parameter="compression")
+    return text
+
+
 def _spec_for(
-    shape: tuple[int, ...],
+    shape: tuple[int, int, int],
     dtype: np.dtype,
     format_name: str,
     quality: int,
     attributes: Mapping[str, Any],
     channel_names: Sequence[str] | None,
+    compression: str | None,
 ) -> Any:
     height, width, channels = shape
     type_names = {np.uint8: "uint8", np.uint16: "uint16", np.float16: "half",
@@ -50,11 +127,53 @@ def _spec_for(
         else:
             spec.attribute(name, value)
     if format_name == "jpeg":
-        spec.attribute("Compression", f"jpeg:{int(quality)}")
+        spec.attribute("Compression", f"jpeg:{quality}")
         spec.attribute("jpeg:subsampling", "4:4:4")
-    elif format_name == "openexr" and "compression" not in attributes:
-        spec.attribute("compression", "zip")
+    elif format_name == "openexr":
+        chosen = compression if compression is not None else attributes.get("compression", "zip")
+        spec.attribute("compression", check_exr_compression(chosen))
+    elif compression is not None:
+        raise OptionError(f"compression applies to EXR outputs, not {format_name}",
+                          parameter="compression")
+    if format_name == "tiff" and dtype == np.float16:
+        # Otherwise OpenImageIO stores float32 (older Nuke misread half TIFFs).
+        spec.attribute("tiff:half", 1)
     return spec
+
+
+def _check_shape(shape: Sequence[int]) -> tuple[int, int, int]:
+    if len(shape) != 3 or not all(isinstance(v, numbers.Integral) and v > 0 for v in shape):
+        raise ShapeError(f"an image is (H, W) or (H, W, C) with every size positive, "
+                         f"got {tuple(shape)}", expected="(H, W, C)", actual=tuple(shape))
+    return int(shape[0]), int(shape[1]), int(shape[2])
+
+
+def _one_line(text: str) -> str:
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    if not lines:
+        return ""
+    more = f" (and {len(lines) - 1} more messages)" if len(lines) > 1 else ""
+    return lines[0] + more
+
+
+def _fsync_path(path: str) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _memory_file() -> tuple[int, str] | None:
+    """An in-memory file (fd, path OpenImageIO can open), or None where there is none."""
+    if not hasattr(os, "memfd_create"):
+        return None
+    fd = os.memfd_create("panoconv-jpeg", os.MFD_CLOEXEC)
+    path = f"/proc/self/fd/{fd}"
+    if not os.path.exists(path):
+        os.close(fd)
+        return None
+    return fd, path
 
 
 class ImageWriter:
@@ -62,22 +181,38 @@ class ImageWriter:
 
     Rows must come in order, top to bottom. Nothing appears under ``path``
     until :meth:`commit`; :meth:`abort` (or leaving a ``with`` block by an
-    exception) removes the temporary file.
+    exception) removes the temporary file. Every write is checked, and the
+    finished file is read back before it may replace ``path`` (module notes).
 
     Parameters
     ----------
     path
         Target file; the extension picks the format.
     shape
-        ``(H, W, C)`` of the whole image.
+        ``(H, W, C)`` of the whole image, each positive.
     dtype
         Stored type: uint8, uint16, float16 (half), float32, float64.
     quality
-        JPEG quality 1–100 (JPEGs are written with 4:4:4 chroma).
+        JPEG quality, an integer 1–100 (JPEGs are written with 4:4:4 chroma).
     attributes
         Metadata attributes to set, name → value.
     channel_names
         Channel names for formats that store them (EXR).
+    compression
+        EXR compression (:func:`check_exr_compression`); default
+        ``attributes["compression"]``, else ``"zip"``. Refused for other formats.
+    recover
+        First finish interrupted commits and remove dead processes' leftovers
+        in the target's folder (:func:`~panoconv.io.recover_folder`).
+
+    Raises
+    ------
+    ShapeError
+        If ``shape`` is not three positive sizes.
+    OptionError
+        For a bad ``quality`` or ``compression``.
+    ImageIOError
+        If the file cannot be created.
     """
 
     def __init__(
@@ -89,71 +224,199 @@ class ImageWriter:
         quality: int = 95,
         attributes: Mapping[str, Any] | None = None,
         channel_names: Sequence[str] | None = None,
+        compression: str | None = None,
+        recover: bool = True,
     ) -> None:
         self.path = os.fspath(path)
-        self.shape = tuple(int(v) for v in shape)
+        self.shape = _check_shape(shape)
         self.dtype = np.dtype(dtype)
-        self._tmp = tmp_name(self.path)
+        quality = check_quality(quality)
         self._row = 0
         self._closed = False
         self._committed = False
+        self._memory: tuple[int, str] | None = None
         out = oiio.ImageOutput.create(self.path)
         if out is None:
             clear_oiio_error()
             raise ImageIOError(f"no image writer for {self.path}")
-        fmt = str(out.format_name())
-        if fmt == "jpeg" and self.dtype != np.uint8:
+        self._format = str(out.format_name())
+        if self._format == "jpeg" and self.dtype != np.uint8:
             raise ImageIOError(f"JPEG stores 8-bit pixels; got {self.dtype} for {self.path}")
-        spec = _spec_for(self.shape, self.dtype, fmt, quality, attributes or {}, channel_names)
-        if not out.open(self._tmp, spec):
-            reason = out.geterror() or clear_oiio_error()
-            with contextlib.suppress(FileNotFoundError):
-                os.remove(self._tmp)
+        spec = _spec_for(self.shape, self.dtype, self._format, quality, attributes or {},
+                         channel_names, compression)
+        folder = os.path.dirname(os.path.abspath(self.path))
+        if recover:
+            recover_folder(folder)
+        self._tmp = temp_path(self.path)
+        target = self._tmp
+        if self._format == "jpeg":
+            self._memory = _memory_file()
+            if self._memory is not None:
+                target = self._memory[1]
+            else:
+                self._check_free_space(folder)
+        if not out.open(target, spec):
+            reason = _one_line(out.geterror() or clear_oiio_error())
+            self._release()
             raise ImageIOError(f"cannot write {self.path}: {reason}")
         self._out = out
 
+    def _check_free_space(self, folder: str) -> None:
+        # Without an in-memory file, refuse a JPEG that might not fit (libjpeg
+        # would end the process): a JPEG is at most about 1.5× its raw pixels.
+        needed = 1.5 * self.shape[0] * self.shape[1] * 3 + (1 << 20)
+        free = shutil.disk_usage(folder).free
+        if free < needed:
+            raise ImageIOError(f"cannot write {self.path}: {free >> 20} MB free in {folder}, "
+                               f"up to {int(needed) >> 20} MB needed")
+
+    def _errors(self) -> str:
+        """OpenImageIO's messages since the last call, less the harmless ones, on one line."""
+        if not self._out.has_error:
+            return ""
+        lines = [line for line in self._out.geterror().splitlines()
+                 if line.strip() and line.strip() not in _HARMLESS_MESSAGES]
+        return _one_line("\n".join(lines))
+
+    def _fail(self, reason: str) -> ImageIOError:
+        """Abort and build the one-line error for a failed OpenImageIO call."""
+        self.abort()
+        folder = os.path.dirname(os.path.abspath(self.path))
+        with contextlib.suppress(OSError):
+            if shutil.disk_usage(folder).free == 0:
+                reason += "; the disk is full"
+        return ImageIOError(f"cannot write {self.path}: {reason}")
+
     def write_rows(self, rows: Image) -> None:
-        """Append the next ``(n, W[, C])`` rows."""
+        """Append the next ``(n, W[, C])`` rows (their dtype must be the writer's).
+
+        Raises
+        ------
+        ShapeError
+            If the rows do not fit the image or overrun it (the writer is aborted).
+        ImageIOError
+            If writing fails (the writer is aborted).
+        """
         if self._closed:
             raise ImageIOError(f"{self.path}: writer already closed")
         rows = np.asarray(rows)
         if rows.ndim == 2:
             rows = rows[:, :, None]
-        n = rows.shape[0]
-        if rows.shape[1:] != self.shape[1:] or rows.dtype != self.dtype or (
+        n = rows.shape[0] if rows.ndim == 3 else 0
+        if rows.ndim != 3 or rows.shape[1:] != self.shape[1:] or rows.dtype != self.dtype or (
             self._row + n > self.shape[0]
         ):
             self.abort()
-            raise ImageIOError(
+            raise ShapeError(
                 f"rows {rows.shape} {rows.dtype} do not fit {self.path} "
-                f"({self.shape} {self.dtype}, {self._row} rows written)"
-            )
-        if not self._out.write_scanlines(self._row, self._row + n, 0,
-                                         np.ascontiguousarray(rows)):
-            reason = self._out.geterror() or clear_oiio_error()
-            self.abort()
-            raise ImageIOError(f"cannot write {self.path}: {reason}")
+                f"({self.shape} {self.dtype}, {self._row} rows written)",
+                expected=f"(n, {self.shape[1]}, {self.shape[2]}) {self.dtype}",
+                actual=tuple(rows.shape))
+        ok = self._out.write_scanlines(self._row, self._row + n, 0, np.ascontiguousarray(rows))
+        errors = self._errors()
+        if not ok or errors:
+            raise self._fail(errors or clear_oiio_error() or "writing rows failed")
         self._row += n
 
     def finish(self) -> None:
-        """Close the temporary file (all rows must be written); the target is untouched."""
+        """Close and check the temporary file (all rows must be written); the target is untouched.
+
+        Raises
+        ------
+        ImageIOError
+            If closing, flushing or reading back fails (the writer is aborted).
+        """
         if self._closed:
             return
         if self._row != self.shape[0]:
             self.abort()
             raise ImageIOError(f"{self.path}: {self._row} of {self.shape[0]} rows written")
         ok = self._out.close()
+        errors = self._errors()
+        if not ok or errors:
+            raise self._fail(errors or clear_oiio_error() or "closing the file failed")
         self._closed = True
-        if not ok:
-            reason = self._out.geterror() or clear_oiio_error()
+        try:
+            if self._memory is not None:
+                self._copy_from_memory()
+            _fsync_path(self._tmp)
+            self._verify()
+        except OSError as exc:
             self.abort()
-            raise ImageIOError(f"cannot write {self.path}: {reason}")
+            raise ImageIOError(f"cannot write {self.path}: {os_reason(exc)}") from exc
+        except ImageIOError:
+            self.abort()
+            raise
+
+    def _copy_from_memory(self) -> None:
+        assert self._memory is not None
+        source = self._memory[0]
+        size = os.fstat(source).st_size
+        fd = os.open(self._tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        try:
+            offset = 0
+            while offset < size:
+                sent = os.sendfile(fd, source, offset, size - offset)
+                if sent == 0:
+                    raise OSError(28, "No space left on device")
+                offset += sent
+        finally:
+            os.close(fd)
+        os.close(source)
+        self._memory = None
+
+    def _verify(self) -> None:
+        """Read the finished temporary back: header, and the cheap parts of the data."""
+        size = os.path.getsize(self._tmp)
+        trailer = _TRAILERS.get(self._format)
+        if trailer is not None:
+            with open(self._tmp, "rb") as fh:
+                fh.seek(max(0, size - len(trailer)))
+                if fh.read() != trailer:
+                    raise ImageIOError(f"cannot write {self.path}: the file written is "
+                                       f"incomplete ({size} bytes)")
+        inp = oiio.ImageInput.open(self._tmp)
+        if inp is None:
+            reason = _one_line(oiio.geterror())
+            raise ImageIOError(f"cannot write {self.path}: the file written does not read "
+                               f"back ({reason})")
+        try:
+            spec = inp.spec()
+            ok = (spec.width, spec.height) == (self.shape[1], self.shape[0])
+            if ok and self._format in ("openexr", "tiff"):  # the last rows, not the whole
+                ok = inp.read_scanline(self.shape[0] - 1, 0, "float") is not None
+            reason = _one_line(inp.geterror())
+        finally:
+            inp.close()
+        if not ok:
+            raise ImageIOError(f"cannot write {self.path}: the file written does not read "
+                               f"back ({reason or 'wrong size'})")
 
     def commit(self) -> None:
-        """Finish, then move the complete file into place (atomic rename)."""
+        """Finish, then move the complete file into place (atomic rename).
+
+        Raises
+        ------
+        ImageIOError
+            If the file cannot be finished, or ``path`` may not or cannot be
+            replaced ("cannot replace …: permission denied"); the temporary is
+            removed and ``path`` left as it was.
+        """
         self.finish()
-        os.replace(self._tmp, self.path)
+        try:
+            commit_files([(self._tmp, self.path)])
+        except BaseException:
+            self.abort()
+            raise
         self._committed = True
+
+    def _release(self) -> None:
+        if self._memory is not None:
+            with contextlib.suppress(OSError):
+                os.close(self._memory[0])
+            self._memory = None
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(self._tmp)
 
     def abort(self) -> None:
         """Discard everything written so far (no effect after :meth:`commit`)."""
@@ -163,8 +426,7 @@ class ImageWriter:
             self._closed = True
             with contextlib.suppress(Exception):
                 self._out.close()
-        with contextlib.suppress(FileNotFoundError):
-            os.remove(self._tmp)
+        self._release()
 
     def __enter__(self) -> ImageWriter:
         return self
@@ -174,6 +436,13 @@ class ImageWriter:
             self.abort()
 
 
+def _image_shape(image: np.ndarray) -> tuple[int, int, int]:
+    if image.ndim not in (2, 3):
+        raise ShapeError(f"an image is (H, W) or (H, W, C), got an array of shape {image.shape}",
+                         expected="(H, W[, C])", actual=tuple(image.shape))
+    return _check_shape(image.shape if image.ndim == 3 else image.shape + (1,))
+
+
 def write_images(
     paths: Sequence[str | os.PathLike[str]],
     images: Sequence[Image],
@@ -181,39 +450,61 @@ def write_images(
     quality: int = 95,
     attributes: Mapping[str, Any] | None = None,
     channel_names: Sequence[str] | None = None,
+    compression: str | None = None,
 ) -> None:
     """Write several images all-or-nothing: every file is complete, or none is replaced.
+
+    The files are written and checked first, then committed as one set
+    (:func:`~panoconv.io.commit.commit_files`): if a rename fails, the files
+    already replaced are restored; if the process is killed while renaming, the
+    next write into the folder (or :func:`~panoconv.io.recover_folder`) restores
+    the previous set.
 
     Parameters
     ----------
     paths
-        Target files; the extension picks the format.
+        Target files, distinct and in one folder; the extension picks the format.
     images
         ``(H, W[, C])`` arrays, one per path; the dtype is the stored type (uint8,
         uint16, float16 → half, float32, float64). Pixel values are written as
         given: no colour conversion here.
-    quality, attributes, channel_names
+    quality, attributes, channel_names, compression
         As for :class:`ImageWriter`.
 
     Raises
     ------
+    ShapeError
+        If an image is not 2-D or 3-D (before anything is written).
+    OptionError
+        For a bad ``quality`` or ``compression``, or paths that repeat or span folders.
     ImageIOError
-        If any file cannot be written (nothing is replaced then).
+        If any file cannot be written or replaced (every target is left as it was).
     """
     if len(paths) != len(images):
-        raise ValueError("one image per path")
+        raise ShapeError(f"one image per path: {len(paths)} paths, {len(images)} images")
+    arrays = [np.asarray(image) for image in images]
+    shapes = [_image_shape(a) for a in arrays]
+    quality = check_quality(quality)
+    targets = [os.fspath(p) for p in paths]
+    if len({os.path.abspath(t) for t in targets}) != len(targets):
+        raise OptionError("paths must be distinct", parameter="paths")
+    folders = {os.path.dirname(os.path.abspath(t)) for t in targets}
+    if len(folders) > 1:
+        raise OptionError("the files of one set must share a folder", parameter="paths")
+    for folder in folders:
+        recover_folder(folder)
     writers: list[ImageWriter] = []
     try:
-        for path, image in zip(paths, images):
-            image = np.asarray(image)
-            shape = image.shape if image.ndim == 3 else image.shape + (1,)
+        for path, image, shape in zip(targets, arrays, shapes):
             writer = ImageWriter(path, shape, image.dtype, quality=quality,
-                                 attributes=attributes, channel_names=channel_names)
+                                 attributes=attributes, channel_names=channel_names,
+                                 compression=compression, recover=False)
             writers.append(writer)
             writer.write_rows(image)
             writer.finish()
+        commit_files([(w._tmp, w.path) for w in writers])
         for writer in writers:
-            writer.commit()
+            writer._committed = True
     except BaseException:
         for writer in writers:
             writer.abort()
@@ -227,6 +518,7 @@ def write_image(
     quality: int = 95,
     attributes: Mapping[str, Any] | None = None,
     channel_names: Sequence[str] | None = None,
+    compression: str | None = None,
 ) -> None:
     """Write an image atomically (see :func:`write_images` for the parameters).
 
@@ -239,4 +531,4 @@ def write_image(
     [128, 128, 128]
     """
     write_images([path], [image], quality=quality, attributes=attributes,
-                 channel_names=channel_names)
+                 channel_names=channel_names, compression=compression)
