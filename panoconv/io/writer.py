@@ -176,6 +176,45 @@ def _memory_file() -> tuple[int, str] | None:
     return fd, path
 
 
+def verify_written(path: str, format_name: str, shape: tuple[int, int, int],
+                   target: str) -> None:
+    """Read a just-written file back cheaply: end marker, header size, last rows.
+
+    JPEG and PNG must end with their end marker; the header must give the size
+    written; EXR and TIFF must give their last row (one chunk or strip, not the
+    whole image). ``target`` names the file in messages.
+
+    Raises
+    ------
+    ImageIOError
+        If any of that fails.
+    """
+    size = os.path.getsize(path)
+    trailer = _TRAILERS.get(format_name)
+    if trailer is not None:
+        with open(path, "rb") as fh:
+            fh.seek(max(0, size - len(trailer)))
+            if fh.read() != trailer:
+                raise ImageIOError(f"cannot write {target}: the file written is incomplete "
+                                   f"({size} bytes)")
+    inp = oiio.ImageInput.open(path)
+    if inp is None:
+        reason = _one_line(oiio.geterror())
+        raise ImageIOError(f"cannot write {target}: the file written does not read back "
+                           f"({reason})")
+    try:
+        spec = inp.spec()
+        ok = (spec.width, spec.height) == (shape[1], shape[0])
+        if ok and format_name in ("openexr", "tiff"):
+            ok = inp.read_scanline(shape[0] - 1, 0, "float") is not None
+        reason = _one_line(inp.geterror())
+    finally:
+        inp.close()
+    if not ok:
+        raise ImageIOError(f"cannot write {target}: the file written does not read back "
+                           f"({reason or 'wrong size'})")
+
+
 class ImageWriter:
     """Write an image row band by row band into a temporary file; commit renames it.
 
@@ -366,31 +405,7 @@ class ImageWriter:
         self._memory = None
 
     def _verify(self) -> None:
-        """Read the finished temporary back: header, and the cheap parts of the data."""
-        size = os.path.getsize(self._tmp)
-        trailer = _TRAILERS.get(self._format)
-        if trailer is not None:
-            with open(self._tmp, "rb") as fh:
-                fh.seek(max(0, size - len(trailer)))
-                if fh.read() != trailer:
-                    raise ImageIOError(f"cannot write {self.path}: the file written is "
-                                       f"incomplete ({size} bytes)")
-        inp = oiio.ImageInput.open(self._tmp)
-        if inp is None:
-            reason = _one_line(oiio.geterror())
-            raise ImageIOError(f"cannot write {self.path}: the file written does not read "
-                               f"back ({reason})")
-        try:
-            spec = inp.spec()
-            ok = (spec.width, spec.height) == (self.shape[1], self.shape[0])
-            if ok and self._format in ("openexr", "tiff"):  # the last rows, not the whole
-                ok = inp.read_scanline(self.shape[0] - 1, 0, "float") is not None
-            reason = _one_line(inp.geterror())
-        finally:
-            inp.close()
-        if not ok:
-            raise ImageIOError(f"cannot write {self.path}: the file written does not read "
-                               f"back ({reason or 'wrong size'})")
+        verify_written(self._tmp, self._format, self.shape, self.path)
 
     def commit(self) -> None:
         """Finish, then move the complete file into place (atomic rename).
