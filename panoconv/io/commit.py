@@ -28,7 +28,7 @@ rolls *forward* (the remaining temporaries are renamed in place).
 
 :func:`recover_folder` also removes the leftovers of dead processes of this
 host (temporaries, backups, journals), never another host's or a live
-process's (see :mod:`.tempfiles`).
+process's (see :mod:`.tempfiles`). Tests and design notes: docs/writing.md.
 """
 
 from __future__ import annotations

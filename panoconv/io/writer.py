@@ -7,6 +7,7 @@ that allow it cheaply, the last rows (EXR, TIFF) or the end marker (JPEG, PNG)
 are there. JPEGs are encoded into memory first (a ``memfd``): libjpeg, as
 OpenImageIO uses it, ends the whole process on a write error, so it must never
 meet one. The bytes are then copied to the temporary file with checked writes.
+Evidence and figures: docs/writing.md.
 """
 
 from __future__ import annotations
