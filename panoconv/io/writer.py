@@ -323,8 +323,9 @@ class ImageWriter:
         self.abort()
         folder = os.path.dirname(os.path.abspath(self.path))
         with contextlib.suppress(OSError):
-            if shutil.disk_usage(folder).free == 0:
-                reason += "; the disk is full"
+            free = shutil.disk_usage(folder).free
+            if free < 1 << 20:  # say so: OpenImageIO's messages rarely do
+                reason += f"; only {free >> 10} KB free on the disk"
         return ImageIOError(f"cannot write {self.path}: {reason}")
 
     def write_rows(self, rows: Image) -> None:
