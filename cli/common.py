@@ -144,6 +144,9 @@ def shared_options(func: Callable[..., None]) -> Callable[..., None]:
                          show_default=True, help="Interpolation."),
             click.option("--quality", type=click.IntRange(1, 100), default=95,
                          show_default=True, help="JPEG quality (4:4:4 chroma)."),
+            click.option("--compression", metavar="NAME", default=None,
+                         help="EXR compression: zip, dwaa:45, piz … [default: the input "
+                              "EXR's, else zip]."),
             click.option("--max-memory", metavar="SIZE", default=None,
                          help="Refuse jobs needing more memory, e.g. 8G [default: what is "
                               "available]."),

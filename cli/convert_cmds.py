@@ -60,7 +60,7 @@ def equi2cube_cmd(in_path: str, out_path: str, in_stereo: str, face_size: int, l
         packing=None if in_stereo == "auto" else in_stereo, face_size=face_size,
         out_convention=convention, interp=interp, rotation=rotation_of(options),
         quality=quality, colour=make_colour(options),
-        max_memory=options.pop("max_memory"),
+        compression=options.pop("compression"), max_memory=options.pop("max_memory"),
     )
     print_result(result, quiet)
 
@@ -90,7 +90,7 @@ def cube2equi_cmd(in_path: str, out_path: str, in_layout: str, out_stereo: str,
         candidates=GEARVR_LAYOUTS, stereo=resolve_stereo(options), out_packing=out_stereo,
         width=width, convention=convention, interp=interp, rotation=rotation_of(options),
         quality=quality, colour=make_colour(options),
-        max_memory=options.pop("max_memory"),
+        compression=options.pop("compression"), max_memory=options.pop("max_memory"),
     )
     print_result(result, quiet)
 
@@ -129,7 +129,7 @@ def convert_cmd(in_path: str, out_path: str, to: str, source: str | None,
         packing=in_stereo, out_packing=out_stereo, face_size=face_size, width=width,
         convention=convention, out_convention=out_convention, interp=interp,
         rotation=rotation_of(options), quality=quality, colour=make_colour(options),
-        max_memory=options.pop("max_memory"),
+        compression=options.pop("compression"), max_memory=options.pop("max_memory"),
     )
     print_result(result, quiet)
 

@@ -236,3 +236,20 @@ class TestMemoryLimit:
                                 max_memory="2G").outputs
         with pytest.raises(OptionError, match="max_memory"):
             panoconv.convert(tb_exr, tmp_path / "p.exr", max_memory="lots")
+
+
+class TestCompression:
+    def test_exr_keeps_the_inputs_compression(self, tmp_path) -> None:
+        panoconv.write_image(tmp_path / "d.exr", _stereo_tb(), compression="dwaa:45")
+        panoconv.convert(tmp_path / "d.exr", tmp_path / "s.exr", face_size=16)
+        assert panoconv.read_image_info(tmp_path / "s.exr").attributes["compression"] == "dwaa"
+        panoconv.convert(tmp_path / "d.exr", tmp_path / "p.exr", face_size=16,
+                         compression="piz")
+        assert panoconv.read_image_info(tmp_path / "p.exr").attributes["compression"] == "piz"
+
+    def test_compression_is_for_exr(self, tb_exr, tmp_path) -> None:
+        with pytest.raises(OptionError, match="compression"):
+            panoconv.convert(tb_exr, tmp_path / "s.jpg", face_size=16, compression="zip")
+        with pytest.raises(OptionError, match="compression"):
+            panoconv.convert(tb_exr, tmp_path / "s.exr", face_size=16, compression="lzw")
+        assert not (tmp_path / "s.jpg").exists() and not (tmp_path / "s.exr").exists()

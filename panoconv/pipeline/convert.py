@@ -32,7 +32,9 @@ from ..io import (
     ImageInfo,
     ImageReader,
     ImageWriter,
+    check_exr_compression,
     check_output_path,
+    check_quality,
     output_format,
     write_images,
 )
@@ -109,13 +111,6 @@ def _outputs(out_path: PathLike | EyePaths, target: str, stereo: bool) -> list[s
     return out_paths(os.fspath(out_path), target, stereo)
 
 
-def _check_quality(quality: object) -> int:
-    if isinstance(quality, bool) or not isinstance(quality, (int, np.integer)) or not (
-            1 <= quality <= 100):
-        raise OptionError(f"quality must be an integer 1..100, got {quality!r}", "quality")
-    return int(quality)
-
-
 def convert(
     in_path: PathLike | EyePaths,
     out_path: PathLike | EyePaths,
@@ -134,6 +129,7 @@ def convert(
     rotation: tuple[float, float, float] | None = None,
     quality: int = 95,
     colour: ColourOptions | None = None,
+    compression: str | None = None,
     max_memory: int | str | None = None,
 ) -> ConvertResult:
     """Convert a panorama file into another format.
@@ -179,6 +175,9 @@ def convert(
     colour
         Colour options (config, colour spaces, view, exposure, dither, depth …);
         default: the minimal path of CONVENTIONS.md §8 with dithered 8-bit output.
+    compression
+        EXR outputs: ``zip``, ``dwaa:45`` … (:data:`panoconv.io.EXR_COMPRESSIONS`);
+        default the input EXR's compression, else ``zip``.
     max_memory
         Refuse the job if it needs more memory than this (bytes, or ``"4G"`` …);
         default: the memory available now.
@@ -203,7 +202,9 @@ def convert(
     if stereo is not None and not isinstance(stereo, bool):
         raise OptionError(f"stereo must be True, False or None (detect), got {stereo!r}",
                           "stereo")
-    quality = _check_quality(quality)
+    quality = check_quality(quality)
+    if compression is not None:
+        compression = check_exr_compression(compression)
     for name, value in (("face_size", face_size), ("width", width)):
         if value is not None:
             check_positive_int(name, value)
@@ -220,7 +221,7 @@ def convert(
                packing=packing, out_packing=out_packing, face_size=face_size, width=width,
                convention=convention, out_convention=out_convention, interp=interp,
                rotation=rotation, quality=quality, colour=colour or ColourOptions(),
-               max_memory=limit)
+               compression=compression, max_memory=limit)
     if inputs.kind == "file" and not isinstance(out_path, Mapping) and to != "faces":
         done = _stream(inputs.paths[0], os.fspath(out_path), job)
     else:
@@ -246,6 +247,7 @@ class _Job:
     rotation: tuple[float, float, float] | None
     quality: int
     colour: ColourOptions
+    compression: str | None = None
     max_memory: int | None = None
 
     def target(self, found: InputDescription) -> Any:
@@ -316,11 +318,21 @@ def _panorama(target: Any, plan: ColourPlan, out_format: str, fmt: str) -> dict[
     return attrs
 
 
-def _carry_compression(info: ImageInfo, out_format: str, attributes: dict[str, Any]) -> None:
-    """An EXR keeps the input EXR's compression (dwaa stays dwaa)."""
-    compression = info.attributes.get("compression")
-    if out_format == "openexr" and info.file_format == "openexr" and compression:
-        attributes.setdefault("compression", compression)
+def _compression(job: _Job, info: ImageInfo, out_format: str) -> str | None:
+    """An EXR output's compression: the option, else the input EXR's (dwaa stays
+    dwaa; names OpenEXR's writer does not know fall back to the default)."""
+    if out_format != "openexr":
+        if job.compression is not None:
+            raise OptionError(f"compression applies to EXR outputs, not {out_format}",
+                              "compression")
+        return None
+    if job.compression is not None:
+        return job.compression
+    carried = str(info.attributes.get("compression", "")) if info.file_format == "openexr" else ""
+    try:
+        return check_exr_compression(carried) if carried else None
+    except OptionError:
+        return None
 
 
 def _layout_words(side: Any, fmt: str, whole: tuple[int, int] | None = None) -> str:
@@ -357,7 +369,7 @@ def _stream_from(reader: ImageReader, in_path: str, out_path: str, job: _Job) ->
     _check_memory(job, found.side, target, channels, plan.working_dtype,
                   reader.pixels.nbytes, whole=False)
     attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to))
-    _carry_compression(info, out_format, attributes)
+    compression = _compression(job, info, out_format)
     names = info.channels[: plan.keep]
     out = np.empty(target.shape + (channels,), plan.working_dtype)
     band = getattr(target.projection, "face_size", None) or max(1, (1 << 20) // target.shape[1])
@@ -368,7 +380,8 @@ def _stream_from(reader: ImageReader, in_path: str, out_path: str, job: _Job) ->
     # still decodes) and encode + write each band as it is done.
     shape, dtype = out.shape[:2] + (plan.keep,), plan.encoder.out_dtype
     with ImageWriter(out_path, shape, dtype, quality=job.quality, attributes=attributes,
-                     channel_names=names) as writer, ThreadPoolExecutor(1) as pool:
+                     channel_names=names, compression=compression) as writer, \
+            ThreadPoolExecutor(1) as pool:
         def write(r0: int, r1: int) -> None:
             writer.write_rows(plan.encode(out[r0:r1], r0))
 
@@ -424,7 +437,7 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
     _check_memory(job, found.side, target, channels, plan.working_dtype, pixels.nbytes,
                   whole=True)
     attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to))
-    _carry_compression(info, out_format, attributes)
+    compression = _compression(job, info, out_format)
     out = np.empty(target.shape + (channels,), plan.working_dtype)
     for _ in reproject_bands(pixels, out, found.side, target, interp=job.interp,
                              rotation=job.rotation, prepare=plan.prepare):
@@ -442,7 +455,7 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
         parts = [out]
     encoded = [plan.encode(p) for p in parts]
     write_images(outputs, encoded, quality=job.quality, attributes=attributes,
-                 channel_names=info.channels[: plan.keep])
+                 channel_names=info.channels[: plan.keep], compression=compression)
     source_words = _layout_words(found.side, "faces" if inputs.kind == "faces" else found.format,
                                  (h, w))
     return dict(
