@@ -72,8 +72,10 @@ class RemapTable:
         :func:`panoconv.geometry.camera_rotation`).
     patch
         Output pixels resampled from the source's pole cap (equirect sources).
-    invalid
-        Flat output indices with no source: written black (alpha 0).
+    blank
+        ``(K, 4)`` int32 rectangles ``(r0, r1, c0, c1)`` of output pixels with no
+        source (a cross's unused cells, what a VR180 source does not see): written
+        black, alpha 0.
     exact
         Every valid coordinate is a source pixel centre: sampled by copying.
     """
@@ -84,7 +86,7 @@ class RemapTable:
     target: Projection
     rotation: Rotation = _NO_ROTATION
     patch: PolePatch | None = None
-    invalid: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, np.intp))
+    blank: NDArray[np.int32] = field(default_factory=lambda: np.zeros((0, 4), np.int32))
     exact: bool = False
     _fixed: dict[bool, tuple[np.ndarray, np.ndarray]] = field(
         default_factory=dict, repr=False, compare=False
@@ -96,7 +98,7 @@ class RemapTable:
             array.setflags(write=False)
 
     def _arrays(self) -> dict[str, np.ndarray]:
-        arrays = {"map_x": self.map_x, "map_y": self.map_y, "invalid": self.invalid}
+        arrays = {"map_x": self.map_x, "map_y": self.map_y, "blank": self.blank}
         if self.patch is not None:
             arrays.update(patch_dst=self.patch.dst, patch_x=self.patch.x,
                           patch_y=self.patch.y, cap_src=self.patch.cap_src)
@@ -106,6 +108,13 @@ class RemapTable:
     def shape(self) -> tuple[int, int]:
         """``(rows, cols)`` of one eye's output."""
         return (int(self.map_x.shape[0]), int(self.map_x.shape[1]))
+
+    @property
+    def copies_faces(self) -> bool:
+        """True when the job only moves cube faces between packings (no resampling)."""
+        return (self.exact and self.rotation == _NO_ROTATION
+                and isinstance(self.source, CubeMap) and isinstance(self.target, CubeMap)
+                and self.source.face_size == self.target.face_size)
 
     @property
     def padded_shape(self) -> tuple[int, int]:
@@ -185,7 +194,8 @@ class RemapTable:
         t = (y + 0.5) / height
         st[..., 1] = 1 - t if origin == "bottom-left" else t
         st[..., 3] = 1
-        st.reshape(-1, 4)[self.invalid] = 0
+        for r0, r1, c0, c1 in self.blank:
+            st[r0:r1, c0:c1] = 0
         return st
 
     def _meta(self) -> dict[str, Any]:
@@ -250,7 +260,7 @@ def _from_arrays(source: Projection, target: Projection, meta: dict[str, Any],
         map_x=arrays["map_x"].astype(np.float32, copy=False),
         map_y=arrays["map_y"].astype(np.float32, copy=False),
         source=source, target=target, rotation=tuple(meta["rotation"]),  # type: ignore[arg-type]
-        patch=patch, invalid=arrays["invalid"].astype(np.intp, copy=False),
+        patch=patch, blank=arrays["blank"].astype(np.int32, copy=False).reshape(-1, 4),
         exact=bool(meta["exact"]),
     )
     if table.shape != target.shape:
@@ -304,13 +314,35 @@ def _build(source: Projection, target: Projection, rotation: Rotation) -> RemapT
         if found.covered is not None:
             valid &= np.broadcast_to(found.covered, block.shape)
         has_source[block.rows, block.cols] = valid
-    invalid = np.flatnonzero(~has_source)
-    map_x.ravel()[invalid] = 0  # any in-range position; the pixels are zeroed after
-    map_y.ravel()[invalid] = 0
+    blank = _rectangles(~has_source)
+    for r0, r1, c0, c1 in blank:  # any in-range position; the pixels are zeroed after
+        map_x[r0:r1, c0:c1] = 0
+        map_y[r0:r1, c0:c1] = 0
     exact = _is_exact(map_x, map_y)
     return RemapTable(map_x=map_x, map_y=map_y, source=source, target=target,
                       rotation=rotation, patch=source.pole_patch(map_x, map_y),
-                      invalid=invalid.astype(np.intp), exact=exact)
+                      blank=blank, exact=exact)
+
+
+def _rectangles(mask: np.ndarray) -> np.ndarray:
+    """``(K, 4)`` int32 rectangles ``(r0, r1, c0, c1)`` covering a mask's True pixels.
+
+    Rows with the same runs as the row above share a rectangle, so the blank
+    cells of a cross or the hidden half of a VR180 source are a handful of
+    rectangles — zeroed with slices, not pixel by pixel.
+    """
+    if not mask.any():
+        return np.zeros((0, 4), np.int32)
+    change = np.flatnonzero((mask[1:] != mask[:-1]).any(axis=1)) + 1
+    starts = np.concatenate([[0], change])
+    stops = np.concatenate([change, [mask.shape[0]]])
+    rects = []
+    for r0, r1 in zip(starts, stops):
+        row = np.concatenate([[False], mask[r0], [False]])
+        edges = np.flatnonzero(row[1:] != row[:-1])
+        for c0, c1 in zip(edges[::2], edges[1::2]):
+            rects.append((r0, r1, c0, c1))
+    return np.asarray(rects, np.int32).reshape(-1, 4)
 
 
 def _is_exact(map_x: np.ndarray, map_y: np.ndarray) -> bool:

@@ -242,6 +242,18 @@ def reproject_bands(
     emitted = 0
     band_rows = table.shape[0] if band_rows is None else max(1, int(band_rows))
 
+    def finished(rows: slice) -> tuple[int, int] | None:
+        """Count ``rows`` done; the newly complete run of output rows, if any."""
+        nonlocal emitted
+        got[rows] += 1
+        frontier = emitted
+        while frontier < len(got) and got[frontier] == needed[frontier]:
+            frontier += 1
+        if frontier == emitted:
+            return None
+        done, emitted = (emitted, frontier), frontier
+        return done
+
     def from_eye(eye: str) -> str:
         return eye if eye in src_regions else "mono"
 
@@ -252,20 +264,21 @@ def reproject_bands(
         eye_pixels = image[region]
         if prepare is not None:
             eye_pixels = prepare(eye_pixels)
+        block_rows, block_cols = blocks[eye]
+        if table.copies_faces:  # cube → cube: move the faces, resample nothing
+            faces = source.projection.faces(eye_pixels.astype(out.dtype, copy=False))  # type: ignore[attr-defined]
+            target.projection.place_faces(out[block_rows, block_cols], faces)  # type: ignore[attr-defined]
+            if (done := finished(block_rows)) is not None:
+                yield done
+            continue
         sampled = sampling_image(eye_pixels, table)
         del eye_pixels
-        block_rows, block_cols = blocks[eye]
         for r0 in range(0, table.shape[0], band_rows):
             band = slice(r0, min(table.shape[0], r0 + band_rows))
             rows = slice(block_rows.start + band.start, block_rows.start + band.stop)
             apply_remap(sampled, table, interp, out=out[rows, block_cols], rows=band)
-            got[rows] += 1
-            frontier = emitted
-            while frontier < len(got) and got[frontier] == needed[frontier]:
-                frontier += 1
-            if frontier > emitted:
-                yield emitted, frontier
-                emitted = frontier
+            if (done := finished(rows)) is not None:
+                yield done
         del sampled
 
 

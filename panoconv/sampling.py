@@ -167,13 +167,12 @@ def _patch_poles(eye: np.ndarray, table: RemapTable, flag: int, out: np.ndarray,
     out[out_rows[sel] - rows.start, patch.dst[sel] % cols] = values[0]
 
 
-def _zero_invalid(table: RemapTable, out: np.ndarray, rows: slice) -> None:
-    if table.invalid.size == 0:
-        return
-    cols = table.shape[1]
-    lo, hi = np.searchsorted(table.invalid, [rows.start * cols, rows.stop * cols])
-    flat = table.invalid[lo:hi] - rows.start * cols
-    out[flat // cols, flat % cols] = 0
+def _zero_blank(table: RemapTable, out: np.ndarray, rows: slice) -> None:
+    """Zero the output pixels that have no source (the table's blank rectangles)."""
+    for r0, r1, c0, c1 in table.blank:
+        lo, hi = max(int(r0), rows.start), min(int(r1), rows.stop)
+        if lo < hi:
+            out[lo - rows.start : hi - rows.start, c0:c1] = 0
 
 
 def apply_remap(
@@ -234,5 +233,5 @@ def apply_remap(
     border = _BORDERS[table.source.sampler().border]
     _remap(source, m1[rows], m2[rows] if m2.size else m2, flag, out, border)
     _patch_poles(source, table, flag, out, rows)
-    _zero_invalid(table, out, rows)
+    _zero_blank(table, out, rows)
     return out

@@ -360,6 +360,16 @@ class CubeMap(Projection):
             out[cell.slot] = undo_symmetry(eye[rows, cols], cell.turns, cell.flip)
         return out
 
+    def place_faces(self, eye: np.ndarray, faces: list[np.ndarray]) -> None:
+        """Write six canonical faces (slot order) into an eye image of this packing.
+
+        With :meth:`faces` this moves a cube between packings by copying pixels:
+        no resampling, bit for bit.
+        """
+        for cell in self.packing.cells:
+            rows, cols = self.cell_slices(cell)
+            eye[rows, cols] = apply_symmetry(faces[cell.slot], cell.turns, cell.flip)
+
     def sampling_image(self, eye: np.ndarray) -> np.ndarray:
         return self.atlas(self.faces(eye))
 
