@@ -315,9 +315,12 @@ def _build(source: Projection, target: Projection, rotation: Rotation) -> RemapT
             valid &= np.broadcast_to(found.covered, block.shape)
         has_source[block.rows, block.cols] = valid
     blank = _rectangles(~has_source)
-    for r0, r1, c0, c1 in blank:  # any in-range position; the pixels are zeroed after
-        map_x[r0:r1, c0:c1] = 0
-        map_y[r0:r1, c0:c1] = 0
+    # Blank pixels are zeroed after sampling; point them at the middle of the
+    # source, away from any pole or edge that would need extra work.
+    mid_row, mid_col = (s / 2 for s in sampler.shape)
+    for r0, r1, c0, c1 in blank:
+        map_x[r0:r1, c0:c1] = mid_col
+        map_y[r0:r1, c0:c1] = mid_row
     exact = _is_exact(map_x, map_y)
     return RemapTable(map_x=map_x, map_y=map_y, source=source, target=target,
                       rotation=rotation, patch=source.pole_patch(map_x, map_y),

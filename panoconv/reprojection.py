@@ -266,8 +266,8 @@ def reproject_bands(
             eye_pixels = prepare(eye_pixels)
         block_rows, block_cols = blocks[eye]
         if table.copies_faces:  # cube → cube: move the faces, resample nothing
-            faces = source.projection.faces(eye_pixels.astype(out.dtype, copy=False))  # type: ignore[attr-defined]
-            target.projection.place_faces(out[block_rows, block_cols], faces)  # type: ignore[attr-defined]
+            source.projection.repack(eye_pixels.astype(out.dtype, copy=False),  # type: ignore[attr-defined]
+                                     target.projection, out[block_rows, block_cols])
             if (done := finished(block_rows)) is not None:
                 yield done
             continue

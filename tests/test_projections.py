@@ -159,6 +159,24 @@ class TestSymmetries:
         assert np.array_equal(undo_symmetry(moved, turns, flip), index)
 
 
+class TestMoveFace:
+    @pytest.mark.parametrize("turns", range(4))
+    @pytest.mark.parametrize("flip", [False, True])
+    @pytest.mark.parametrize(("dtype", "channels"), [(np.uint8, 3), (np.float32, 4),
+                                                     (np.uint16, 1), (np.float32, 7)])
+    def test_opencv_copy_is_the_symmetry(self, turns, flip, dtype, channels) -> None:
+        from panoconv.projections.cube import move_face
+
+        rng = np.random.default_rng(turns + 8 * flip)
+        big = (rng.random((20, 20, channels)) * 1000).astype(dtype)
+        src = big[3:14, 5:16]  # a view inside a larger image, as faces are
+        out = np.zeros((30, 30, channels), dtype)
+        move_face(src, out[2:13, 7:18], turns, flip)
+        assert np.array_equal(out[2:13, 7:18], apply_symmetry(src, turns, flip))
+        out[2:13, 7:18] = 0
+        assert not out.any()  # nothing written outside the cell
+
+
 class TestPackings:
     """Named faces sit where each packing's documentation puts them."""
 

@@ -45,7 +45,9 @@ __all__ = [
     "atlas_padding",
     "atlas_shape",
     "cell_for",
+    "compose_symmetry",
     "cube_packing",
+    "move_face",
     "symmetry_point",
     "undo_symmetry",
 ]
@@ -94,6 +96,78 @@ def undo_symmetry(face: np.ndarray, turns: int, flip: bool) -> np.ndarray:
     """The inverse of :func:`apply_symmetry`: the canonical face from a cell's pixels."""
     face = np.rot90(face, -turns % 4)
     return face[:, ::-1] if flip else face
+
+
+def _cv_ops() -> dict[tuple[int, bool], Any]:
+    """For each symmetry, an OpenCV copy doing it (SIMD flips and turns): numpy's
+    copies through reversed or transposed strides are ~15× slower than a memcpy."""
+    import cv2
+
+    ops: list[Any] = [
+        lambda a, d: np.copyto(d, a),
+        lambda a, d: cv2.flip(a, 1, dst=d),
+        lambda a, d: cv2.flip(a, 0, dst=d),
+        lambda a, d: cv2.flip(a, -1, dst=d),
+        lambda a, d: cv2.transpose(a, dst=d),
+        lambda a, d: cv2.rotate(a, cv2.ROTATE_90_CLOCKWISE, dst=d),
+        lambda a, d: cv2.rotate(a, cv2.ROTATE_90_COUNTERCLOCKWISE, dst=d),
+        lambda a, d: cv2.flip(cv2.transpose(a), -1, dst=d),
+    ]
+    probe = np.arange(9, dtype=np.uint8).reshape(3, 3)
+    table = {}
+    for turns in range(4):
+        for flip in (False, True):
+            want = apply_symmetry(probe, turns, flip)
+            for op in ops:
+                got = np.empty_like(probe)
+                res = op(probe, got)
+                if np.array_equal(got if res is None or res is got else res, want):
+                    table[(turns, flip)] = op
+                    break
+    assert len(table) == 8, "every symmetry of a square has an OpenCV copy"
+    return table
+
+
+def move_face(src: np.ndarray, dst: np.ndarray, turns: int, flip: bool) -> None:
+    """``dst[...] = apply_symmetry(src, turns, flip)``, at memory-copy speed.
+
+    Parameters
+    ----------
+    src, dst
+        ``(N, N[, C])`` views of the same dtype (C ≤ 4 for OpenCV's fast path).
+    """
+    if src.ndim == 3 and src.shape[2] > 4 or src.dtype.type not in _CV_COPY_TYPES:
+        dst[...] = apply_symmetry(src, turns, flip)
+        return
+    global _OPS
+    if _OPS is None:
+        _OPS = _cv_ops()
+    res = _OPS[(turns % 4, flip)](src, dst)
+    if res is not None and res is not dst and not np.shares_memory(res, dst):
+        dst[...] = res.reshape(dst.shape)
+
+
+_OPS: dict[tuple[int, bool], Any] | None = None
+_CV_COPY_TYPES = (np.uint8, np.uint16, np.int16, np.float32, np.float64)
+
+
+def compose_symmetry(first: tuple[int, bool], then: tuple[int, bool]) -> tuple[int, bool]:
+    """The single symmetry equal to applying ``first`` then ``then`` (each ``(turns, flip)``)."""
+    probe = np.arange(9).reshape(3, 3)
+    want = apply_symmetry(apply_symmetry(probe, *first), *then)
+    for turns in range(4):
+        for flip in (False, True):
+            if np.array_equal(apply_symmetry(probe, turns, flip), want):
+                return turns, flip
+    raise AssertionError("symmetries of a square compose to a symmetry")
+
+
+def _inverse(symmetry: tuple[int, bool]) -> tuple[int, bool]:
+    for turns in range(4):
+        for flip in (False, True):
+            if compose_symmetry(symmetry, (turns, flip)) == (0, False):
+                return turns, flip
+    raise AssertionError("every symmetry has an inverse")
 
 
 def symmetry_point(col: FloatArray, row: FloatArray, n: int, turns: int,
@@ -360,15 +434,23 @@ class CubeMap(Projection):
             out[cell.slot] = undo_symmetry(eye[rows, cols], cell.turns, cell.flip)
         return out
 
-    def place_faces(self, eye: np.ndarray, faces: list[np.ndarray]) -> None:
-        """Write six canonical faces (slot order) into an eye image of this packing.
+    def repack(self, eye: np.ndarray, target: CubeMap, out: np.ndarray) -> None:
+        """Copy one eye of this packing into ``out``, an eye of ``target``'s packing.
 
-        With :meth:`faces` this moves a cube between packings by copying pixels:
-        no resampling, bit for bit.
+        A cube → cube move between packings of one face size: each face is
+        copied once, turned and mirrored as the two packings need (one OpenCV
+        flip or turn), so no pixel is resampled and the result is bit-exact.
         """
-        for cell in self.packing.cells:
-            rows, cols = self.cell_slices(cell)
-            eye[rows, cols] = apply_symmetry(faces[cell.slot], cell.turns, cell.flip)
+        if target.face_size != self.face_size:
+            raise ValueError("repack needs equal face sizes")
+        for cell in target.packing.cells:
+            src_cell = self.packing.cell_of_slot(cell.slot)
+            # cell image of this packing → canonical face → cell image of the target
+            back = _inverse((src_cell.turns, src_cell.flip))
+            turn = compose_symmetry(back, (cell.turns, cell.flip))
+            rows, cols = self.cell_slices(src_cell)
+            t_rows, t_cols = target.cell_slices(cell)
+            move_face(eye[rows, cols], out[t_rows, t_cols], *turn)
 
     def sampling_image(self, eye: np.ndarray) -> np.ndarray:
         return self.atlas(self.faces(eye))
