@@ -146,6 +146,36 @@ class TestRoundTrip:
                 assert np.max(corners @ v) > np.cos(2.5 / n)
 
 
+class TestDirectionsAt:
+    @pytest.mark.parametrize("fmt", EVERY)
+    def test_agrees_with_blocks_at_pixel_centres(self, fmt: str) -> None:
+        p = make_projection(fmt, _size(fmt))
+        d, valid = directions_of(p)
+        rr, cc = np.mgrid[0 : p.shape[0], 0 : p.shape[1]]
+        at = p.directions_at(cc, rr)
+        got = np.stack([at.x, at.y, at.z], -1)
+        ok = valid if at.valid is None else valid & at.valid
+        assert np.array_equal(ok, valid)
+        assert np.allclose(got[ok], d[ok], atol=1e-5)
+
+    @pytest.mark.parametrize("fmt", EVERY)
+    def test_inside_a_pixel_lands_in_that_pixel(self, fmt: str) -> None:
+        # A point a quarter pixel off a centre maps back a quarter pixel off it.
+        p = make_projection(fmt, _size(fmt, small=False))
+        h, w = p.shape
+        rng = np.random.default_rng(7)
+        col = rng.integers(4, w - 4, 200) + rng.uniform(-0.25, 0.25, 200)
+        row = rng.integers(4, h - 4, 200) + rng.uniform(-0.25, 0.25, 200)
+        at = p.directions_at(col, row)
+        keep = np.ones(col.shape, bool) if at.valid is None else at.valid.copy()
+        if fmt == "eac":
+            keep &= (np.abs(row + 0.5 - h / 2) > 3) & (row > 3) & (row < h - 4)
+        d = np.stack([at.x, at.y, at.z], -1)[keep]
+        back_col, back_row = eye_coordinates(p, d)
+        assert np.allclose(back_col, col[keep], atol=3e-3)
+        assert np.allclose(back_row, row[keep], atol=3e-3)
+
+
 class TestSymmetries:
     @pytest.mark.parametrize("turns", range(4))
     @pytest.mark.parametrize("flip", [False, True])

@@ -156,6 +156,25 @@ class Projection(ABC):
         """
 
     @abstractmethod
+    def directions_at(self, col: FloatArray, row: FloatArray) -> Block:
+        """Directions at continuous pixel coordinates (centres at integers).
+
+        Renderers sample inside pixels with this (the synthetic room's rays);
+        :meth:`blocks` is the fast path at pixel centres.
+
+        Parameters
+        ----------
+        col, row
+            Coordinates in the eye image, any shape (broadcast together).
+
+        Returns
+        -------
+        Block
+            ``rows``/``cols`` unused (``slice(0)``); ``x, y, z`` of the
+            broadcast shape; ``valid`` False where the point has no direction.
+        """
+
+    @abstractmethod
     def source_coordinates(self, x: FloatArray, y: FloatArray, z: FloatArray) -> Coverage:
         """Where directions land in this projection's sampling image.
 

@@ -412,6 +412,26 @@ class CubeMap(Projection):
             rows, cols = self.cell_slices(cell)
             yield Block(rows, cols, x, y, z)
 
+    def directions_at(self, col: FloatArray, row: FloatArray) -> Block:
+        n = self.face_size
+        col, row = np.broadcast_arrays(np.asarray(col, np.float64), np.asarray(row, np.float64))
+        gx = np.floor((col + 0.5) / n).astype(np.intp)
+        gy = np.floor((row + 0.5) / n).astype(np.intp)
+        out = [np.zeros(col.shape) for _ in range(3)]
+        valid = np.zeros(col.shape, bool)
+        for cell in self.packing.cells:
+            sel = (gx == cell.col) & (gy == cell.row)
+            if not sel.any():
+                continue
+            # cell pixel → canonical face pixel: the cell's symmetry undone
+            back = _inverse((cell.turns, cell.flip))
+            i, j = symmetry_point(col[sel] - cell.col * n, row[sel] - cell.row * n, n, *back)
+            d = geometry.cube_pixel_to_direction(cell.slot, i, j, n, "gearvr")
+            for k in range(3):
+                out[k][sel] = d[..., k]
+            valid |= sel
+        return Block(slice(0), slice(0), out[0], out[1], out[2], valid)
+
     def source_coordinates(self, x: FloatArray, y: FloatArray, z: FloatArray) -> Coverage:
         slot, u, v = geometry.xyz_to_cube_uv(x, y, z, "gearvr")
         col, row = geometry.cube_uv_to_pixel(u, v, self.face_size)

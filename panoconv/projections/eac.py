@@ -73,30 +73,32 @@ class EAC(Projection):
 
     def blocks(self) -> Iterator[Block]:
         h, w = self.shape
-        pu, pv = _PAD / w, _PAD / h
-        i = np.arange(w, dtype=np.float64)
-        sp = 3 * ((i + 0.5) / w - pu) / (1 - 2 * pu)
-        col = np.clip(np.floor(sp), 0, 2).astype(np.intp)
-        s = (sp - col - 0.5).astype(np.float32)  # −½ … ½ inside, beyond in the pads
-        u = _unwarp(s)
+        cols = np.arange(w, dtype=np.float64)[None, :]
         band = max(1, _BAND_PIXELS // w)
         for r0 in range(0, h, band):
             r1 = min(h, r0 + band)
-            j = np.arange(r0, r1, dtype=np.float64)
-            row = np.clip(np.floor(2 * (j + 0.5) / h), 0, 1).astype(np.intp)
-            t = (((j + 0.5) / h - pv - 0.5 * row) / (0.5 - 2 * pv) - 0.5).astype(np.float32)
-            v = _unwarp(t)
-            xyz = [np.zeros((r1 - r0, w), np.float32) for _ in range(3)]
-            for c, r, major, msign, ua, usign, va, vsign in _CELLS:
-                sel = (row[:, None] == r) & (col[None, :] == c)
-                if not sel.any():
-                    continue
-                uu = np.broadcast_to(u[None, :], sel.shape)[sel]
-                vv = np.broadcast_to(v[:, None], sel.shape)[sel]
-                xyz[major][sel] = msign
-                xyz[ua][sel] = usign * uu
-                xyz[va][sel] = vsign * vv
-            yield Block(slice(r0, r1), slice(0, w), xyz[0], xyz[1], xyz[2])
+            found = self.directions_at(cols, np.arange(r0, r1, dtype=np.float64)[:, None])
+            yield Block(slice(r0, r1), slice(0, w), found.x, found.y, found.z)
+
+    def directions_at(self, col: FloatArray, row: FloatArray) -> Block:
+        """Directions at continuous pixel coordinates: each point picks its own face
+        (ffmpeg's ``eac_to_xyz``; the pads continue their face linearly)."""
+        h, w = self.shape
+        pu, pv = _PAD / w, _PAD / h
+        col, row = np.broadcast_arrays(np.asarray(col, np.float64), np.asarray(row, np.float64))
+        sp = 3 * ((col + 0.5) / w - pu) / (1 - 2 * pu)
+        cell_col = np.clip(np.floor(sp), 0, 2).astype(np.intp)
+        u = _unwarp((sp - cell_col - 0.5).astype(np.float32))  # −½ … ½ inside a face
+        cell_row = np.clip(np.floor(2 * (row + 0.5) / h), 0, 1).astype(np.intp)
+        t = ((row + 0.5) / h - pv - 0.5 * cell_row) / (0.5 - 2 * pv) - 0.5
+        v = _unwarp(t.astype(np.float32))
+        xyz = [np.zeros(col.shape, np.float32) for _ in range(3)]
+        for c, r, major, msign, ua, usign, va, vsign in _CELLS:
+            sel = (cell_row == r) & (cell_col == c)
+            xyz[major][sel] = msign
+            xyz[ua][sel] = usign * u[sel]
+            xyz[va][sel] = vsign * v[sel]
+        return Block(slice(0), slice(0), xyz[0], xyz[1], xyz[2])
 
     def source_coordinates(self, x: FloatArray, y: FloatArray, z: FloatArray) -> Coverage:
         x, y, z = np.broadcast_arrays(*(np.asarray(c, np.float32) for c in (x, y, z)))

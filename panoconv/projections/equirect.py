@@ -78,6 +78,11 @@ class Equirect(Projection):
             x, y, z = geometry.lonlat_to_xyz(lon, lat[:, None])  # y is (rows, 1)
             yield Block(slice(r0, r1), slice(0, self.width), x, y, z)
 
+    def directions_at(self, col: FloatArray, row: FloatArray) -> Block:
+        lon, lat = geometry.pixel_to_lonlat(col, row, self.width, self.height)
+        x, y, z = np.broadcast_arrays(*geometry.lonlat_to_xyz(lon, lat))
+        return Block(slice(0), slice(0), x, y, z)
+
     def source_coordinates(self, x: FloatArray, y: FloatArray, z: FloatArray) -> Coverage:
         col, row = geometry.lonlat_to_pixel(*geometry.xyz_to_lonlat(x, y, z), self.width,
                                             self.height)
@@ -152,6 +157,12 @@ class VR180(Projection):
                                               2 * self.height, self.height)
             x, y, z = geometry.lonlat_to_xyz(lon[None, :], lat[:, None])
             yield Block(slice(r0, r1), slice(0, self.width), x, y, z)
+
+    def directions_at(self, col: FloatArray, row: FloatArray) -> Block:
+        lon = ((np.asarray(col) + 0.5) / self.width - 0.5) * np.pi
+        _, lat = geometry.pixel_to_lonlat(0.0, row, 2 * self.height, self.height)
+        x, y, z = np.broadcast_arrays(*geometry.lonlat_to_xyz(lon, lat))
+        return Block(slice(0), slice(0), x, y, z)
 
     def source_coordinates(self, x: FloatArray, y: FloatArray, z: FloatArray) -> Coverage:
         lon, lat = geometry.xyz_to_lonlat(x, y, z)
