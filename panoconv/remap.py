@@ -26,8 +26,9 @@ from __future__ import annotations
 import functools
 import json
 import os
-import shutil
 import threading
+import zipfile
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,7 +45,6 @@ __all__ = [
     "RemapTable",
     "cube_to_equirect_table",
     "equirect_to_cube_table",
-    "table_cache_dir",
 ]
 
 PAD = 4
@@ -237,12 +237,16 @@ class RemapTable:
         try:
             with np.load(os.fspath(path), allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
-                arrays = {k: data[k] for k in _ARRAY_FIELDS}
-        except (OSError, KeyError, ValueError) as exc:
+                arrays = {k: data[k] for k in _ARRAY_FIELDS}  # zip checks each CRC-32
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
             raise ImageIOError(f"cannot read remap table {os.fspath(path)!r}: {exc}") from exc
-        if meta.get("version") != _FORMAT_VERSION or meta.get("pad") != PAD:
+        if not isinstance(meta, dict) or meta.get("version") != _FORMAT_VERSION \
+                or meta.get("pad") != PAD:
             raise ImageIOError(f"{os.fspath(path)!r} is not a panoconv v{_FORMAT_VERSION} remap table")
-        return _from_arrays(meta, arrays)
+        try:
+            return _from_arrays(meta, arrays)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ImageIOError(f"remap table {os.fspath(path)!r} is damaged: {exc}") from exc
 
 
 _ARRAY_FIELDS = ("map_x", "map_y", "pad_src", "pad_dst", "patch_dst", "patch_x", "patch_y",
@@ -252,93 +256,85 @@ _ARRAY_DTYPES = {"map_x": np.float32, "map_y": np.float32, "patch_x": np.float32
 
 
 def _from_arrays(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> RemapTable:
-    """A table from saved metadata and arrays (memory-mapped arrays stay mapped)."""
+    """A table from saved metadata and arrays (memory-mapped arrays stay mapped).
+
+    Raises ValueError if they do not make a consistent table (wrong shapes,
+    indices out of range), so that a damaged file never reaches sampling.
+    """
     typed = {name: arrays[name].astype(_ARRAY_DTYPES.get(name, np.intp), copy=False)
              for name in _ARRAY_FIELDS}
-    return RemapTable(
+    table = RemapTable(
         source=meta["source"], source_size=tuple(meta["source_size"]),  # type: ignore[arg-type]
         target=meta["target"], convention=meta["convention"],
         padded_shape=tuple(meta["padded_shape"]),  # type: ignore[arg-type]
         **typed,
     )
-
-
-def table_cache_dir() -> str | None:
-    """Folder of the on-disk table cache, or None when it is switched off.
-
-    ``$PANOCONV_CACHE_DIR`` names it (``off``, ``0`` or empty switch it off);
-    otherwise ``$XDG_CACHE_HOME/panoconv/tables`` or ``~/.cache/panoconv/tables``.
-    A fresh process (a farm task, a CLI run) then loads a table it has built
-    before instead of rebuilding it: the arrays are memory-mapped, so loading
-    costs milliseconds.
-    """
-    env = os.environ.get("PANOCONV_CACHE_DIR")
-    if env is not None:
-        return None if env.strip().lower() in ("", "0", "off", "none", "false") else env
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return os.path.join(base, "panoconv", "tables")
-
-
-_DISK_MIN_PIXELS = 1 << 20  # smaller tables build faster than they load
-_DISK_ARRAYS = _ARRAY_FIELDS + ("fixed_m1", "fixed_m2")
-
-
-def _disk_key(kind: str, *args: object) -> str:
-    from . import __version__
-
-    return "-".join([kind, *map(str, args), f"v{_FORMAT_VERSION}", __version__])
-
-
-def _load_cached(key: str) -> RemapTable | None:
-    folder = table_cache_dir()
-    if folder is None:
-        return None
-    path = os.path.join(folder, key)
-    try:
-        with open(os.path.join(path, "meta.json"), encoding="utf-8") as fh:
-            meta = json.load(fh)
-        arrays = {
-            name: np.load(os.path.join(path, f"{name}.npy"), mmap_mode="r")
-            for name in _DISK_ARRAYS
-        }
-    except (OSError, ValueError):
-        return None
-    table = _from_arrays(meta, arrays)
-    table._fixed[False] = (arrays["fixed_m1"], arrays["fixed_m2"])
+    _check_consistent(table)
     return table
 
 
-def _store_cached(key: str, table: RemapTable) -> None:
-    """Write a table into the disk cache; best effort (it is only a cache)."""
-    folder = table_cache_dir()
-    if folder is None or table.map_x.size < _DISK_MIN_PIXELS:
-        return
-    final = os.path.join(folder, key)
-    tmp = os.path.join(folder, f".{key}.{os.getpid()}-{threading.get_ident()}")
+def _check_consistent(t: RemapTable) -> None:
+    def within(index: np.ndarray, size: int) -> bool:
+        return index.size == 0 or (0 <= int(index.min()) and int(index.max()) < size)
+
+    sizes = [*t.source_size, *t.padded_shape]
+    if (t.map_x.ndim != 2 or t.map_y.shape != t.map_x.shape or len(sizes) != 4
+            or not all(isinstance(n, int) and n > 0 for n in sizes)
+            or t.source not in ("equirect", "cube") or t.patch_dst.ndim != 1
+            or not t.patch_x.shape == t.patch_y.shape == t.patch_dst.shape
+            or t.pad_src.ndim != 1 or t.pad_dst.shape != t.pad_src.shape or t.cap_src.ndim != 2
+            or not within(t.patch_dst, t.map_x.size)
+            or not within(t.cap_src, t.source_size[0] * t.source_size[1])
+            or not within(t.pad_src, t.padded_shape[0] * t.padded_shape[1])
+            or not within(t.pad_dst, t.padded_shape[0] * t.padded_shape[1])):
+        raise ValueError("the arrays do not make a consistent remap table")
+
+
+_DISK_MIN_PIXELS = 1 << 20  # smaller tables build about as fast as they load
+_DISK_MAX_GROWTH = 64  # a table this many times its source's size is a one-off upscale
+
+
+def _disk_arrays(table: RemapTable) -> dict[str, np.ndarray]:
+    """What the disk cache stores of a table: fields, fixed-point maps, metadata.
+
+    The fixed-point maps are stored although they derive from the float maps:
+    deriving them costs more than loading the whole entry. Tables below
+    :data:`_DISK_MIN_PIXELS`, or over :data:`_DISK_MAX_GROWTH` times the image
+    they sample (an 8 × 4 test input, a 16-pixel strip to a huge equirect),
+    are not worth a place in the bounded cache: none is stored for them.
+    """
+    if not _DISK_MIN_PIXELS <= table.map_x.size <= _DISK_MAX_GROWTH * np.prod(table.padded_shape):
+        return {}
     m1, m2 = table.fixed_point_maps()
-    arrays = {name: getattr(table, name) for name in _ARRAY_FIELDS}
-    arrays.update(fixed_m1=m1, fixed_m2=m2)
-    try:
-        os.makedirs(tmp, exist_ok=True)
-        for name, array in arrays.items():
-            np.save(os.path.join(tmp, f"{name}.npy"), np.asarray(array))
-        with open(os.path.join(tmp, "meta.json"), "w", encoding="utf-8") as fh:
-            json.dump(table._meta(), fh)
-        os.rename(tmp, final)  # atomic; fails if another process got there first
-    except OSError:
-        shutil.rmtree(tmp, ignore_errors=True)
+    arrays = {name: np.asarray(getattr(table, name)) for name in _ARRAY_FIELDS}
+    meta = np.frombuffer(json.dumps(table._meta()).encode(), np.uint8)
+    return {**arrays, "fixed_m1": m1, "fixed_m2": m2, "meta": meta}
+
+
+def _table_from_disk(arrays: Mapping[str, np.ndarray]) -> RemapTable:
+    """A table from a cache entry (arrays stay mapped); ValueError if inconsistent."""
+    table = _from_arrays(json.loads(bytes(arrays["meta"])), dict(arrays))
+    m1, m2 = arrays["fixed_m1"], arrays["fixed_m2"]
+    if (m1.dtype != np.int16 or m1.shape != table.shape + (2,) or m2.dtype != np.uint16
+            or m2.shape != table.shape):
+        raise ValueError("fixed-point maps do not match the table")
+    table._fixed[False] = (m1, m2)
+    return table
 
 
 def _cached(kind: str, build: Any, *args: object) -> RemapTable:
-    key = _disk_key(kind, *args)
-    table = _load_cached(key)
-    if table is None:
-        table = build(*args)
-        folder = table_cache_dir()
-        if folder is not None:  # replace a broken or partial entry, if any
-            shutil.rmtree(os.path.join(folder, key), ignore_errors=True)
-        _store_cached(key, table)
-    return table
+    """The table ``build(*args)``, through the disk cache (see :mod:`panoconv.cache`)."""
+    from . import cache
+
+    built: list[RemapTable] = []
+
+    def build_arrays() -> dict[str, np.ndarray]:
+        built.append(build(*args))
+        return _disk_arrays(built[-1])
+
+    key = {"args": list(args), "format": _FORMAT_VERSION, "pad": PAD}
+    arrays = cache.fetch(kind, key, build_arrays, check=_table_from_disk)
+    return built[-1] if built else _table_from_disk(arrays)
 
 
 CAP = 2 * PAD
@@ -438,7 +434,7 @@ def equirect_to_cube_table(
     RemapTable
         Output of one eye: ``(6N, N)`` for strip, ``(N, 6N)`` for hstrip. The
         same object for the same arguments within a process; on disk across
-        processes (see :func:`table_cache_dir`).
+        processes (see :mod:`panoconv.cache`).
     """
     if layout == "faces":
         layout = "strip"

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import atexit
+import json
 import os
 import shutil
+import struct
 import tempfile
 
 import numpy as np
@@ -68,3 +70,39 @@ def run_cli(capsys):
         return code, captured.out, captured.err
 
     return run
+
+
+# ---- cache entries, read and forged as panoconv/cache.py's docstring lays them out
+
+_PREAMBLE = struct.Struct("<8sIIQQ")
+
+
+def read_entry(path) -> tuple[dict, dict[str, bytearray]]:
+    """(header, {array name: its bytes}) of a cache entry file."""
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    length = _PREAMBLE.unpack_from(raw)[3]
+    header = json.loads(raw[_PREAMBLE.size : _PREAMBLE.size + length])
+    data = -(-(_PREAMBLE.size + length) // 4096) * 4096
+    arrays = {a["name"]: bytearray(raw[data + a["offset"] : data + a["offset"] + a["nbytes"]])
+              for a in header["arrays"]}
+    return header, arrays
+
+
+def forge_entry(path, header: dict, arrays: dict[str, bytearray]) -> None:
+    """Rewrite an entry in place with every checksum recomputed: a consistent forgery."""
+    import xxhash
+
+    for spec in header.get("arrays", []):
+        if spec.get("name") in arrays and "xxh3" in spec:
+            spec["xxh3"] = xxhash.xxh3_64_hexdigest(bytes(arrays[spec["name"]]))
+    raw = json.dumps(header).encode()
+    out = bytearray(_PREAMBLE.pack(b"PNCVARR\0", 1, 0, len(raw), xxhash.xxh3_64_intdigest(raw)))
+    out += raw
+    data = -(-len(out) // 4096) * 4096
+    for spec in header.get("arrays", []):
+        blob = arrays.get(spec.get("name"), b"")
+        out += bytes(data + spec.get("offset", 0) - len(out)) + blob
+    with open(path, "r+b") as fh:  # in place, as a damaged disk would
+        fh.write(out)
+        fh.truncate(len(out))

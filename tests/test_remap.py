@@ -1,6 +1,9 @@
-"""Tests of panoconv.remap: table contents, caching, padding indices, save/load."""
+"""Tests of panoconv.remap: table contents, caching (disk cache on real files), padding
+indices, save/load."""
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import pytest
@@ -11,6 +14,8 @@ from panoconv.errors import ImageIOError, OptionError
 from panoconv import remap
 from panoconv.remap import PAD, RemapTable, cube_to_equirect_table, equirect_to_cube_table
 from panoconv.sampling import apply_remap
+
+from _cache_helpers import mapped
 
 
 class TestEquirectToCubeTable:
@@ -108,44 +113,174 @@ class TestRemapTableSaveLoad:
             RemapTable.load(tmp_path / "missing.npz")
 
 
-class TestTableCacheDir:
-    def test_fresh_process_loads_instead_of_building(self, tmp_path, monkeypatch) -> None:
-        monkeypatch.setenv("PANOCONV_CACHE_DIR", str(tmp_path))
-        remap.equirect_to_cube_table.cache_clear()
-        built = equirect_to_cube_table(2048, 1024, 512)  # 1.5 M texels: cached on disk
-        assert remap.table_cache_dir() == str(tmp_path)
-        entries = [p for p in tmp_path.iterdir() if not p.name.startswith(".")]
-        assert len(entries) == 1 and (entries[0] / "fixed_m1.npy").exists()
+N = 420  # 6 × 420² = 1.06 M texels: just above what the disk cache leaves out
+
+
+@pytest.fixture
+def cached(tmp_path, monkeypatch):
+    """A fresh cache folder; no table in the process's own cache before or after."""
+    monkeypatch.setenv("PANOCONV_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.delenv("PANOCONV_CACHE_MAX", raising=False)
+    remap.equirect_to_cube_table.cache_clear()
+    remap.cube_to_equirect_table.cache_clear()
+    yield tmp_path / "cache"
+    remap.equirect_to_cube_table.cache_clear()
+    remap.cube_to_equirect_table.cache_clear()
+
+
+@pytest.fixture(scope="module")
+def equi_job(tmp_path_factory):
+    """(input file, its strip's pixels converted with the cache off)."""
+    from conftest import field_equirect
+
+    folder = tmp_path_factory.mktemp("equi")
+    path = folder / "equi.exr"
+    panoconv.write_image(path, field_equirect(2 * N))
+    return path, _convert(path, folder / "off.exr", off=True, face_size=N)
+
+
+def _convert(src, dst, off: bool = False, **options) -> np.ndarray:
+    """Convert as a fresh process would (no table in memory); the output's pixels."""
+    remap.equirect_to_cube_table.cache_clear()
+    remap.cube_to_equirect_table.cache_clear()
+    with pytest.MonkeyPatch.context() as mp:
+        if off:
+            mp.setenv("PANOCONV_CACHE_DIR", "off")
+        panoconv.convert(src, dst, **options)
+    remap.equirect_to_cube_table.cache_clear()
+    remap.cube_to_equirect_table.cache_clear()
+    return panoconv.read_image(dst)
+
+
+def _entries(folder) -> list:
+    return sorted(folder.glob("*/*.entry")) if folder.exists() else []
+
+
+def _poke_array(path, name: str, change) -> None:
+    """Change an array's bytes in place, checksums untouched (bit rot, a stray write)."""
+    from conftest import read_entry
+
+    header, arrays = read_entry(path)
+    spec = next(a for a in header["arrays"] if a["name"] == name)
+    blob = arrays[name]
+    change(blob)
+    raw = bytearray(path.read_bytes())
+    length = int.from_bytes(raw[16:24], "little")
+    data = -(-(32 + length) // 4096) * 4096
+    raw[data + spec["offset"] : data + spec["offset"] + spec["nbytes"]] = blob
+    with open(path, "r+b") as fh:
+        fh.write(raw)
+
+
+def _flip8(blob) -> None:
+    blob[40000:40008] = bytes(b ^ 0x5A for b in blob[40000:40008])
+
+
+def _zero_page(blob) -> None:
+    blob[1 << 20 : (1 << 20) + 4096] = bytes(4096)
+
+
+def _forge(path, name: str, change) -> None:
+    """Change an array and recompute every checksum: only our own checks can tell."""
+    from conftest import forge_entry, read_entry
+
+    header, arrays = read_entry(path)
+    change(arrays[name])
+    forge_entry(path, header, arrays)
+
+
+def _index_out_of_range(blob) -> None:
+    blob[0:8] = (10**9).to_bytes(8, "little")
+
+
+def _other_job(path, tmp_path) -> None:
+    """Replace the entry by a symlink to another job's entry (face 440)."""
+    remap.equirect_to_cube_table.cache_clear()
+    equirect_to_cube_table(2 * N, N, 440)
+    [theirs] = [p for p in _entries(path.parent.parent) if p != path]
+    path.unlink()
+    path.symlink_to(theirs)
+
+
+TABLE_DAMAGE = {
+    "8 bytes changed in map_x": lambda p, t: _poke_array(p, "map_x", _flip8),
+    "a page of fixed_m1 zeroed": lambda p, t: _poke_array(p, "fixed_m1", _zero_page),
+    "meta edited": lambda p, t: _poke_array(p, "meta", lambda b: b.__setitem__(
+        slice(None), bytes(b).replace(b"[420, 840]", b"[421, 840]"))),
+    "symlinked to another job's table": _other_job,
+    "0-byte file": lambda p, t: p.write_bytes(b""),
+    "truncated": lambda p, t: os.truncate(p, os.path.getsize(p) - 4096),
+    "meta lacks keys (forged)": lambda p, t: _forge(p, "meta", lambda b: b.__setitem__(
+        slice(None), bytes(b).replace(b'"source"', b'"sourcX"'))),
+    "index out of range (forged)": lambda p, t: _forge(p, "cap_src", _index_out_of_range),
+}
+
+
+class TestDiskCache:
+    def test_fresh_process_loads_instead_of_building(self, cached, equi_job, tmp_path) -> None:
+        src, want = equi_job
+        built = equirect_to_cube_table(2 * N, N, N)
+        [entry] = _entries(cached)
+        assert entry.parent.name == "e2c" and entry.stat().st_size > 14 << 20
         remap.equirect_to_cube_table.cache_clear()  # as a new process would start
-        loaded = equirect_to_cube_table(2048, 1024, 512)
-        assert loaded is not built and isinstance(loaded.map_x, np.memmap)
+        loaded = equirect_to_cube_table(2 * N, N, N)
+        assert loaded is not built and mapped(loaded.map_x) and mapped(loaded.fixed_point_maps()[0])
         assert np.array_equal(loaded.map_x, built.map_x)
-        equi = np.random.default_rng(1).random((1024, 2048, 3)).astype(np.float32)
-        assert np.array_equal(apply_remap(equi, loaded), apply_remap(equi, built))
-        remap.equirect_to_cube_table.cache_clear()
+        assert np.array_equal(_convert(src, tmp_path / "on.exr", face_size=N), want)
 
-    def test_broken_entry_is_rebuilt(self, tmp_path, monkeypatch) -> None:
-        monkeypatch.setenv("PANOCONV_CACHE_DIR", str(tmp_path))
-        remap.cube_to_equirect_table.cache_clear()
-        first = cube_to_equirect_table(256, 2048, 1024)
-        (next(tmp_path.iterdir()) / "map_x.npy").write_bytes(b"garbage")
-        remap.cube_to_equirect_table.cache_clear()
-        again = cube_to_equirect_table(256, 2048, 1024)
-        assert np.array_equal(np.asarray(again.map_x), first.map_x)
-        remap.cube_to_equirect_table.cache_clear()
-        healed = cube_to_equirect_table(256, 2048, 1024)  # the entry was rewritten
-        assert isinstance(healed.map_x, np.memmap)
-        remap.cube_to_equirect_table.cache_clear()
+    @pytest.mark.parametrize("damage", list(TABLE_DAMAGE))
+    def test_damaged_entry_gives_the_same_pixels(self, cached, equi_job, tmp_path, damage) -> None:
+        src, want = equi_job
+        equirect_to_cube_table(2 * N, N, N)  # an earlier run stored the table
+        [entry] = _entries(cached)
+        TABLE_DAMAGE[damage](entry, tmp_path)
+        assert np.array_equal(_convert(src, tmp_path / "damaged.exr", face_size=N), want)
+        assert entry.is_file() and not entry.is_symlink()  # replaced by a good entry …
+        remap.equirect_to_cube_table.cache_clear()
+        healed = equirect_to_cube_table(2 * N, N, N)  # … that later runs load
+        assert mapped(healed.map_x) and np.array_equal(healed.map_x, _built(N).map_x)
 
-    def test_off(self, tmp_path, monkeypatch) -> None:
-        monkeypatch.setenv("PANOCONV_CACHE_DIR", "off")
-        assert remap.table_cache_dir() is None
+    def test_entry_of_another_version_is_not_used(self, cached, equi_job, tmp_path,
+                                                  monkeypatch) -> None:
+        src, want = equi_job
+        real = panoconv.__version__
+        monkeypatch.setattr(panoconv, "__version__", "0.0.1")
+        equirect_to_cube_table(2 * N, N, N)
+        [old] = _entries(cached)
+        _forge(old, "map_x", _flip8)  # even a wrong table of the other version …
+        monkeypatch.setattr(panoconv, "__version__", real)
+        assert np.array_equal(_convert(src, tmp_path / "new.exr", face_size=N), want)
+        assert len(_entries(cached)) == 2  # … is never read: each version has its own
+
+    @pytest.mark.parametrize("case", ["tiny input", "tiny cube to a wide equirect", "over limit",
+                                      "small table"])
+    def test_not_stored_when_it_does_not_pay(self, cached, tmp_path, monkeypatch, case) -> None:
+        from conftest import field_cube, field_equirect
+
+        src, options = tmp_path / "in.exr", {"face_size": N}
+        if case == "tiny input":  # an 8 × 4 input would store a full strip table
+            panoconv.write_image(src, field_equirect(8))
+        elif case == "tiny cube to a wide equirect":
+            panoconv.write_image(src, field_cube(16))
+            options = {"to": "equirect", "width": 2048}
+        elif case == "over limit":  # a 15 MB entry under a 32 MB bound
+            monkeypatch.setenv("PANOCONV_CACHE_MAX", "32M")
+            panoconv.write_image(src, field_equirect(2 * N))
+        else:
+            panoconv.write_image(src, field_equirect(2 * N))
+            options = {"face_size": 400}
+        out = _convert(src, tmp_path / "on.exr", **options)
+        assert out.shape[0] in (6 * options.get("face_size", 0), 1024) and _entries(cached) == []
+
+
+def _built(face_size: int) -> RemapTable:
+    """The table as built, with the cache off."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("PANOCONV_CACHE_DIR", "off")
         remap.equirect_to_cube_table.cache_clear()
-        equirect_to_cube_table(2048, 1024, 512)
+        table = equirect_to_cube_table(2 * N, N, face_size)
         remap.equirect_to_cube_table.cache_clear()
-        monkeypatch.delenv("PANOCONV_CACHE_DIR")
-        monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-        assert remap.table_cache_dir() == str(tmp_path / "panoconv" / "tables")
+    return table
 
 
 def test_public_names() -> None:
