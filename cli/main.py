@@ -18,6 +18,7 @@ import click
 
 import panoconv
 
+from .cache_cmd import cache_cmd
 from .common import Failure
 from .convert_cmds import cube2equi_cmd, equi2cube_cmd
 from .info_cmds import colorspaces_cmd, info_cmd
@@ -31,7 +32,8 @@ def cli() -> None:
     """Convert stereo panoramas: equirect ⇄ Gear VR cube strip."""
 
 
-for _command in (equi2cube_cmd, cube2equi_cmd, synth_cmd, stmap_cmd, colorspaces_cmd, info_cmd):
+for _command in (equi2cube_cmd, cube2equi_cmd, synth_cmd, stmap_cmd, colorspaces_cmd, info_cmd,
+                 cache_cmd):
     cli.add_command(_command)
 
 

@@ -3,6 +3,7 @@ indices, save/load."""
 
 from __future__ import annotations
 
+import json
 import os
 
 import numpy as np
@@ -111,6 +112,27 @@ class TestRemapTableSaveLoad:
             RemapTable.load(bad)
         with pytest.raises(ImageIOError):
             RemapTable.load(tmp_path / "missing.npz")
+
+    def test_load_refuses_damaged_tables(self, tmp_path) -> None:
+        t = equirect_to_cube_table(64, 32, 8)
+        good = tmp_path / "good.npz"
+        t.save(good)
+        raw = bytearray(good.read_bytes())
+        raw[len(raw) // 2] ^= 0xFF  # one changed byte: the zip's CRC-32 tells
+        (tmp_path / "flipped.npz").write_bytes(raw)
+        with pytest.raises(ImageIOError, match="CRC"):
+            RemapTable.load(tmp_path / "flipped.npz")
+        with np.load(good) as data:  # a well-formed file whose indices are out of range
+            arrays = {k: data[k] for k in data.files}
+        arrays["cap_src"] = arrays["cap_src"] + 10**6
+        np.savez(tmp_path / "bad.npz", **arrays)
+        with pytest.raises(ImageIOError, match="damaged"):
+            RemapTable.load(tmp_path / "bad.npz")
+        arrays["cap_src"] = arrays["cap_src"] - 10**6
+        arrays["meta"] = np.array(json.dumps({"version": 2, "pad": PAD}))  # keys missing
+        np.savez(tmp_path / "meta.npz", **arrays)
+        with pytest.raises(ImageIOError, match="damaged"):
+            RemapTable.load(tmp_path / "meta.npz")
 
 
 N = 420  # 6 × 420² = 1.06 M texels: just above what the disk cache leaves out
