@@ -45,7 +45,8 @@ def info_cmd(as_json: bool) -> None:
     click.echo(f"folder:     {found.folder}")
     click.echo(f"limit:      {_size(found.limit)}")
     count = len(found.entries)
-    click.echo(f"total:      {_size(found.total_bytes)} in {count} entr{'y' if count == 1 else 'ies'}")
+    noun = "entry" if count == 1 else "entries"
+    click.echo(f"total:      {_size(found.total_bytes)} in {count} {noun}")
     for e in found.entries:
         used = time.strftime("%Y-%m-%d %H:%M", time.localtime(e.last_used))
         version = e.version if e.current else f"{e.version or '?'} (other version)"

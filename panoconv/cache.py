@@ -21,6 +21,11 @@ mean. What it promises:
   reach ``min_bytes``, take longer to build than to read back, stay within a
   quarter of the limit and leave the disk some room.
 
+The checks guard against accidents (bit rot, truncation, copies and links of
+other entries, hand edits, a writer killed half-way), not against someone who
+writes well-formed entries on purpose: keep the folder writable only by people
+whose files you would run.
+
 Public API
 ----------
 cache_dir
@@ -54,6 +59,7 @@ import math
 import mmap
 import os
 import re
+import stat
 import struct
 import time
 from collections.abc import Callable, Iterator, Mapping
@@ -383,8 +389,6 @@ def _load(path: str, full: str, check: Callable[[Mapping[str, np.ndarray]], obje
 
 def _map_entry(fd: int, st: os.stat_result, full: str) -> Mapping[str, np.ndarray]:
     """Map an open entry file and check it throughout; raise _Damaged if anything is off."""
-    import stat
-
     if not stat.S_ISREG(st.st_mode) or st.st_size < _PREAMBLE.size:
         raise _Damaged("not an entry")
     mm = mmap.mmap(fd, 0, access=mmap.ACCESS_READ)
@@ -471,13 +475,15 @@ def _store(root: str, kind: str, path: str, full: str, built: Mapping[str, np.nd
         limit = cache_limit()
     except OptionError:
         return False  # a bound we cannot read: store nothing rather than overrun it
-    if (not arrays or nbytes < min_bytes or nbytes * _ENTRY_FRACTION > limit
+    if not arrays:
+        return False
+    _evict(root, None)  # temporaries of dead writers go, whether or not this is stored
+    if (nbytes < min_bytes or nbytes * _ENTRY_FRACTION > limit
             or seconds < nbytes / _LOAD_RATE + _LOAD_OVERHEAD
             or any(a.dtype.kind not in _DTYPE_KINDS for a in arrays.values())):
         return False
     folder = os.path.dirname(path)
     os.makedirs(folder, exist_ok=True)
-    _remove_stale(root)
     if _identity(path) != seen or _writer_busy(folder, os.path.basename(path)):
         return False  # another process has stored it meanwhile, or is storing it
     if not _room_on_disk(folder, nbytes):
@@ -609,11 +615,11 @@ def _legacy_item(e: os.DirEntry[str]) -> list[_Item]:
     if not (m or t) or not e.is_dir(follow_symlinks=False):
         return []
     try:
-        files = [f.stat(follow_symlinks=False) for f in os.scandir(e.path)]
+        with os.scandir(e.path) as it:
+            size = sum(f.stat(follow_symlinks=False).st_size for f in it)
         mtime = e.stat(follow_symlinks=False).st_mtime
     except OSError:
         return []
-    size = sum(f.st_size for f in files)
     if m:
         return [_Item(e.path, m["kind"], size, mtime, m["version"], False, legacy=True)]
     assert t is not None
@@ -645,28 +651,28 @@ def _remove(item: _Item) -> int:
     """Remove an item (unlink: mapped readers keep their data); bytes freed."""
     try:
         if item.legacy:
-            import shutil
+            import shutil  # rarely needed: kept off the start-up path
 
             shutil.rmtree(item.path)
         else:
             os.unlink(item.path)
-    except FileNotFoundError:
-        return 0
-    except OSError:
+    except OSError:  # gone already (another process removed it), or not ours to remove
         return 0
     return item.bytes
 
 
-def _remove_stale(root: str) -> None:
+def _evict(root: str, budget: int | None, keep: str = "") -> None:
+    """Remove temporaries of dead writers, then entries until the rest fit in
+    ``budget`` bytes: other versions first, then the least recently used. Stores
+    in progress count but are never removed."""
+    items = []
     for item in _scan(root):
         if item.temp and item.stale:
             _remove(item)
-
-
-def _evict(root: str, budget: int, keep: str) -> None:
-    """Remove entries until the rest fit in ``budget`` bytes: other versions first,
-    then the least recently used. Live stores count but are never removed."""
-    items = [i for i in _scan(root) if not (i.temp and i.stale) and i.path != keep]
+        elif item.path != keep:
+            items.append(item)
+    if budget is None:
+        return
     total = sum(i.bytes for i in items)
     for item in sorted((i for i in items if not i.temp), key=lambda i: (i.current, i.mtime)):
         if total <= budget:

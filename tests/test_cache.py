@@ -25,7 +25,8 @@ from panoconv import cache
 from panoconv.errors import OptionError
 
 def _files(root) -> list[str]:
-    return sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file() or p.is_symlink())
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*")
+                  if p.is_file() or p.is_symlink())
 
 
 @pytest.fixture
