@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -378,6 +379,7 @@ class TestFetchConcurrency:
             cache.fetch("t", {"big": int(sys.argv[1])}, build)
         """)
         for attempt in range(5):
+            shutil.rmtree(root, ignore_errors=True)
             proc = subprocess.Popen([sys.executable, "-c", code, str(attempt)])
             temps: list = []
             while proc.poll() is None and not temps:
