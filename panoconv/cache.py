@@ -39,8 +39,9 @@ Layout
 ------
 ``<cache_dir>/<kind>/<digest>.<tag>.entry`` — one entry; ``<digest>`` names the
 full key, ``<tag>`` the package and format version. A store in progress is
-``<cache_dir>/<kind>/.<digest>.<tag>.<pid>.<token>@<host>.tmp``. An entry file
-is, little-endian::
+``<cache_dir>/<kind>/.<digest>.<tag>.panoconv-<owner>.tmp``, named by
+:mod:`panoconv.io.tempfiles` so that a later run can tell a dead writer's. An
+entry file is, little-endian::
 
     0    8  magic b"PNCVARR\\0"
     8    4  format version (uint32)         12  4  zero
@@ -102,7 +103,7 @@ _STALE_AFTER = 3600.0  # seconds: a temporary this old is dead whoever wrote it
 _DTYPE_KINDS = "biufc"  # plain numbers only: nothing executable, nothing pointer-like
 _KIND = re.compile(r"[a-z0-9][a-z0-9_-]{0,31}")
 _ENTRY = re.compile(r"(?P<digest>[0-9a-f]{32})\.(?P<tag>[^./]+)\.entry")
-_TEMP = re.compile(r"\.(?P<digest>[0-9a-f]{32})\.[^./]+\.(?P<pid>\d+)\.[0-9a-f]+@(?P<host>.*)\.tmp")
+_STEM = re.compile(r"[0-9a-f]{32}\.[^./]+")  # an entry's name without ".entry"
 # Folders of the first cache (folders of .npy files, in the root or in tables/).
 _LEGACY = re.compile(r"(?P<kind>e2c|c2e)-.*-v\d+-(?P<version>[^-]+)")
 _LEGACY_TEMP = re.compile(r"\.(?:e2c|c2e)-.*\.(?P<pid>\d+)-\d+")
@@ -489,15 +490,17 @@ def _store(root: str, kind: str, path: str, full: str, built: Mapping[str, np.nd
     if not _room_on_disk(folder, nbytes):
         return False
     _evict(root, limit - nbytes, keep=path)
-    digest = os.path.basename(path).split(".", 1)[0]
-    tmp = os.path.join(folder, f".{digest}.{_tag()}.{os.getpid()}.{os.urandom(4).hex()}"
-                               f"@{_host()}.tmp")
+    tmp = _tempfiles().temp_path(path, ext=".tmp")
     try:
         _write_entry(tmp, json.loads(full), arrays)
         os.replace(tmp, path)  # atomic; a reader of the old file keeps its mapping
     finally:
         with contextlib.suppress(FileNotFoundError):
             os.remove(tmp)
+    # Writers storing at once each made room for their own entry only: the last to
+    # publish sees every entry, and brings the total back within the bound.
+    with contextlib.suppress(OSError):
+        _evict(root, limit - os.path.getsize(path), keep=path)
     return True
 
 
@@ -525,10 +528,6 @@ def _align(n: int) -> int:
     return -(-n // _ALIGN) * _ALIGN
 
 
-def _host() -> str:
-    return re.sub(r"[^A-Za-z0-9_-]", "_", os.uname().nodename) or "host"
-
-
 def _identity(path: str) -> tuple[int, int, int] | None:
     try:
         st = os.lstat(path)
@@ -545,13 +544,10 @@ def _unlink_if_same(path: str, seen: tuple[int, int, int]) -> None:
 
 def _writer_busy(folder: str, entry_name: str) -> bool:
     """Whether a live process is storing this entry right now."""
-    digest = entry_name.split(".", 1)[0]
-    with contextlib.suppress(OSError), os.scandir(folder) as it:
-        for e in it:
-            m = _TEMP.fullmatch(e.name)
-            if m and m["digest"] == digest and not _stale_temp(m, e):
-                return True
-    return False
+    stem = entry_name[: -len(".entry")]
+    tf = _tempfiles()
+    return any(_is_temp(e.name) and tf.temp_stem(e.name) == stem and not _stale_temp(e)
+               for e in _entries_of(folder))
 
 
 def _room_on_disk(folder: str, nbytes: int) -> bool:
@@ -589,15 +585,15 @@ def _scan(root: str) -> list[_Item]:
                 or k.name == "tables":
             continue
         for e in _entries_of(k.path):
-            m, t = _ENTRY.fullmatch(e.name), _TEMP.fullmatch(e.name)
-            if not (m or t) or e.is_dir(follow_symlinks=False):
+            m, temp = _ENTRY.fullmatch(e.name), _is_temp(e.name)
+            if not (m or temp) or e.is_dir(follow_symlinks=False):
                 continue
             with contextlib.suppress(OSError):
                 st = e.stat(follow_symlinks=False)
                 version = m["tag"].rsplit("-f", 1)[0] if m else ""
                 items.append(_Item(e.path, k.name, st.st_size, st.st_mtime, version,
-                                   bool(m and m["tag"] == tag), temp=t is not None,
-                                   stale=bool(t and _stale_temp(t, e))))
+                                   bool(m and m["tag"] == tag), temp=temp,
+                                   stale=temp and _stale_temp(e)))
     return items
 
 
@@ -623,28 +619,39 @@ def _legacy_item(e: os.DirEntry[str]) -> list[_Item]:
     if m:
         return [_Item(e.path, m["kind"], size, mtime, m["version"], False, legacy=True)]
     assert t is not None
-    stale = not _alive(int(t["pid"])) or time.time() - mtime > 600
+    tf = _tempfiles()  # the first layout named the pid only: a writer of this host
+    owner = tf.TempOwner(tf.this_owner().host, int(t["pid"]), 0)
+    stale = time.time() - mtime > _STALE_AFTER or tf.owner_is_gone(owner, e.path)
     return [_Item(e.path, e.name[1:4], size, mtime, "", False, temp=True, stale=stale,
                   legacy=True)]
 
 
-def _stale_temp(m: re.Match[str], e: os.DirEntry[str]) -> bool:
-    """A store nobody will finish: its writer here is dead, or it is an hour old."""
+def _tempfiles():  # type: ignore[no-untyped-def]
+    """:mod:`panoconv.io.tempfiles`, imported when a store or a scan needs it."""
+    from .io import tempfiles
+
+    return tempfiles
+
+
+def _is_temp(name: str) -> bool:
+    """Whether ``name`` is a store in progress: ``.STEM.panoconv-OWNER.tmp``."""
+    if not name.endswith(".tmp") or ".panoconv-" not in name:
+        return False
+    tf = _tempfiles()
+    return tf.parse_temp_name(name) is not None and _STEM.fullmatch(tf.temp_stem(name)) is not None
+
+
+def _stale_temp(e: os.DirEntry[str]) -> bool:
+    """A store nobody will finish: its writer is gone (panoconv.io.tempfiles' test), or
+    it is an hour old whoever wrote it (a store takes seconds; removing a live one only
+    makes its rename fail, which costs a cache miss, not a file)."""
     try:
         age = time.time() - e.stat(follow_symlinks=False).st_mtime
     except OSError:
         return False
-    return age > _STALE_AFTER or (m["host"] == _host() and not _alive(int(m["pid"])))
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, OverflowError):
-        return True
-    return True
+    owner = _tempfiles().parse_temp_name(e.name)
+    return age > _STALE_AFTER or (owner is not None and
+                                  _tempfiles().owner_is_gone(owner, e.path))
 
 
 def _remove(item: _Item) -> int:
@@ -663,8 +670,8 @@ def _remove(item: _Item) -> int:
 
 def _evict(root: str, budget: int | None, keep: str = "") -> None:
     """Remove temporaries of dead writers, then entries until the rest fit in
-    ``budget`` bytes: other versions first, then the least recently used. Stores
-    in progress count but are never removed."""
+    ``budget`` bytes (``keep`` aside): other versions first, then the least recently
+    used. Stores in progress count but are never removed."""
     items = []
     for item in _scan(root):
         if item.temp and item.stale:

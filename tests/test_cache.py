@@ -295,6 +295,7 @@ _CHILD = textwrap.dedent("""
     sys.path.insert(0, sys.argv[1])
     from _cache_helpers import Builder, same, mapped
     from panoconv import cache
+    import panoconv.io  # as in a conversion (the cache names its temporaries with it)
     mode, seconds, go = sys.argv[2], float(sys.argv[3]), sys.argv[4]
     open(f"{go}.{os.getpid()}", "w").close()  # ready
     while not os.path.exists(go):
@@ -390,7 +391,7 @@ class TestFetchConcurrency:
                 break  # killed while storing
         else:
             pytest.fail("could not kill the writer while it was storing")
-        assert temps[0].exists() and f".{proc.pid}." in temps[0].name
+        assert temps[0].exists() and f"-{proc.pid}-" in temps[0].name
         cache.fetch("t", {"other": 1}, Builder(1))  # a later run that stores
         assert not list((root / "t").glob(".*.tmp"))
         assert same(cache.fetch("t", {"other": 1}, Builder(1)), 1)
@@ -431,24 +432,27 @@ class TestEviction:
         assert all(e.current for e in info.entries)
 
     def test_stale_temporaries_are_removed(self, root) -> None:
+        from panoconv.io import tempfiles
+
         (root / "t").mkdir(parents=True)
-        host, dead = cache._host(), _dead_pid()
-        name = ".{}.0_1_0-f1.{}.{}@{}.tmp"
-        stale_dead = root / "t" / name.format("a" * 32, dead, "ab12", host)
-        stale_old = root / "t" / name.format("b" * 32, 1, "ab12", "farm-07")
-        live_here = root / "t" / name.format("c" * 32, os.getpid(), "ab12", host)
-        recent_elsewhere = root / "t" / name.format("d" * 32, dead, "ab12", "farm-07")
+        host, dead = tempfiles.this_owner().host, _dead_pid()
+        name = ".{}.0_1_0-f1.panoconv-{}-{}-0-ab12cd34.tmp"
+        stale_dead = root / "t" / name.format("a" * 32, host, dead)
+        stale_old = root / "t" / name.format("b" * 32, "farm-07", 1)
+        live_here = tempfiles.temp_path(root / "t" / f"{'c' * 32}.0_1_0-f1.entry", ext=".tmp")
+        recent_elsewhere = root / "t" / name.format("d" * 32, "farm-07", dead)
         legacy = root / "tables" / f".e2c-6144-3072-1536-strip-gearvr-v2-0.1.0.{dead}-1401"
         legacy.mkdir(parents=True)
         (legacy / "map_x.npy").write_bytes(bytes(1000))
         for path in (stale_dead, stale_old, live_here, recent_elsewhere):
-            path.write_bytes(bytes(1000))
+            with open(path, "wb") as fh:
+                fh.write(bytes(1000))
         os.utime(stale_old, (time.time() - 7200, time.time() - 7200))
         assert cache.info().total_bytes == 5000
         cache.fetch("t", {}, Builder())  # a store cleans up first
         assert not stale_dead.exists() and not stale_old.exists() and not legacy.exists()
-        assert live_here.exists() and recent_elsewhere.exists()
-        assert cache.clear() > 0 and live_here.exists()  # a live store is left alone
+        assert os.path.exists(live_here) and recent_elsewhere.exists()
+        assert cache.clear() > 0 and os.path.exists(live_here)  # a live store is left alone
 
     def test_first_layout_is_an_other_version(self, root, monkeypatch) -> None:
         old = root / "tables" / "e2c-2048-1024-512-strip-gearvr-v2-0.1.0"

@@ -284,7 +284,7 @@ class TestDiskCache:
             panoconv.write_image(src, field_equirect(8))
         elif case == "tiny cube to a wide equirect":
             panoconv.write_image(src, field_cube(16))
-            options = {"to": "equirect", "width": 2048}
+            options = {"to": "equirect", "width": 1456}  # 1.06 M texels
         elif case == "over limit":  # a 15 MB entry under a 32 MB bound
             monkeypatch.setenv("PANOCONV_CACHE_MAX", "32M")
             panoconv.write_image(src, field_equirect(2 * N))
@@ -292,7 +292,7 @@ class TestDiskCache:
             panoconv.write_image(src, field_equirect(2 * N))
             options = {"face_size": 400}
         out = _convert(src, tmp_path / "on.exr", **options)
-        assert out.shape[0] in (6 * options.get("face_size", 0), 1024) and _entries(cached) == []
+        assert out.shape[0] in (6 * options.get("face_size", 0), 728) and _entries(cached) == []
 
 
 def _built(face_size: int) -> RemapTable:
