@@ -327,14 +327,19 @@ def _cached(kind: str, build: Any, *args: object) -> RemapTable:
     from . import cache
 
     built: list[RemapTable] = []
+    loaded: list[RemapTable] = []
 
     def build_arrays() -> dict[str, np.ndarray]:
         built.append(build(*args))
         return _disk_arrays(built[-1])
 
+    def check(arrays: Mapping[str, np.ndarray]) -> bool:  # raises if inconsistent
+        loaded.append(_table_from_disk(arrays))
+        return True
+
     key = {"args": list(args), "format": _FORMAT_VERSION, "pad": PAD}
-    arrays = cache.fetch(kind, key, build_arrays, check=_table_from_disk)
-    return built[-1] if built else _table_from_disk(arrays)
+    cache.fetch(kind, key, build_arrays, check=check)
+    return built[-1] if built else loaded[-1]
 
 
 CAP = 2 * PAD
