@@ -326,6 +326,8 @@ def _cached(kind: str, build: Any, *args: object) -> RemapTable:
     """The table ``build(*args)``, through the disk cache (see :mod:`panoconv.cache`)."""
     from . import cache
 
+    if cache.cache_dir() is None:  # no fixed-point maps made for a store that won't be
+        return build(*args)  # type: ignore[no-any-return]
     built: list[RemapTable] = []
     loaded: list[RemapTable] = []
 
