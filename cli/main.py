@@ -18,6 +18,7 @@ import click
 
 import panoconv
 
+from .cache_cmd import cache_cmd
 from .common import Failure
 from .convert_cmds import convert_cmd, cube2equi_cmd, equi2cube_cmd, formats_cmd
 from .info_cmds import colorspaces_cmd, info_cmd
@@ -37,7 +38,7 @@ def cli(ctx: click.Context) -> None:
 
 
 for _command in (equi2cube_cmd, cube2equi_cmd, convert_cmd, formats_cmd, synth_cmd, stmap_cmd,
-                 colorspaces_cmd, info_cmd):
+                 colorspaces_cmd, info_cmd, cache_cmd):
     cli.add_command(_command)
 
 

@@ -20,11 +20,11 @@ interpolation asked for.
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import os
-import shutil
 import threading
+import zipfile
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,7 +44,6 @@ __all__ = [
     "cube_to_equirect_table",
     "equirect_to_cube_table",
     "remap_table",
-    "table_cache_dir",
 ]
 
 _CV_LIMIT = 32767  # OpenCV's remap needs source sides below SHRT_MAX
@@ -234,16 +233,18 @@ class RemapTable:
         try:
             with np.load(os.fspath(path), allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
-                arrays = {k: data[k] for k in data.files if k != "meta"}
-        except (OSError, KeyError, ValueError) as exc:
+                arrays = {k: data[k] for k in data.files if k != "meta"}  # zip checks CRCs
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
             raise ImageIOError(f"cannot read remap table {os.fspath(path)!r}: {exc}") from exc
         if meta.get("version") != _FORMAT_VERSION or meta.get("pad") != PAD:
             raise ImageIOError(f"{os.fspath(path)!r} is not a panoconv v{_FORMAT_VERSION} "
                                "remap table")
         try:
-            return _from_arrays(from_description(meta["source"]),
-                                from_description(meta["target"]), meta, arrays)
-        except (KeyError, ValueError) as exc:
+            table = _from_arrays(from_description(meta["source"]),
+                                 from_description(meta["target"]), meta, arrays)
+            _check_consistent(table)
+            return table
+        except (KeyError, TypeError, ValueError) as exc:
             raise ImageIOError(f"{os.fspath(path)!r} is a damaged remap table: {exc}") from exc
 
 
@@ -380,7 +381,7 @@ def remap_table(source: Projection, target: Projection, *,
     RemapTable
         Output of one eye, ``target.shape``. The same object for the same
         arguments within a process; on disk across processes
-        (see :func:`table_cache_dir`).
+        (see :mod:`panoconv.cache`).
 
     Raises
     ------
@@ -449,83 +450,95 @@ def cube_to_equirect_table(
     return remap_table(CubeMap("strip", face_size, convention), Equirect(eye_width, eye_height))
 
 
-# ---- the on-disk cache ----
+# ---- the on-disk cache (panoconv.cache) ----
 
 
-def table_cache_dir() -> str | None:
-    """Folder of the on-disk table cache, or None when it is switched off.
+_DISK_MIN_PIXELS = 1 << 20  # smaller tables build about as fast as they load
+_DISK_MAX_GROWTH = 64  # a table this many times its source's size is a one-off upscale
 
-    ``$PANOCONV_CACHE_DIR`` names it (``off``, ``0`` or empty switch it off);
-    otherwise ``$XDG_CACHE_HOME/panoconv/tables`` or ``~/.cache/panoconv/tables``.
-    A fresh process (a farm task, a CLI run) then loads a table it has built
-    before instead of rebuilding it: the arrays are memory-mapped, so loading
-    costs milliseconds.
+
+def _disk_key(source: Projection, target: Projection, rotation: Rotation) -> dict[str, Any]:
+    return {"source": source.source_key(), "target": target.describe(),
+            "rotation": list(rotation), "format": _FORMAT_VERSION, "pad": PAD}
+
+
+def _disk_arrays(table: RemapTable) -> dict[str, np.ndarray]:
+    """What the disk cache stores of a table: its arrays, fixed-point maps, metadata.
+
+    The fixed-point maps are stored although they derive from the float maps:
+    deriving them costs more than loading the whole entry. Tables below
+    :data:`_DISK_MIN_PIXELS`, or over :data:`_DISK_MAX_GROWTH` times the image
+    they sample (an 8 × 4 test input, a 16-pixel strip to a huge equirect),
+    are not worth a place in the bounded cache: none is stored for them.
     """
-    env = os.environ.get("PANOCONV_CACHE_DIR")
-    if env is not None:
-        return None if env.strip().lower() in ("", "0", "off", "none", "false") else env
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return os.path.join(base, "panoconv", "tables")
-
-
-_DISK_MIN_PIXELS = 1 << 20  # smaller tables build faster than they load
-
-
-def _disk_key(source: Projection, target: Projection, rotation: Rotation) -> str:
-    from . import __version__
-
-    description = json.dumps({"source": source.source_key(), "target": target.describe(),
-                              "rotation": list(rotation)}, sort_keys=True)
-    digest = hashlib.sha256(description.encode()).hexdigest()[:20]
-    return f"{target.format}-{digest}-v{_FORMAT_VERSION}-{__version__}"
-
-
-def _load_cached(key: str, source: Projection, target: Projection) -> RemapTable | None:
-    folder = table_cache_dir()
-    if folder is None:
-        return None
-    path = os.path.join(folder, key)
-    try:
-        with open(os.path.join(path, "meta.json"), encoding="utf-8") as fh:
-            meta = json.load(fh)
-        names = [n[:-4] for n in os.listdir(path) if n.endswith(".npy")]
-        arrays = {name: np.load(os.path.join(path, f"{name}.npy"), mmap_mode="r")
-                  for name in names}
-        table = _from_arrays(source, target, meta, arrays)
-    except (OSError, ValueError, KeyError):
-        return None
-    if "fixed_m1" in arrays and "fixed_m2" in arrays:
-        table._fixed[table.exact] = (arrays["fixed_m1"], arrays["fixed_m2"])
-    return table
-
-
-def _store_cached(key: str, table: RemapTable) -> None:
-    """Write a table into the disk cache; best effort (it is only a cache)."""
-    folder = table_cache_dir()
-    if folder is None or table.map_x.size < _DISK_MIN_PIXELS:
-        return
-    final = os.path.join(folder, key)
-    tmp = os.path.join(folder, f".{key}.{os.getpid()}-{threading.get_ident()}")
+    sampled = int(np.prod(table.padded_shape))
+    if not _DISK_MIN_PIXELS <= table.map_x.size <= _DISK_MAX_GROWTH * sampled:
+        return {}
     m1, m2 = table.fixed_point_maps(nearest=table.exact)
-    arrays = dict(table._arrays(), fixed_m1=m1, fixed_m2=m2)
-    try:
-        os.makedirs(tmp, exist_ok=True)
-        for name, array in arrays.items():
-            np.save(os.path.join(tmp, f"{name}.npy"), np.asarray(array))
-        with open(os.path.join(tmp, "meta.json"), "w", encoding="utf-8") as fh:
-            json.dump(table._meta(), fh)
-        os.rename(tmp, final)  # atomic; fails if another process got there first
-    except OSError:
-        shutil.rmtree(tmp, ignore_errors=True)
+    meta = np.frombuffer(json.dumps(table._meta()).encode(), np.uint8)
+    return {**table._arrays(), "fixed_m1": m1, "fixed_m2": m2, "meta": meta}
+
+
+def _check_consistent(table: RemapTable) -> None:
+    """Raise ValueError unless a loaded table's arrays fit together (shapes, index
+    ranges), so that a damaged entry never reaches sampling."""
+    def within(index: np.ndarray, size: int) -> bool:
+        return index.size == 0 or (0 <= int(index.min()) and int(index.max()) < size)
+
+    rows, cols = table.target.shape
+    blank = table.blank
+    if (table.map_x.shape != (rows, cols) or table.map_y.shape != (rows, cols)
+            or blank.ndim != 2 or blank.shape[1] != 4
+            or not within(blank[:, :2], rows + 1) or not within(blank[:, 2:], cols + 1)):
+        raise ValueError("the arrays do not make a consistent remap table")
+    patch = table.patch
+    if patch is not None and (
+            patch.dst.ndim != 1 or not patch.x.shape == patch.y.shape == patch.dst.shape
+            or patch.cap_src.ndim != 2 or not within(patch.dst, rows * cols)
+            or not within(patch.cap_src, int(np.prod(table.source.shape)))):
+        raise ValueError("the pole patch does not fit the table")
+
+
+def _table_from_disk(arrays: Mapping[str, np.ndarray], source: Projection,
+                     target: Projection, rotation: Rotation) -> RemapTable:
+    """A table from a cache entry (arrays stay mapped); ValueError if it is not
+    the table asked for or not consistent."""
+    meta = json.loads(bytes(arrays["meta"]))
+    if (not isinstance(meta, dict) or meta.get("source") != source.describe()
+            or meta.get("target") != target.describe()
+            or meta.get("rotation") != list(rotation)):
+        # The key names the source's atlas (every cube packing shares one):
+        # a packing's own description may differ, the table may not.
+        if not (isinstance(meta, dict) and meta.get("target") == target.describe()
+                and meta.get("rotation") == list(rotation)
+                and from_description(meta["source"]).source_key() == source.source_key()):
+            raise ValueError("the entry holds another job's table")
+    table = _from_arrays(source, target, meta, dict(arrays))
+    _check_consistent(table)
+    m1, m2 = arrays["fixed_m1"], arrays["fixed_m2"]
+    if (m1.dtype != np.int16 or m1.shape != table.shape + (2,)
+            or m2.dtype != np.uint16 or m2.shape not in (table.shape, (0, 0))):
+        raise ValueError("fixed-point maps do not match the table")
+    table._fixed[table.exact] = (m1, m2)
+    return table
 
 
 def _cached(source: Projection, target: Projection, rotation: Rotation) -> RemapTable:
-    key = _disk_key(source, target, rotation)
-    table = _load_cached(key, source, target)
-    if table is None:
-        table = _build(source, target, rotation)
-        folder = table_cache_dir()
-        if folder is not None:  # replace a broken or partial entry, if any
-            shutil.rmtree(os.path.join(folder, key), ignore_errors=True)
-        _store_cached(key, table)
-    return table
+    """The table of a job, through the disk cache (see :mod:`panoconv.cache`)."""
+    from . import cache
+
+    if cache.cache_dir() is None:  # no fixed-point maps made for a store that won't be
+        return _build(source, target, rotation)
+    built: list[RemapTable] = []
+    loaded: list[RemapTable] = []
+
+    def build_arrays() -> dict[str, np.ndarray]:
+        built.append(_build(source, target, rotation))
+        return _disk_arrays(built[-1])
+
+    def check(arrays: Mapping[str, np.ndarray]) -> bool:  # raises if inconsistent
+        loaded.append(_table_from_disk(arrays, source, target, rotation))
+        return True
+
+    cache.fetch("remap", _disk_key(source, target, rotation), build_arrays, check=check)
+    return built[-1] if built else loaded[-1]
