@@ -35,7 +35,7 @@ def report(func: Callable[..., None]) -> Callable[..., None]:
                 raise
             click.echo(f"panoconv: error: {cli_message(exc)}", err=True)
             raise Failure(2 if isinstance(exc, OptionError) else 1) from exc
-        except (KeyboardInterrupt, SystemExit, BrokenPipeError):
+        except (KeyboardInterrupt, SystemExit, BrokenPipeError, Failure):  # Failure: reported
             raise
         except Exception as exc:  # an unexpected bug: still one line unless --debug
             if debug:

@@ -8,6 +8,7 @@ import click
 
 import panoconv
 
+from .batch_opts import batch_options, run_batch, take_batch, wants_batch
 from .common import (
     PACKINGS,
     colour_options,
@@ -32,18 +33,25 @@ from .common import (
               show_default=True, help="Output packing (faces: OUT_px.jpg … files).")
 @shared_options
 @colour_options
+@batch_options
 @common
 @report
 def equi2cube_cmd(in_path: str, out_path: str, stereo: bool | None, in_stereo: str,
                   face_size: int, layout: str, convention: str, interp: str, quality: int,
                   quiet: bool, **colour: Any) -> None:
-    """Equirect IN (mono, tb, bt, lr, rl) → cube OUT (stereo: right eye first)."""
-    result = panoconv.convert(
-        in_path, out_path, to="cube", stereo=stereo, in_stereo=in_stereo,
-        face_size=face_size, layout=layout, convention=convention, interp=interp,
-        quality=quality, colour=make_colour(colour),
-    )
-    print_result(result, quiet)
+    """Equirect IN (mono, tb, bt, lr, rl) → cube OUT (stereo: right eye first).
+
+    IN and OUT may be frame patterns (shot.####.exr, shot.%04d.exr, render_%V.####.exr):
+    see --frames and docs/farm.md.
+    """
+    batch = take_batch(colour)
+    options = dict(to="cube", stereo=stereo, in_stereo=in_stereo, face_size=face_size,
+                   layout=layout, convention=convention, interp=interp, quality=quality,
+                   colour=make_colour(colour))
+    if wants_batch(in_path, batch):
+        run_batch("equi2cube", in_path, out_path, options, quiet=quiet, **batch)
+        return
+    print_result(panoconv.convert(in_path, out_path, **options), quiet)
 
 
 @click.command("cube2equi")
@@ -58,15 +66,21 @@ def equi2cube_cmd(in_path: str, out_path: str, stereo: bool | None, in_stereo: s
               help="Width of one output eye (even); default 4 × face size.")
 @shared_options
 @colour_options
+@batch_options
 @common
 @report
 def cube2equi_cmd(in_path: str, out_path: str, stereo: bool | None, in_layout: str,
                   out_stereo: str, width: int | None, convention: str, interp: str,
                   quality: int, quiet: bool, **colour: Any) -> None:
-    """Cube IN (strip, hstrip or face set) → equirect OUT."""
-    result = panoconv.convert(
-        in_path, out_path, to="equirect", stereo=stereo, in_layout=in_layout,
-        out_stereo=out_stereo, width=width, convention=convention, interp=interp,
-        quality=quality, colour=make_colour(colour),
-    )
-    print_result(result, quiet)
+    """Cube IN (strip, hstrip or face set) → equirect OUT.
+
+    IN and OUT may be frame patterns; %V in OUT writes one file per eye (docs/farm.md).
+    """
+    batch = take_batch(colour)
+    options = dict(to="equirect", stereo=stereo, in_layout=in_layout, out_stereo=out_stereo,
+                   width=width, convention=convention, interp=interp, quality=quality,
+                   colour=make_colour(colour))
+    if wants_batch(in_path, batch):
+        run_batch("cube2equi", in_path, out_path, options, quiet=quiet, **batch)
+        return
+    print_result(panoconv.convert(in_path, out_path, **options), quiet)

@@ -39,6 +39,14 @@ from .errors import (
 # a farm task that only converts one file then imports OpenImageIO and starts
 # decoding before OpenCV and the remap code are even imported.
 _LAZY = {
+    "FrameJob": "batch",
+    "FrameResult": "batch",
+    "SequencePlan": "batch",
+    "SequenceResult": "batch",
+    "convert_frame": "batch",
+    "convert_sequence": "batch",
+    "iter_sequence": "batch",
+    "plan_sequence": "batch",
     "ImageInfo": "io",
     "read_image": "io",
     "read_image_info": "io",
@@ -55,6 +63,16 @@ _LAZY = {
 }
 
 if TYPE_CHECKING:
+    from .batch import (
+        FrameJob,
+        FrameResult,
+        SequencePlan,
+        SequenceResult,
+        convert_frame,
+        convert_sequence,
+        iter_sequence,
+        plan_sequence,
+    )
     from .io import ImageInfo, read_image, read_image_info, write_image
     from .pipeline import ConvertResult, convert, synthesize, write_stmap
     from .remap import RemapTable, cube_to_equirect_table, equirect_to_cube_table
@@ -76,19 +94,27 @@ def __dir__() -> list[str]:
 __all__ = [
     "ColourSpaceError",
     "ConvertResult",
+    "FrameJob",
+    "FrameResult",
     "ImageIOError",
     "ImageInfo",
     "LayoutError",
     "OptionError",
     "PanoconvError",
     "RemapTable",
+    "SequencePlan",
+    "SequenceResult",
     "ShapeError",
     "__version__",
     "convert",
+    "convert_frame",
+    "convert_sequence",
     "cube2equi",
     "cube_to_equirect_table",
     "equi2cube",
     "equirect_to_cube_table",
+    "iter_sequence",
+    "plan_sequence",
     "read_image",
     "read_image_info",
     "synthesize",

@@ -1,0 +1,279 @@
+"""Frame-sequence options of ``equi2cube``/``cube2equi`` and the batch driver.
+
+A command runs as a batch when IN is a frame pattern (``shot.####.exr``,
+``render_%V.####.exr`` …; an existing file is always just a file) or any batch
+option is given. The driver plans the run, prints one flushed progress line per
+finished frame (``--progress``), a summary (``--json``: one JSON object on
+stdout), and exits 0 when every frame is done or skipped, 1 when any failed,
+130/143 when interrupted. Farm usage: ``docs/farm.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import click
+
+from .common import Failure
+
+PROGRESS_MODES = ("auto", "plain", "openjd", "none")
+
+_DEFAULTS = {"frames": None, "hash_pad": "auto", "views": "left,right", "jobs": None,
+             "skip_existing": False, "skip_bad_frames": False, "progress": "auto",
+             "as_json": False, "dry_run": False, "scheduler": None}
+
+
+def batch_options(func: Callable[..., None]) -> Callable[..., None]:
+    """Add the frame-sequence options (their values arrive as keyword arguments)."""
+    for option in reversed([
+        click.option("--frames", metavar="SPEC", default=None,
+                     help="Frames: 1001-1100, 1001-1100x2, 1,5,10-20, OpenJD 1-20:2 (':' is a "
+                          "step) [default: the range in IN, else the frames on disk]."),
+        click.option("--hash-pad", type=click.Choice(("auto", "1", "4")), default="auto",
+                     show_default=True,
+                     help="Digits per '#': auto reads '#' as 4 digits and '####' as 4 "
+                          "(a run: one digit each); 1 = Nuke/Blender; 4 = oiiotool."),
+        click.option("--views", metavar="LEFT,RIGHT", default="left,right", show_default=True,
+                     help="View names for %V in IN/OUT (%v: their first letters)."),
+        click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
+                     help="Frames at once [default: the number of cores; 1 = in-process]."),
+        click.option("--skip-existing", is_flag=True,
+                     help="Leave valid existing outputs alone (resume a killed run)."),
+        click.option("--skip-bad-frames", is_flag=True,
+                     help="Carry on past failing frames (exit code 1 at the end)."),
+        click.option("--progress", type=click.Choice(PROGRESS_MODES), default="auto",
+                     show_default=True,
+                     help="Per-frame lines: plain 'Progress: 40%' (Deadline), openjd "
+                          "'openjd_progress: 40'; auto: a bar on a terminal, else plain."),
+        click.option("--json", "as_json", is_flag=True,
+                     help="Print a JSON summary (or plan) on stdout."),
+        click.option("--dry-run", is_flag=True, help="Print the plan; touch nothing."),
+        click.option("--scheduler", metavar="tcp://HOST:PORT", default=None,
+                     help="Run the frames on a Dask scheduler (pip install 'panoconv[dask]')."),
+    ]):
+        func = option(func)
+    return func
+
+
+def take_batch(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """Pop the batch options' values out of a command's keyword arguments."""
+    return {name: kwargs.pop(name) for name in _DEFAULTS}
+
+
+def wants_batch(in_path: str, batch: dict[str, Any]) -> bool:
+    """Run as a batch: IN is a pattern, or a batch option differs from its default."""
+    if any(batch.get(k, v) != v for k, v in _DEFAULTS.items()):
+        return True
+    if os.path.exists(in_path):
+        return False
+    from panoconv.sequence import is_pattern
+
+    return is_pattern(in_path, batch.get("hash_pad", "auto"))
+
+
+def _views(text: str) -> tuple[str, str]:
+    parts = tuple(p.strip() for p in text.split(","))
+    if len(parts) != 2:
+        raise click.BadParameter(f"expected LEFT,RIGHT, got {text!r}", param_hint="--views")
+    return parts  # type: ignore[return-value]
+
+
+def _label(frame: int | None) -> str:
+    return "frame" if frame is None else f"frame {frame}"
+
+
+class _Progress:
+    """One flushed line per finished frame (or a tqdm bar on a terminal)."""
+
+    def __init__(self, mode: str, total: int, stream: Any, quiet: bool) -> None:
+        if mode == "auto":
+            mode = "none" if quiet else "bar" if sys.stderr.isatty() else "plain"
+        self.mode, self.total, self.stream, self.count = mode, max(1, total), stream, 0
+        self.bar = None
+        if mode == "bar":
+            from tqdm import tqdm  # only on a terminal: off the farm's start-up path
+
+            self.bar = tqdm(total=total, unit="frame", file=sys.stderr, dynamic_ncols=True)
+
+    def __call__(self, result: Any) -> None:
+        self.count += 1
+        if result.status == "failed":
+            click.echo(f"panoconv: error: {_label(result.frame)}: {result.error}", err=True)
+        percent = int(100 * self.count / self.total)
+        what = {"done": f"done in {result.seconds:.2f} s", "skipped": "skipped (output exists)",
+                "failed": "failed"}.get(result.status, result.status)
+        if self.mode == "plain":
+            self._line(f"Progress: {percent}% ({_label(result.frame)} {what})")
+        elif self.mode == "openjd":
+            self._line(f"openjd_progress: {percent}")
+            self._line(f"openjd_status: {_label(result.frame)} {what}")
+        elif self.bar is not None:
+            self.bar.update(1)
+
+    def _line(self, text: str) -> None:
+        print(text, file=self.stream, flush=True)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _plan_json(plan: Any) -> dict[str, Any]:
+    return {
+        "input": {"pattern": plan.input.pattern, "printf": plan.input.printf},
+        "output": {"pattern": plan.output.pattern, "printf": plan.output.printf},
+        "frames": [{"frame": p.frame, "input": p.in_path, "output": p.out_path,
+                    "action": p.action, "leftovers": list(p.leftovers)} for p in plan.frames],
+        "holes": list(plan.holes),
+    }
+
+
+def _print_plan(plan: Any, as_json: bool, command: str) -> None:
+    if as_json:
+        click.echo(json.dumps({"command": command, "dry_run": True, **_plan_json(plan)}))
+        return
+    counts = {a: sum(p.action == a for p in plan.frames) for a in ("convert", "skip", "missing")}
+    click.echo(f"plan: {len(plan.frames)} frames, {plan.input.printf} → {plan.output.printf} "
+               f"({counts['convert']} to convert, {counts['skip']} to skip, "
+               f"{counts['missing']} missing)")
+
+    def show(paths: Any) -> str:
+        return " + ".join(paths.values()) if isinstance(paths, dict) else paths
+
+    for p in plan.frames:
+        extra = f"  (removes {len(p.leftovers)} leftover temporaries)" if p.leftovers else ""
+        click.echo(f"  {'-' if p.frame is None else p.frame}: {show(p.in_path)} → "
+                   f"{show(p.out_path)}  [{p.action}]{extra}")
+    if plan.holes:
+        click.echo(f"  frames missing on disk: {','.join(map(str, plan.holes))}")
+
+
+def _summary(command: str, result: Any, plan: Any, code: int,
+             interrupted: bool) -> dict[str, Any]:
+    frames = result.frames if result is not None else ()
+    done = [r for r in frames if r.status == "done"]
+    workers: dict[int, dict[str, Any]] = {}
+    for r in frames:
+        w = workers.setdefault(r.worker, {"pid": r.worker, "frames": 0, "table_source": "",
+                                          "table_seconds": 0.0, "peak_rss_bytes": 0})
+        w["frames"] += 1
+        if r.table_source and not w["table_source"]:
+            w["table_source"], w["table_seconds"] = r.table_source, r.table_seconds
+        w["peak_rss_bytes"] = max(w["peak_rss_bytes"], r.peak_rss)
+    not_run = list(result.not_run) if result is not None else []
+    return {
+        "command": command,
+        "input": {"pattern": plan.input.pattern, "printf": plan.input.printf},
+        "output": {"pattern": plan.output.pattern, "printf": plan.output.printf},
+        "engine": getattr(result, "engine", ""), "jobs": getattr(result, "jobs", 0),
+        "frames": {"planned": len(plan.frames), "done": len(done),
+                   "skipped": sum(r.status == "skipped" for r in frames),
+                   "failed": sum(r.status == "failed" for r in frames), "not_run": len(not_run)},
+        "done": [r.frame for r in done],
+        "skipped": [r.frame for r in frames if r.status == "skipped"],
+        "failed": [{"frame": r.frame, "reason": r.error, "error": r.error_type}
+                   for r in frames if r.status == "failed"],
+        "not_run": not_run,
+        "holes": list(plan.holes),
+        "seconds": round(getattr(result, "seconds", 0.0), 4),
+        "seconds_per_frame": round(sum(r.seconds for r in done) / len(done), 4) if done else None,
+        "table": {"source": getattr(result, "table_source", ""),
+                  "seconds": round(getattr(result, "table_seconds", 0.0), 4)},
+        "workers": list(workers.values()),
+        "per_frame": [r.as_dict() for r in frames],
+        "interrupted": interrupted,
+        "exit_code": code,
+    }
+
+
+def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any], *,
+              quiet: bool, frames: str | None, hash_pad: str, views: str, jobs: int | None,
+              skip_existing: bool, skip_bad_frames: bool, progress: str, as_json: bool,
+              dry_run: bool, scheduler: str | None) -> None:
+    """Plan and run a batch; raise :class:`Failure` with the exit code when not 0."""
+    from panoconv.batch import SequenceResult, iter_sequence, plan_sequence
+
+    plan = plan_sequence(in_path, out_path, frames=frames, skip_existing=skip_existing,
+                         hash_pad=hash_pad, views=_views(views), **options)
+    if dry_run:
+        _print_plan(plan, as_json, command)
+        return
+    if plan.holes and not quiet:
+        click.echo(f"panoconv: note: frames missing on disk (not converted): "
+                   f"{','.join(map(str, plan.holes))}", err=True)
+    stream = sys.stderr if as_json else sys.stdout  # stdout stays pure JSON
+    report = _Progress(progress, len(plan.frames), stream, quiet)
+    stats: dict[str, Any] = {}
+    results: list[Any] = []
+    received: list[int] = []
+    start = time.perf_counter()
+
+    def on_signal(signum: int, frame: Any) -> None:
+        # Worker processes are stopped by the library, which polls for this flag;
+        # a frame running in this process is abandoned (once) by unwinding, which
+        # removes its temporary file, as a one-file conversion does.
+        first = not received
+        received.append(signum)
+        if first and stats.get("engine") == "in-process":
+            raise KeyboardInterrupt if signum == signal.SIGINT else SystemExit(128 + signum)
+
+    import threading
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)
+                if main_thread}
+    interrupted = False
+    try:
+        for result in iter_sequence(plan, jobs=jobs, skip_bad_frames=skip_bad_frames,
+                                    scheduler=scheduler, stop=lambda: bool(received),
+                                    _stats=stats):
+            results.append(result)
+            report(result)
+    except (KeyboardInterrupt, SystemExit):
+        interrupted = True
+        raise
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        report.close()
+        result = SequenceResult(plan, tuple(results), tuple(stats.get("not_run", ())),
+                                stats.get("table_source", ""), stats.get("table_seconds", 0.0),
+                                stats.get("engine", ""), stats.get("jobs", 0),
+                                time.perf_counter() - start)
+        interrupted = interrupted or bool(received)
+        code = (128 + received[0]) if received else 0 if result.ok else 1
+        _finish(command, result, plan, code, interrupted, as_json, quiet)
+    if code:
+        raise Failure(code)
+
+
+def _finish(command: str, result: Any, plan: Any, code: int, interrupted: bool,
+            as_json: bool, quiet: bool) -> None:
+    if as_json:
+        click.echo(json.dumps(_summary(command, result, plan, code, interrupted)))
+        return
+    if interrupted:
+        click.echo(f"panoconv: interrupted: {len(result.done)} frames done, "
+                   f"{len(result.not_run)} not run", err=True)
+        return
+    if result.failed or result.not_run:
+        failed = ",".join(str(r.frame) for r in result.failed)
+        click.echo(f"panoconv: error: {len(result.failed)} of {len(plan.frames)} frames failed "
+                   f"({failed}); {len(result.not_run)} not run", err=True)
+    for note in sorted({n for r in result.frames for n in r.notes}):
+        click.echo(f"panoconv: note: {note}", err=True)
+    if quiet:
+        return
+    done = result.done
+    per = f", {sum(r.seconds for r in done) / len(done):.2f} s a frame" if done else ""
+    table = (f"; table {result.table_source} in {result.table_seconds:.2f} s"
+             if result.table_source else "")
+    click.echo(f"{command}: {len(done)} frames converted, {len(result.skipped)} skipped, "
+               f"{len(result.failed)} failed in {result.seconds:.2f} s{per} "
+               f"({result.engine}, {result.jobs} at once){table}")

@@ -1,0 +1,897 @@
+"""Frame sequences through :func:`panoconv.convert`: plan, run in parallel, resume.
+
+A run is planned first (:func:`plan_sequence`: which input files make which
+output files, frame by frame; nothing is touched), then each frame becomes a
+:class:`FrameJob` for :func:`convert_frame`, the one pure, picklable per-frame
+function that runs in this process (``jobs=1``), in a process pool, or on Dask
+workers (``scheduler=``). :func:`iter_sequence` yields a :class:`FrameResult` as
+each frame finishes; :func:`convert_sequence` collects them in a
+:class:`SequenceResult`.
+
+Farm behaviour (``docs/farm.md``):
+
+* the remap table is built (or loaded) once, here, before any worker starts, and
+  stored in the on-disk table cache — a temporary cache folder for the run when
+  the cache is off — so workers memory-map one read-only copy instead of
+  rebuilding it (tables under a megapixel, which build faster than they load,
+  are built once per worker);
+* outputs are overwritten atomically; ``skip_existing`` leaves a valid output
+  alone; a leftover temporary file of a killed run is removed, never taken for
+  an output;
+* a failing frame is reported with its number; the run stops at the first
+  failure (frames in flight finish) unless ``skip_bad_frames``;
+* when the caller is interrupted (``KeyboardInterrupt``, ``SystemExit`` from a
+  SIGTERM handler) no new frame starts, worker processes abandon theirs (their
+  atomic writes remove the temporaries) and the exception propagates.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import resource
+import shutil
+import signal
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from .errors import ImageIOError, OptionError, PanoconvError
+from .sequence import EYES, FramePattern, parse_frames, parse_pattern
+
+__all__ = [
+    "FrameJob",
+    "FrameResult",
+    "PlannedFrame",
+    "SequencePlan",
+    "SequenceResult",
+    "TableSpec",
+    "convert_frame",
+    "convert_sequence",
+    "existing_outputs",
+    "iter_sequence",
+    "plan_sequence",
+]
+
+FRAME_STATUSES = ("done", "skipped", "failed", "cancelled")
+"""What became of a frame: converted, left alone (``skip_existing``), failed, or
+abandoned because the run was interrupted."""
+
+
+# --------------------------------------------------------------------------- jobs
+
+@dataclass(frozen=True)
+class TableSpec:
+    """The remap table a job needs: ``kind`` ``"e2c"`` or ``"c2e"`` and its arguments.
+
+    ``args`` are those of :func:`~panoconv.equirect_to_cube_table` or
+    :func:`~panoconv.cube_to_equirect_table`.
+    """
+
+    kind: str
+    args: tuple[Any, ...]
+
+    def load(self) -> tuple[Any, str, float]:
+        """Fetch the table: ``(table, source, seconds)``, source ``memory``/``disk``/``built``."""
+        import numpy as np
+
+        from . import remap
+
+        function = (remap.equirect_to_cube_table if self.kind == "e2c"
+                    else remap.cube_to_equirect_table)
+        hits = function.cache_info().hits
+        start = time.perf_counter()
+        table = function(*self.args)
+        seconds = time.perf_counter() - start
+        if function.cache_info().hits > hits:
+            source = "memory"
+        else:
+            source = "disk" if isinstance(table.map_x, np.memmap) else "built"
+        return table, source, seconds
+
+
+@dataclass(frozen=True)
+class FrameJob:
+    """One frame of a sequence: everything :func:`convert_frame` needs (picklable).
+
+    Attributes
+    ----------
+    frame
+        Frame number, or None for an unnumbered file.
+    in_path, out_path
+        Files as :func:`~panoconv.convert` takes them: a path, or
+        ``{"left": path, "right": path}`` for per-eye files.
+    options
+        Keyword arguments of :func:`~panoconv.convert` (``to``, ``face_size`` …).
+    skip_existing
+        Leave a valid existing output alone.
+    table
+        The table to fetch first (timed apart from the conversion), if known.
+    """
+
+    frame: int | None
+    in_path: str | dict[str, str]
+    out_path: str | dict[str, str]
+    options: Mapping[str, Any] = field(default_factory=dict)
+    skip_existing: bool = False
+    table: TableSpec | None = None
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """What became of one frame.
+
+    Attributes
+    ----------
+    frame
+        Frame number (None for an unnumbered file).
+    status
+        One of :data:`FRAME_STATUSES`.
+    inputs, outputs
+        Files read; files written (or, when skipped, left alone).
+    seconds
+        Wall-clock time of the frame, including the table fetch.
+    error
+        One-line reason when failed or cancelled, else ``""``.
+    error_type
+        The exception's class name when failed, else ``""``.
+    table_source, table_seconds
+        How this frame's worker got the remap table (``memory``, ``disk``,
+        ``built``, or ``""`` when not fetched) and how long it took.
+    removed_temporaries
+        Leftover temporary files of earlier, killed runs that were removed.
+    notes
+        The conversion's notes (dropped alpha, repaired NaN …).
+    worker
+        Process id that ran the frame.
+    peak_rss
+        Peak resident memory of that process so far, bytes.
+    """
+
+    frame: int | None
+    status: str
+    inputs: tuple[str, ...] = ()
+    outputs: tuple[str, ...] = ()
+    seconds: float = 0.0
+    error: str = ""
+    error_type: str = ""
+    table_source: str = ""
+    table_seconds: float = 0.0
+    removed_temporaries: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
+    worker: int = 0
+    peak_rss: int = 0
+
+    def as_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict of the fields."""
+        return {name: list(v) if isinstance(v, tuple) else v
+                for name, v in self.__dict__.items()}
+
+
+def _files(paths: str | Mapping[str, str]) -> tuple[str, ...]:
+    return tuple(paths[e] for e in EYES) if isinstance(paths, Mapping) else (paths,)
+
+
+def _output_sets(job: FrameJob) -> list[list[str]]:
+    """The sets of files a job may write: a face set's name depends on stereo."""
+    from .pipeline.common import out_paths
+
+    if isinstance(job.out_path, Mapping):
+        return [list(_files(job.out_path))]
+    layout = job.options.get("layout", "strip") if job.options.get("to", "cube") == "cube" \
+        else "strip"
+    if layout != "faces":
+        return [[job.out_path]]
+    return [out_paths(job.out_path, "faces", stereo) for stereo in (True, False)]
+
+
+def _is_valid_image(path: str) -> bool:
+    """An image file OpenImageIO can open (panoconv's outputs are complete or absent)."""
+    from .io import read_image_info
+
+    try:
+        info = read_image_info(path)
+    except PanoconvError:
+        return False
+    return info.width > 0 and info.height > 0
+
+
+def existing_outputs(job: FrameJob) -> tuple[str, ...]:
+    """The job's complete, valid output set if one exists, else ()."""
+    for files in _output_sets(job):
+        if all(os.path.isfile(f) and _is_valid_image(f) for f in files):
+            return tuple(files)
+    return ()
+
+
+def _leftovers(job: FrameJob) -> list[str]:
+    from .io import leftover_temporaries
+
+    return [t for files in _output_sets(job) for f in files for t in leftover_temporaries(f)]
+
+
+# Pool workers only: the parent's "stop" event, and this process's signal state.
+_stop_event: Any = None
+_worker_state = {"stopping": False, "in_frame": False, "raised": False}
+
+
+def _peak_rss() -> int:
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) * 1024  # Linux: KiB
+
+
+def convert_frame(job: FrameJob) -> FrameResult:
+    """Convert one frame: the per-frame function every engine calls.
+
+    Removes leftover temporaries of the frame's outputs, skips the frame when
+    ``job.skip_existing`` and a valid output exists, fetches the remap table
+    (timed), then calls :func:`~panoconv.convert`. Never raises for a bad frame:
+    the error is in the result.
+
+    Parameters
+    ----------
+    job
+        The frame.
+
+    Returns
+    -------
+    FrameResult
+        ``status`` ``"done"``, ``"skipped"``, ``"failed"`` (``error`` says why) or
+        ``"cancelled"`` (the run was stopped before this frame began).
+
+    Raises
+    ------
+    KeyboardInterrupt, SystemExit
+        When interrupted; the frame's temporary files are gone by then.
+    """
+    start = time.perf_counter()
+    inputs = _files(job.in_path)
+    base = dict(frame=job.frame, inputs=inputs, worker=os.getpid())
+    if _worker_state["stopping"] or (_stop_event is not None and _stop_event.is_set()):
+        return FrameResult(status="cancelled", error="the run was stopped", **base)
+    _worker_state["in_frame"] = True
+    try:
+        return _convert_frame(job, start, inputs, base)
+    finally:
+        _worker_state["in_frame"] = False
+
+
+def _convert_frame(job: FrameJob, start: float, inputs: tuple[str, ...],
+                   base: dict[str, Any]) -> FrameResult:
+    removed = []
+    for tmp in _leftovers(job):
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(tmp)
+            removed.append(tmp)
+    if job.skip_existing:
+        existing = existing_outputs(job)
+        if existing:
+            return FrameResult(status="skipped", outputs=existing,
+                               seconds=time.perf_counter() - start,
+                               removed_temporaries=tuple(removed), peak_rss=_peak_rss(), **base)
+    source, table_seconds = "", 0.0
+    try:
+        missing = [p for p in inputs if not os.path.exists(p)]
+        if missing:
+            raise ImageIOError(f"missing input frame: {missing[0]}")
+        if job.table is not None:
+            with contextlib.suppress(PanoconvError):  # the conversion reports it
+                _, source, table_seconds = job.table.load()
+        from .pipeline import convert
+
+        done = convert(job.in_path, job.out_path, **job.options)
+    except PanoconvError as exc:
+        message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        return FrameResult(status="failed", error=message, error_type=type(exc).__name__,
+                           seconds=time.perf_counter() - start, table_source=source,
+                           table_seconds=table_seconds, removed_temporaries=tuple(removed),
+                           peak_rss=_peak_rss(), **base)
+    except Exception as exc:  # noqa: BLE001 - a bug, not a bad frame: still this frame's failure
+        return FrameResult(status="failed", error=f"internal error: {type(exc).__name__}: {exc}",
+                           error_type=type(exc).__name__,
+                           seconds=time.perf_counter() - start, peak_rss=_peak_rss(), **base)
+    return FrameResult(status="done", outputs=done.outputs, seconds=time.perf_counter() - start,
+                       table_source=source, table_seconds=table_seconds,
+                       removed_temporaries=tuple(removed), notes=done.notes,
+                       peak_rss=_peak_rss(), **base)
+
+
+# --------------------------------------------------------------------------- plan
+
+@dataclass(frozen=True)
+class PlannedFrame:
+    """One frame of a plan: its files and what a run would do with it.
+
+    Attributes
+    ----------
+    frame
+        Frame number, or None.
+    in_path, out_path
+        As in :class:`FrameJob`.
+    action
+        ``"convert"``, ``"skip"`` (a valid output exists and ``skip_existing``)
+        or ``"missing"`` (an input file does not exist: the frame will fail).
+    leftovers
+        Temporary files of a killed run that a run would remove.
+    """
+
+    frame: int | None
+    in_path: str | dict[str, str]
+    out_path: str | dict[str, str]
+    action: str
+    leftovers: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class SequencePlan:
+    """What a run will do, before it does anything.
+
+    Attributes
+    ----------
+    input, output
+        The parsed patterns (``printf`` says how they were understood).
+    frames
+        The planned frames, in run order.
+    holes
+        Frames missing on disk inside the range found there (only when the
+        frames were not given).
+    options
+        The :func:`~panoconv.convert` options of every frame.
+    skip_existing
+        As given.
+    """
+
+    input: FramePattern
+    output: FramePattern
+    frames: tuple[PlannedFrame, ...]
+    holes: tuple[int, ...]
+    options: Mapping[str, Any]
+    skip_existing: bool
+
+    def jobs(self, table: TableSpec | None = None) -> list[FrameJob]:
+        """A :class:`FrameJob` for every frame to convert (skips excluded)."""
+        return [FrameJob(p.frame, p.in_path, p.out_path, dict(self.options), self.skip_existing,
+                         table) for p in self.frames if p.action != "skip"]
+
+
+def _check_options(options: Mapping[str, Any]) -> None:
+    from inspect import signature
+
+    from .pipeline import convert
+
+    known = set(signature(convert).parameters) - {"in_path", "out_path"}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise OptionError(f"unknown conversion option {unknown[0]!r}; expected one of: "
+                          f"{', '.join(sorted(known))}", parameter=unknown[0])
+
+
+def plan_sequence(
+    in_pattern: str | os.PathLike[str],
+    out_pattern: str | os.PathLike[str],
+    *,
+    frames: str | None = None,
+    skip_existing: bool = False,
+    hash_pad: str = "auto",
+    views: tuple[str, str] = ("left", "right"),
+    **convert_options: Any,
+) -> SequencePlan:
+    """Resolve a run into frames and files without touching anything.
+
+    Parameters
+    ----------
+    in_pattern, out_pattern
+        Frame patterns (:mod:`panoconv.sequence`): ``shot.####.exr``,
+        ``shot.%04d.exr``, ``render_%V.####.exr`` …; plain paths for one file.
+        ``%V``/``%v`` in ``out_pattern`` (per-eye outputs) need ``to="equirect"``.
+    frames
+        A frame list (:func:`~panoconv.sequence.parse_frames`); default the range
+        in ``in_pattern``'s name, else the frames found on disk.
+    skip_existing
+        Plan to leave valid existing outputs alone.
+    hash_pad, views
+        As for :func:`~panoconv.sequence.parse_pattern`.
+    **convert_options
+        Options of :func:`~panoconv.convert` (``to``, ``face_size``, ``layout`` …).
+
+    Returns
+    -------
+    SequencePlan
+
+    Raises
+    ------
+    OptionError
+        Patterns and frames that do not fit together (an unnumbered output for
+        several frames, a frame list for an unnumbered input …).
+    ImageIOError
+        No input frames found, or a missing output folder.
+    """
+    _check_options(convert_options)
+    src = parse_pattern(in_pattern, hash_pad=hash_pad, views=views)
+    dst = parse_pattern(out_pattern, hash_pad=hash_pad, views=views)
+    if dst.per_eye and convert_options.get("to", "cube") != "equirect":
+        raise OptionError("per-eye outputs (%V/%v in OUT) are for cube → equirect",
+                          parameter="out_path")
+    if dst.frames_in_name:
+        raise OptionError(f"{dst.pattern}: OUT names where frames go; give the frames in IN "
+                          f"or with frames", parameter="frames")
+    holes: tuple[int, ...] = ()
+    if frames is not None:
+        if not src.numbered:
+            raise OptionError(f"frames given but {src.pattern} has no frame placeholder "
+                              f"(####, %04d, $F4, @)", parameter="frames")
+        numbers: tuple[int | None, ...] = parse_frames(frames)
+    elif src.frames_in_name:
+        numbers = src.frames_in_name
+    elif src.numbered:
+        found = src.frames_on_disk()
+        if not found:
+            raise ImageIOError(f"no frames of {src.pattern} found on disk "
+                               f"(read as {src.printf})")
+        holes = tuple(sorted(set(range(found[0], found[-1] + 1)) - set(found)))
+        numbers = found
+    else:
+        numbers = (None,)
+    if len(numbers) > 1 and not dst.numbered:
+        raise OptionError(f"{len(numbers)} frames but {dst.pattern} has no frame placeholder: "
+                          f"every frame would overwrite one file", parameter="out_path")
+    planned = []
+    for number in numbers:
+        in_path, out_path = src.paths(number), dst.paths(number)
+        job = FrameJob(number, in_path, out_path, dict(convert_options), skip_existing)
+        if not all(os.path.exists(p) for p in _files(in_path)):
+            action = "missing"
+        elif skip_existing and existing_outputs(job):
+            action = "skip"
+        else:
+            action = "convert"
+        planned.append(PlannedFrame(number, in_path, out_path, action, tuple(_leftovers(job))))
+    for folder in sorted({os.path.dirname(os.path.abspath(f)) for p in planned
+                          for f in _files(p.out_path)}):
+        if not os.path.isdir(folder):
+            raise ImageIOError(f"output folder does not exist: {folder}")
+    return SequencePlan(src, dst, tuple(planned), holes, dict(convert_options), skip_existing)
+
+
+def table_spec(plan: SequencePlan) -> TableSpec | None:
+    """The remap table the plan's frames need, read from the first input's header.
+
+    Mirrors the layout decisions of :func:`~panoconv.convert`; if it guesses
+    wrong, frames still convert correctly and fetch their own table.
+    """
+    from .io import read_image_info
+    from .layouts import (
+        detect_cube_layout,
+        detect_equirect_packing,
+        equirect_eye_shape,
+        face_paths,
+    )
+
+    first = next((p for p in plan.frames if p.action == "convert"), None)
+    if first is None:
+        return None
+    opts = plan.options
+    convention = opts.get("convention", "gearvr")
+    path = _files(first.in_path)[-1]
+    try:
+        if opts.get("to", "cube") == "cube":
+            info = read_image_info(path)
+            h, w = info.height, info.width
+            if isinstance(first.in_path, Mapping):
+                packing = None
+            else:
+                in_stereo = opts.get("in_stereo", "auto")
+                packing = detect_equirect_packing(
+                    h, w, filename=path, stereo=opts.get("stereo"),
+                    packing=None if in_stereo == "auto" else in_stereo)
+            eh, ew = equirect_eye_shape(h, w, packing)
+            layout = opts.get("layout", "strip")
+            return TableSpec("e2c", (ew, eh, int(opts.get("face_size", 1536)),
+                                     "strip" if layout == "faces" else layout, convention))
+        if os.path.exists(path) and opts.get("in_layout", "auto") != "faces":
+            info = read_image_info(path)
+            in_layout = opts.get("in_layout", "auto")
+            n = detect_cube_layout(info.height, info.width,
+                                   layout=None if in_layout == "auto" else in_layout).face_size
+        else:
+            face = next(f for s in (True, False) for f in face_paths(path, s)[:1]
+                        if os.path.exists(f))
+            n = read_image_info(face).height
+        width = opts.get("width") or 4 * n
+        return TableSpec("c2e", (n, int(width), int(width) // 2, convention))
+    except (PanoconvError, StopIteration):
+        return None  # the frames will say what is wrong
+
+
+# --------------------------------------------------------------------------- run
+
+@dataclass(frozen=True)
+class SequenceResult:
+    """What a run did.
+
+    Attributes
+    ----------
+    plan
+        The plan it ran.
+    frames
+        One result per frame that ran or was skipped, in the order they finished.
+    not_run
+        Frames never started (the run stopped at a failure or was interrupted).
+    table_source, table_seconds
+        How the run fetched its remap table before the frames (``built``,
+        ``disk``, ``memory``, or ``""`` if none was fetched) and how long it took.
+    engine
+        ``"in-process"``, ``"processes"`` or ``"dask"``.
+    jobs
+        Frames converted at once.
+    seconds
+        Wall-clock time of the run.
+    """
+
+    plan: SequencePlan
+    frames: tuple[FrameResult, ...]
+    not_run: tuple[int | None, ...]
+    table_source: str
+    table_seconds: float
+    engine: str
+    jobs: int
+    seconds: float
+
+    def _with(self, status: str) -> tuple[FrameResult, ...]:
+        return tuple(r for r in self.frames if r.status == status)
+
+    @property
+    def done(self) -> tuple[FrameResult, ...]:
+        """Frames converted."""
+        return self._with("done")
+
+    @property
+    def skipped(self) -> tuple[FrameResult, ...]:
+        """Frames left alone (``skip_existing``)."""
+        return self._with("skipped")
+
+    @property
+    def failed(self) -> tuple[FrameResult, ...]:
+        """Frames that failed (see each ``error``)."""
+        return self._with("failed")
+
+    @property
+    def ok(self) -> bool:
+        """Every planned frame done or skipped."""
+        return not self.failed and not self.not_run and not self._with("cancelled")
+
+
+def _default_jobs() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))  # a farm slot may pin us to fewer cores
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@contextlib.contextmanager
+def _shared_table(spec: TableSpec | None, engine: str) -> Iterator[tuple[str, float, str]]:
+    """Fetch the run's table once; yield (source, seconds, cache folder for workers).
+
+    Worker processes memory-map it from the disk cache; with the cache off, a
+    temporary cache folder holds it for the run.
+    """
+    from .remap import table_cache_dir
+
+    folder, temporary = table_cache_dir(), None
+    if engine == "processes" and folder is None:
+        temporary = folder = tempfile.mkdtemp(prefix="panoconv-run-tables-")
+    saved = os.environ.get("PANOCONV_CACHE_DIR")
+    try:
+        if temporary is not None:
+            os.environ["PANOCONV_CACHE_DIR"] = temporary
+        source, seconds = "", 0.0
+        if spec is not None:
+            with contextlib.suppress(PanoconvError):
+                _, source, seconds = spec.load()
+        if temporary is not None:  # workers get it explicitly; restore ours
+            if saved is None:
+                os.environ.pop("PANOCONV_CACHE_DIR", None)
+            else:
+                os.environ["PANOCONV_CACHE_DIR"] = saved
+        yield source, seconds, folder or "off"
+    finally:
+        if temporary is not None:
+            shutil.rmtree(temporary, ignore_errors=True)
+
+
+def _worker_stop(signum: int, frame: Any) -> None:
+    # Start nothing more; abandon the frame in flight, once: unwinding runs the
+    # atomic writers' clean-up, so no temporary file is left behind. Raising
+    # anywhere else (inside the pool's queues) could leave a lock held.
+    _worker_state["stopping"] = True
+    if _worker_state["in_frame"] and not _worker_state["raised"]:
+        _worker_state["raised"] = True
+        raise SystemExit(128 + signum)
+
+
+def _worker_init(stop: Any, cache_dir: str, pids: Any) -> None:
+    global _stop_event
+    _stop_event = stop
+    os.environ["PANOCONV_CACHE_DIR"] = cache_dir
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides (Ctrl-C hits the group)
+    signal.signal(signal.SIGTERM, _worker_stop)
+    pids.put(os.getpid())
+
+
+def _pool_context() -> Any:
+    import multiprocessing
+
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context("forkserver")
+        # Workers fork from a server that has imported the pipeline once.
+        ctx.set_forkserver_preload(["panoconv.batch", "panoconv.pipeline", "panoconv.reproject"])
+        return ctx
+    return multiprocessing.get_context("spawn")
+
+
+_POLL = 0.1  # seconds between checks of the caller's stop() while frames run
+
+
+def _interrupted(exc: BaseException | None) -> bool:
+    return isinstance(exc, (SystemExit, KeyboardInterrupt))
+
+
+def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failure: bool,
+              stop: Callable[[], bool], stopped: list[int | None]) -> Iterator[FrameResult]:
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    ctx = _pool_context()
+    event, pids = ctx.Event(), ctx.SimpleQueue()
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
+                               initargs=(event, cache_dir, pids))
+    pending = {pool.submit(convert_frame, job): job for job in jobs}
+    abandoned = False
+
+    def abandon() -> None:  # no new frame; workers abandon theirs
+        nonlocal abandoned
+        abandoned = True
+        event.set()
+        for other in pending:
+            other.cancel()
+        while not pids.empty():
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pids.get(), signal.SIGTERM)
+
+    try:
+        while pending:
+            if not abandoned and stop():
+                abandon()
+            finished, _ = wait(pending, timeout=_POLL, return_when=FIRST_COMPLETED)
+            for future in finished:
+                job = pending.pop(future)
+                exc = None if future.cancelled() else future.exception()
+                if future.cancelled() or _interrupted(exc):
+                    stopped.append(job.frame)
+                    continue
+                if exc is None:
+                    result = future.result()
+                else:  # the worker process died (killed, out of memory …)
+                    result = FrameResult(job.frame, "failed", _files(job.in_path),
+                                         error=f"worker process failed: {type(exc).__name__}: "
+                                               f"{exc}", error_type=type(exc).__name__)
+                if result.status == "cancelled":
+                    stopped.append(job.frame)
+                    continue
+                yield result
+                if result.status == "failed" and stop_at_failure and not event.is_set():
+                    event.set()  # frames in flight finish; the rest do not start
+                    for other in pending:
+                        other.cancel()
+    finally:
+        if pending:  # interrupted by an exception, or the consumer stopped early
+            abandon()
+            stopped.extend(job.frame for job in pending.values())
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_dask(jobs: list[FrameJob], scheduler: str, stop_at_failure: bool,
+              stop: Callable[[], bool], stopped: list[int | None]) -> Iterator[FrameResult]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise OptionError("scheduler needs Dask distributed: pip install 'panoconv[dask]'",
+                          parameter="scheduler") from None
+    try:
+        client = Client(scheduler, timeout="10s", set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise ImageIOError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
+    try:
+        futures = client.map(convert_frame, jobs, pure=False)
+        job_of = {f.key: j for f, j in zip(futures, jobs)}
+        remaining = dict(zip(job_of, futures))
+
+        def cancel_rest() -> None:
+            client.cancel(list(remaining.values()))
+            stopped.extend(job_of[key].frame for key in remaining)
+            remaining.clear()
+
+        try:
+            queue = as_completed(futures)
+            while remaining:
+                if stop():
+                    break
+                for future in queue.next_batch(block=False) or ():
+                    job = job_of[future.key]
+                    remaining.pop(future.key, None)
+                    if future.cancelled():
+                        stopped.append(job.frame)
+                        continue
+                    try:
+                        result = future.result()
+                    except Exception as exc:  # noqa: BLE001 - a lost worker, not a bad frame
+                        result = FrameResult(job.frame, "failed", _files(job.in_path),
+                                             error=f"Dask task failed: {type(exc).__name__}: "
+                                                   f"{exc}", error_type=type(exc).__name__)
+                    yield result
+                    if result.status == "failed" and stop_at_failure:
+                        cancel_rest()
+                        break
+                time.sleep(_POLL / 4 if remaining else 0)
+        finally:
+            if remaining:
+                cancel_rest()
+    finally:
+        client.close()
+
+
+def iter_sequence(
+    in_pattern: str | os.PathLike[str] | SequencePlan,
+    out_pattern: str | os.PathLike[str] | None = None,
+    *,
+    frames: str | None = None,
+    jobs: int | None = None,
+    skip_existing: bool = False,
+    skip_bad_frames: bool = False,
+    scheduler: str | None = None,
+    hash_pad: str = "auto",
+    views: tuple[str, str] = ("left", "right"),
+    stop: Callable[[], bool] | None = None,
+    _stats: dict[str, Any] | None = None,
+    **convert_options: Any,
+) -> Iterator[FrameResult]:
+    """Convert a frame sequence, yielding each frame's result as it finishes.
+
+    The iterator form of :func:`convert_sequence` (same parameters, less
+    ``on_frame``). Frames run in any order with ``jobs > 1``; each result
+    carries its frame number. Closing the iterator early stops the run.
+
+    Parameters
+    ----------
+    stop
+        Polled between frames (and every 0.1 s while worker processes run): once
+        it returns True no new frame starts, worker processes abandon their
+        frames (leaving no temporary files) and the iteration ends. A signal
+        handler that only sets a flag is the safe way to stop a run.
+    """
+    if isinstance(in_pattern, SequencePlan):
+        plan = in_pattern
+    else:
+        if out_pattern is None:
+            raise OptionError("out_pattern is required", parameter="out_pattern")
+        plan = plan_sequence(in_pattern, out_pattern, frames=frames, skip_existing=skip_existing,
+                             hash_pad=hash_pad, views=views, **convert_options)
+    stats = _stats if _stats is not None else {}
+    stats.update(table_source="", table_seconds=0.0, not_run=[])
+    for planned in plan.frames:
+        if planned.action == "skip":
+            yield FrameResult(planned.frame, "skipped", _files(planned.in_path),
+                              _files(planned.out_path), worker=os.getpid())
+    todo = [p for p in plan.frames if p.action != "skip"]
+    if jobs is not None and (isinstance(jobs, bool) or int(jobs) != jobs or jobs < 1):
+        raise OptionError(f"jobs must be a positive integer, got {jobs!r}", parameter="jobs")
+    if scheduler is not None and "://" not in str(scheduler):
+        raise OptionError(f"scheduler must be an address such as tcp://HOST:8786, got "
+                          f"{scheduler!r}", parameter="scheduler")
+    workers = min(int(jobs) if jobs else _default_jobs(), max(1, len(todo)))
+    engine = "dask" if scheduler else "processes" if workers > 1 else "in-process"
+    stats.update(engine=engine, jobs=workers)
+    if not todo:
+        return
+    spec = table_spec(plan)
+    stopped: list[int | None] = stats["not_run"]
+    stop = stop or (lambda: False)
+    with _shared_table(spec if engine != "dask" else None, engine) as (source, secs, cache):
+        stats.update(table_source=source, table_seconds=secs)
+        run_jobs = plan.jobs(spec)
+        if engine == "dask":
+            yield from _run_dask(run_jobs, str(scheduler), not skip_bad_frames, stop, stopped)
+        elif engine == "processes":
+            yield from _run_pool(run_jobs, workers, cache, not skip_bad_frames, stop, stopped)
+        else:
+            for k, job in enumerate(run_jobs):
+                if stop():
+                    stopped.extend(j.frame for j in run_jobs[k:])
+                    break
+                try:
+                    result = convert_frame(job)
+                except BaseException:
+                    stopped.extend(j.frame for j in run_jobs[k:])
+                    raise
+                yield result
+                if result.status == "failed" and not skip_bad_frames:
+                    stopped.extend(j.frame for j in run_jobs[k + 1:])
+                    break
+
+
+def convert_sequence(
+    in_pattern: str | os.PathLike[str] | SequencePlan,
+    out_pattern: str | os.PathLike[str] | None = None,
+    *,
+    frames: str | None = None,
+    jobs: int | None = None,
+    skip_existing: bool = False,
+    skip_bad_frames: bool = False,
+    on_frame: Callable[[FrameResult], None] | None = None,
+    scheduler: str | None = None,
+    hash_pad: str = "auto",
+    views: tuple[str, str] = ("left", "right"),
+    stop: Callable[[], bool] | None = None,
+    **convert_options: Any,
+) -> SequenceResult:
+    """Convert a frame sequence: :func:`~panoconv.convert` for every frame.
+
+    Parameters
+    ----------
+    in_pattern
+        Input frame pattern (``shot.####.exr``, ``shot.%04d.exr``,
+        ``render_%V.####.exr`` …, see :mod:`panoconv.sequence`), or a
+        :class:`SequencePlan` from :func:`plan_sequence`.
+    out_pattern
+        Output frame pattern; its padding and name may differ from the input's.
+    frames
+        Frame list: ``"1001-1100"``, ``"1001-1100x2"``, OpenJD ``"1-3,5,7-20:2"``
+        (``:`` is a step) …; default the range in the input's name, else the
+        frames found on disk.
+    jobs
+        Frames converted at once; default the number of cores; 1 runs in this
+        process. Outputs are byte-identical whatever the number.
+    skip_existing
+        Leave valid existing outputs alone (resume a killed run).
+    skip_bad_frames
+        Carry on past failing frames; default: stop at the first failure (frames
+        in flight finish).
+    on_frame
+        Called with each :class:`FrameResult` as its frame finishes.
+    scheduler
+        ``"tcp://HOST:PORT"``: run the frames as Dask distributed tasks there
+        (needs ``panoconv[dask]``); ``jobs`` is then ignored.
+    hash_pad, views
+        Pattern reading, as for :func:`~panoconv.sequence.parse_pattern`.
+    stop
+        Polled while the run goes on; True stops it (see :func:`iter_sequence`).
+    **convert_options
+        Options of :func:`~panoconv.convert`: ``to``, ``face_size``, ``layout``,
+        ``convention``, ``interp``, ``quality``, ``colour`` …
+
+    Returns
+    -------
+    SequenceResult
+        Per-frame results; check :attr:`SequenceResult.ok` or ``.failed``.
+
+    Raises
+    ------
+    OptionError, ImageIOError
+        When the run cannot be planned (nothing has been written then). A bad
+        frame does not raise: it is a failed :class:`FrameResult`.
+    """
+    start = time.perf_counter()
+    stats: dict[str, Any] = {}
+    results = []
+    plan = in_pattern if isinstance(in_pattern, SequencePlan) else plan_sequence(
+        in_pattern, out_pattern or "", frames=frames, skip_existing=skip_existing,
+        hash_pad=hash_pad, views=views, **convert_options)
+    for result in iter_sequence(plan, jobs=jobs, skip_bad_frames=skip_bad_frames,
+                                scheduler=scheduler, stop=stop, _stats=stats):
+        results.append(result)
+        if on_frame is not None:
+            on_frame(result)
+    return SequenceResult(plan, tuple(results), tuple(stats.get("not_run", ())),
+                          stats.get("table_source", ""), stats.get("table_seconds", 0.0),
+                          stats.get("engine", "in-process"), stats.get("jobs", 1),
+                          time.perf_counter() - start)

@@ -1,0 +1,217 @@
+"""The batch command line: sequences through equi2cube/cube2equi, in-process and as
+real processes that are killed, terminated and resumed."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from test_batch import FRAMES, corrupt, write_sequence
+
+import panoconv
+from panoconv.io.paths import tmp_name
+
+
+@pytest.fixture
+def seq(tmp_path):
+    (tmp_path / "out").mkdir()
+    return tmp_path, write_sequence(tmp_path)
+
+
+def _outputs(folder) -> list[str]:
+    return sorted(os.listdir(folder))
+
+
+def _temporaries(folder) -> list[str]:
+    return [n for n in os.listdir(folder) if ".panoconv-" in n]
+
+
+class TestBatchCommand:
+    def test_json_summary(self, run_cli, seq) -> None:
+        folder, pattern = seq
+        code, out, err = run_cli("equi2cube", pattern, folder / "out/s.%04d.jpg", "--face-size",
+                                 16, "-j", 2, "--json")
+        assert code == 0, err
+        summary = json.loads(out)  # stdout is one JSON object; progress went to stderr
+        assert summary["command"] == "equi2cube" and summary["engine"] == "processes"
+        assert summary["input"]["printf"].endswith("in_TB.%04d.exr")
+        assert summary["frames"] == {"planned": 12, "done": 12, "skipped": 0, "failed": 0,
+                                     "not_run": 0}
+        assert sorted(summary["done"]) == list(FRAMES) and summary["failed"] == []
+        assert summary["seconds_per_frame"] > 0 and summary["seconds"] > 0
+        assert summary["table"]["source"] in ("built", "disk", "memory")
+        assert len(summary["workers"]) == 2 and all(w["peak_rss_bytes"] > 0
+                                                    for w in summary["workers"])
+        assert {f["status"] for f in summary["per_frame"]} == {"done"}
+        assert summary["interrupted"] is False and summary["exit_code"] == 0
+        assert err.count("Progress: ") == 12 and "Progress: 100%" in err
+
+    def test_plain_progress(self, run_cli, seq) -> None:
+        folder, pattern = seq
+        code, out, _ = run_cli("equi2cube", pattern, folder / "out/s.####.jpg", "--face-size", 16,
+                               "-j", 1, "--frames", "1001-1004", "--progress", "plain")
+        assert code == 0
+        lines = out.splitlines()
+        assert lines[:4] == [f"Progress: {p}% (frame {f} done in {lines[k].split(' in ')[1]}"
+                             for k, (p, f) in enumerate([(25, 1001), (50, 1002), (75, 1003),
+                                                         (100, 1004)])]
+        assert lines[4].startswith("equi2cube: 4 frames converted, 0 skipped, 0 failed")
+
+    def test_openjd_progress(self, run_cli, seq) -> None:
+        folder, pattern = seq
+        code, out, _ = run_cli("equi2cube", pattern, folder / "out/s.####.jpg", "--face-size", 16,
+                               "-j", 1, "--frames", "1001-1002", "--progress", "openjd", "-q")
+        assert code == 0
+        assert out.splitlines() == ["openjd_progress: 50", "openjd_status: frame 1001 done "
+                                    + out.splitlines()[1].split(" done ")[1],
+                                    "openjd_progress: 100", "openjd_status: frame 1002 done "
+                                    + out.splitlines()[3].split(" done ")[1]]
+
+    def test_dry_run_writes_nothing(self, run_cli, seq) -> None:
+        folder, pattern = seq
+        before = _outputs(folder)
+        code, out, _ = run_cli("equi2cube", pattern, folder / "out/s.####.jpg", "--dry-run",
+                               "--frames", "1010-1013")
+        assert code == 0 and _outputs(folder) == before and _outputs(folder / "out") == []
+        assert "4 frames" in out and "in_TB.1013.exr" in out and "[missing]" in out
+        code, out, _ = run_cli("equi2cube", pattern, folder / "out/s.####.jpg", "--dry-run",
+                               "--json")
+        plan = json.loads(out)
+        assert plan["dry_run"] and len(plan["frames"]) == 12
+        assert plan["frames"][0]["output"] == str(folder / "out/s.1001.jpg")
+        assert _outputs(folder / "out") == []
+
+    def test_corrupt_frame(self, run_cli, seq) -> None:
+        folder, pattern = seq
+        corrupt(folder / "in_TB.1006.exr")
+        code, out, err = run_cli("equi2cube", pattern, folder / "out/s.####.jpg", "--face-size",
+                                 16, "-j", 1, "--json")
+        assert code == 1 and "frame 1006:" in err
+        summary = json.loads(out)
+        assert [f["frame"] for f in summary["failed"]] == [1006]
+        assert summary["not_run"] == list(range(1007, 1013)) and summary["exit_code"] == 1
+        assert _outputs(folder / "out") == [f"s.{f}.jpg" for f in range(1001, 1006)]
+
+    def test_corrupt_frame_skipped(self, run_cli, seq) -> None:
+        folder, pattern = seq
+        corrupt(folder / "in_TB.1006.exr")
+        code, _, err = run_cli("equi2cube", pattern, folder / "out/s.####.jpg", "--face-size",
+                               16, "-j", 2, "--skip-bad-frames")
+        assert code == 1 and "1 of 12 frames failed (1006)" in err
+        assert _outputs(folder / "out") == [f"s.{f}.jpg" for f in FRAMES if f != 1006]
+
+    def test_per_eye_cube2equi(self, run_cli, seq) -> None:
+        folder, pattern = seq
+        assert run_cli("equi2cube", pattern, folder / "out/s.####.exr", "--face-size", 16,
+                       "--frames", "1001-1002", "-q")[0] == 0
+        code, _, err = run_cli("cube2equi", folder / "out/s.####.exr",
+                               folder / "out/e_%V.####.exr", "--views", "L,R", "-q")
+        assert code == 0, err
+        assert {"e_L.1001.exr", "e_R.1001.exr", "e_L.1002.exr"} <= set(_outputs(folder / "out"))
+
+    def test_single_file_with_batch_option(self, run_cli, seq) -> None:
+        folder, _ = seq
+        code, out, _ = run_cli("equi2cube", folder / "in_TB.1001.exr", folder / "out/one.jpg",
+                               "--face-size", 16, "--json")
+        assert code == 0 and json.loads(out)["done"] == [None]
+        assert panoconv.read_image(folder / "out/one.jpg").shape == (192, 16, 3)
+
+    @pytest.mark.parametrize(("args", "flag"), [
+        (["--frames", "1-x"], "--frames"),
+        (["--frames", "1001-1002"], "--out-path"),   # OUT has no placeholder
+        (["--views", "a,a"], "--views"),
+    ])
+    def test_usage_errors(self, run_cli, seq, args, flag) -> None:
+        folder, pattern = seq
+        out = folder / ("out/one.jpg" if flag == "--out-path" else "out/s.####.jpg")
+        code, _, err = run_cli("equi2cube", pattern, out, *args)
+        assert code == 2 and err.startswith("panoconv: error:") and err.count("\n") == 1
+
+    def test_nothing_found(self, run_cli, tmp_path) -> None:
+        code, _, err = run_cli("equi2cube", tmp_path / "x.####.exr", tmp_path / "o.####.jpg")
+        assert code == 1 and "no frames of" in err
+
+
+def _start(args, folder) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "panoconv", *map(str, args)], cwd=folder,
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, start_new_session=True)
+
+
+def _wait_for_outputs(folder, count, proc, timeout=60.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if len([n for n in os.listdir(folder) if n.endswith(".exr")
+                and not n.startswith(".")]) >= count:
+            return
+        if proc.poll() is not None:
+            pytest.fail(f"run ended early: {proc.returncode} {proc.stderr.read()!r}")
+        time.sleep(0.01)
+    pytest.fail("no outputs appeared")
+
+
+@pytest.fixture
+def slow_seq(tmp_path):
+    """24 frames heavy enough (tens of ms each) to interrupt a run half-way."""
+    (tmp_path / "out").mkdir()
+    frames = range(1, 25)
+    pattern = write_sequence(tmp_path, frames=frames, side=384)
+    args = ["equi2cube", pattern, tmp_path / "out/s.####.exr", "--face-size", 128,
+            "--interp", "lanczos", "-j", 2]
+    return tmp_path, args, frames
+
+
+class TestInterrupts:
+    def test_kill_9_then_resume(self, slow_seq) -> None:
+        folder, args, frames = slow_seq
+        out = folder / "out"
+        proc = _start(args, folder)
+        _wait_for_outputs(out, len(frames) // 2, proc)  # half-way
+        os.killpg(proc.pid, signal.SIGKILL)  # the whole process group: parent and workers
+        proc.wait()
+        proc.stdout.close()
+        proc.stderr.close()
+        done = {n: os.stat(out / n) for n in os.listdir(out) if not n.startswith(".")}
+        assert len(frames) // 2 <= len(done) < len(frames)
+        todo = next(f"s.{f:04d}.exr" for f in frames if f"s.{f:04d}.exr" not in done)
+        with open(tmp_name(str(out / todo)), "wb") as fh:  # as if killed mid-write
+            fh.write(b"\x76\x2f\x31\x01 half a frame")
+        resume = _start([*args, "--skip-existing", "--json"], folder)
+        stdout, stderr = resume.communicate(timeout=120)
+        assert resume.returncode == 0, stderr
+        summary = json.loads(stdout)
+        assert sorted(f"s.{f:04d}.exr" for f in summary["skipped"]) == sorted(done)
+        assert len(summary["done"]) == len(frames) - len(done)
+        assert _outputs(out) == [f"s.{f:04d}.exr" for f in frames]  # no temporaries
+        for name, before in done.items():  # none rewritten
+            now = os.stat(out / name)
+            assert (now.st_ino, now.st_mtime_ns) == (before.st_ino, before.st_mtime_ns)
+        for name in _outputs(out):  # every output complete
+            assert panoconv.read_image(out / name).shape == (2 * 6 * 128, 128, 3)
+
+    @pytest.mark.parametrize(("sig", "code", "group"), [
+        (signal.SIGTERM, 143, False), (signal.SIGINT, 130, True)])
+    def test_signal_mid_run(self, slow_seq, sig, code, group) -> None:
+        folder, args, frames = slow_seq
+        out = folder / "out"
+        proc = _start([*args, "--json"], folder)
+        _wait_for_outputs(out, 2, proc)
+        if group:  # Ctrl-C in a terminal signals the whole foreground group
+            os.killpg(proc.pid, sig)
+        else:      # a farm manager signalling the task's process
+            proc.send_signal(sig)
+        stdout, stderr = proc.communicate(timeout=60)
+        assert proc.returncode == code, stderr
+        summary = json.loads(stdout)
+        assert summary["interrupted"] and summary["exit_code"] == code
+        assert len(summary["done"]) < len(frames) and summary["not_run"]
+        assert _temporaries(out) == []
+        names = _outputs(out)
+        assert len(names) < len(frames)
+        for name in names:
+            assert panoconv.read_image(out / name).shape == (2 * 6 * 128, 128, 3)
