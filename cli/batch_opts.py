@@ -41,8 +41,9 @@ def batch_options(func: Callable[..., None]) -> Callable[..., None]:
                           "(a run: one digit each); 1 = Nuke/Blender; 4 = oiiotool."),
         click.option("--views", metavar="LEFT,RIGHT", default="left,right", show_default=True,
                      help="View names for %V in IN/OUT (%v: their first letters)."),
-        click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
-                     help="Frames at once [default: the number of cores; 1 = in-process]."),
+        click.option("-j", "--jobs", type=click.IntRange(min=0), default=None,
+                     help="Frames at once [default (or 0): the number of cores; "
+                          "1 = in-process]."),
         click.option("--skip-existing", is_flag=True,
                      help="Leave valid existing outputs alone (resume a killed run)."),
         click.option("--skip-bad-frames", is_flag=True,

@@ -698,7 +698,8 @@ def _run_dask(jobs: list[FrameJob], scheduler: str, stop_at_failure: bool,
         raise OptionError("scheduler needs Dask distributed: pip install 'panoconv[dask]'",
                           parameter="scheduler") from None
     try:
-        client = Client(scheduler, timeout="10s", set_as_default=False)
+        # Dask's own setting (distributed.comm.timeouts.connect) bounds the wait.
+        client = Client(scheduler)
     except (OSError, TimeoutError) as exc:
         raise ImageIOError(f"cannot reach the Dask scheduler {scheduler}: {exc}") from None
     try:
@@ -783,8 +784,9 @@ def iter_sequence(
             yield FrameResult(planned.frame, "skipped", _files(planned.in_path),
                               _files(planned.out_path), worker=os.getpid())
     todo = [p for p in plan.frames if p.action != "skip"]
-    if jobs is not None and (isinstance(jobs, bool) or int(jobs) != jobs or jobs < 1):
-        raise OptionError(f"jobs must be a positive integer, got {jobs!r}", parameter="jobs")
+    if jobs is not None and (isinstance(jobs, bool) or int(jobs) != jobs or jobs < 0):
+        raise OptionError(f"jobs must be a positive integer (0: one per core), got {jobs!r}",
+                          parameter="jobs")
     if scheduler is not None and "://" not in str(scheduler):
         raise OptionError(f"scheduler must be an address such as tcp://HOST:8786, got "
                           f"{scheduler!r}", parameter="scheduler")
@@ -849,8 +851,8 @@ def convert_sequence(
         (``:`` is a step) …; default the range in the input's name, else the
         frames found on disk.
     jobs
-        Frames converted at once; default the number of cores; 1 runs in this
-        process. Outputs are byte-identical whatever the number.
+        Frames converted at once; default (None or 0) the number of cores the
+        process may use; 1 runs in this process. Outputs are byte-identical whatever the number.
     skip_existing
         Leave valid existing outputs alone (resume a killed run).
     skip_bad_frames

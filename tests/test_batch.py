@@ -286,4 +286,4 @@ class TestConvertSequence:
     def test_bad_jobs(self, seq) -> None:
         folder, pattern = seq
         with pytest.raises(OptionError, match="jobs"):
-            convert_sequence(pattern, folder / "out/s.####.jpg", jobs=0, **OPTS)
+            convert_sequence(pattern, folder / "out/s.####.jpg", jobs=-1, **OPTS)

@@ -1,0 +1,127 @@
+"""Engines beyond one process: the OpenJD template run by openjd-cli, and Dask.
+
+openjd-cli and Dask distributed are test-only dependencies (the ``test`` extra);
+without them these tests skip and say why.
+"""
+
+from __future__ import annotations
+
+import filecmp
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from test_batch import write_sequence
+
+import panoconv
+from panoconv.sequence import parse_frames
+
+TEMPLATE = Path(__file__).resolve().parents[1] / "farm" / "openjd" / "panoconv.yaml"
+PANOCONV = Path(sys.executable).with_name("panoconv")
+
+
+def _openjd() -> list[str]:
+    pytest.importorskip("openjd.cli", reason="openjd-cli is a test dependency: "
+                                             "pip install -e '.[test]'")
+    if not TEMPLATE.exists():
+        pytest.skip(f"the OpenJD template is not beside these tests ({TEMPLATE})")
+    return [sys.executable, "-m", "openjd"]
+
+
+class TestOpenJDTemplate:
+    def test_check(self) -> None:
+        run = subprocess.run([*_openjd(), "check", str(TEMPLATE)], capture_output=True,
+                             text=True, stdin=subprocess.DEVNULL, timeout=60)
+        assert run.returncode == 0, run.stdout + run.stderr
+        assert "passes validation" in run.stdout
+
+    def test_run_chunks(self, tmp_path) -> None:
+        if not PANOCONV.exists():
+            pytest.skip(f"no panoconv script beside {sys.executable}")
+        (tmp_path / "out").mkdir()
+        pattern = write_sequence(tmp_path, frames=range(1, 13))
+        run = subprocess.run(
+            [*_openjd(), "run", str(TEMPLATE), "-p", f"InputPattern={pattern}",
+             "-p", f"OutputPattern={tmp_path / 'out/s.%03d.jpg'}", "-p", "Frames=1-11:2",
+             "-p", "ChunkSize=3", "-p", "FaceSize=16", "-p", "Jobs=1",
+             "-p", f"Panoconv={PANOCONV}"],
+            capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=300)
+        log = run.stdout + run.stderr
+        assert run.returncode == 0, log
+        # The chunk strings this template makes OpenJD hand over, and how they read.
+        chunks = re.findall(r"Frame\(CHUNK\[INT\]\) = (\S+)", log)
+        assert chunks == ["1-5:2", "7-11:2"], chunks
+        assert [parse_frames(c) for c in chunks] == [(1, 3, 5), (7, 9, 11)]
+        assert "openjd_progress: 100" in log and "openjd_status: frame 11 done" in log
+        expected = [f"s.{f:03d}.jpg" for f in (1, 3, 5, 7, 9, 11)]
+        assert sorted(os.listdir(tmp_path / "out")) == expected  # not 2, 4 …: ':' is a step
+        for name in expected:
+            assert panoconv.read_image(tmp_path / "out" / name).shape == (192, 16, 3)
+
+
+@pytest.fixture
+def dask_cluster():
+    distributed = pytest.importorskip("distributed", reason="Dask distributed is a test "
+                                      "dependency: pip install -e '.[test]'")
+    # Workers in this process (threads), the scheduler on loopback TCP: the CLI
+    # below connects to it like a farm client would.
+    cluster = distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                       protocol="tcp", host="127.0.0.1",
+                                       dashboard_address=None)
+    try:
+        yield cluster.scheduler_address
+    finally:
+        cluster.close()
+
+
+# Without a network, distributed probes for a public address and warns about it
+# (dask/distributed#8559); that warning, and only it, is expected here.
+@pytest.mark.filterwarnings("ignore:Couldn't detect a suitable IP address:RuntimeWarning")
+class TestDask:
+    def test_same_bytes_as_processes(self, dask_cluster, tmp_path) -> None:
+        assert dask_cluster.startswith("tcp://127.0.0.1:")
+        for name in ("a", "b"):
+            (tmp_path / name).mkdir()
+        pattern = write_sequence(tmp_path)
+        base = [sys.executable, "-m", "panoconv", "equi2cube", pattern]
+        opts = ["--face-size", "16", "--json"]
+        run = subprocess.run([*base, str(tmp_path / "a/s.####.jpg"), *opts,
+                              "--scheduler", dask_cluster], capture_output=True, text=True,
+                             stdin=subprocess.DEVNULL, timeout=300)
+        assert run.returncode == 0, run.stderr
+        summary = json.loads(run.stdout)
+        assert summary["engine"] == "dask" and len(summary["done"]) == 12
+        assert {w["pid"] for w in summary["workers"]} == {os.getpid()}  # our worker threads
+        pooled = subprocess.run([*base, str(tmp_path / "b/s.####.jpg"), *opts, "-j", "2"],
+                                capture_output=True, text=True, stdin=subprocess.DEVNULL,
+                                timeout=300)
+        assert pooled.returncode == 0, pooled.stderr
+        names = sorted(os.listdir(tmp_path / "a"))
+        assert len(names) == 12 and names == sorted(os.listdir(tmp_path / "b"))
+        assert all(filecmp.cmp(tmp_path / "a" / n, tmp_path / "b" / n, shallow=False)
+                   for n in names)
+
+    def test_bad_frame_reported(self, dask_cluster, tmp_path) -> None:
+        from test_batch import corrupt
+
+        (tmp_path / "out").mkdir()
+        pattern = write_sequence(tmp_path, frames=range(1, 5))
+        corrupt(tmp_path / "in_TB.0003.exr")
+        result = panoconv.convert_sequence(pattern, tmp_path / "out/s.####.jpg", face_size=16,
+                                           scheduler=dask_cluster, skip_bad_frames=True)
+        assert result.engine == "dask" and [r.frame for r in result.failed] == [3]
+        assert sorted(r.frame for r in result.done) == [1, 2, 4]
+
+    def test_unreachable_scheduler(self, tmp_path) -> None:
+        dask = pytest.importorskip("dask", reason="Dask distributed is a test dependency")
+        pytest.importorskip("distributed", reason="Dask distributed is a test dependency")
+        pattern = write_sequence(tmp_path, frames=range(1, 2))
+        with dask.config.set({"distributed.comm.timeouts.connect": "1s"}), \
+                pytest.raises(panoconv.PanoconvError, match="cannot reach the Dask scheduler"):
+            panoconv.convert_sequence(pattern, tmp_path / "s.####.jpg", face_size=16,
+                                      scheduler="tcp://127.0.0.1:9")
+        assert not (tmp_path / "s.0001.jpg").exists()
