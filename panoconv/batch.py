@@ -610,10 +610,17 @@ def _worker_stop(signum: int, frame: Any) -> None:
         raise SystemExit(128 + signum)
 
 
-def _worker_init(stop: Any, cache_dir: str, pids: Any) -> None:
+def _worker_init(stop: Any, cache_dir: str, pids: Any, threads: int) -> None:
     global _stop_event
     _stop_event = stop
     os.environ["PANOCONV_CACHE_DIR"] = cache_dir
+    # N workers share the cores: each gets its share of OpenCV's and OpenImageIO's
+    # threads instead of all of them (oversubscription only adds switching).
+    import cv2
+    import OpenImageIO as oiio
+
+    cv2.setNumThreads(threads)
+    oiio.attribute("threads", threads)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides (Ctrl-C hits the group)
     signal.signal(signal.SIGTERM, _worker_stop)
     pids.put(os.getpid())
@@ -643,8 +650,9 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
 
     ctx = _pool_context()
     event, pids = ctx.Event(), ctx.SimpleQueue()
+    threads = max(1, _default_jobs() // workers)
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
-                               initargs=(event, cache_dir, pids))
+                               initargs=(event, cache_dir, pids, threads))
     pending = {pool.submit(convert_frame, job): job for job in jobs}
     abandoned = False
 

@@ -10,6 +10,7 @@ import filecmp
 import json
 import os
 import re
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -34,7 +35,7 @@ def _openjd() -> list[str]:
 
 class TestOpenJDTemplate:
     def test_check(self) -> None:
-        run = subprocess.run([*_openjd(), "check", str(TEMPLATE)], capture_output=True,
+        run = subprocess.run([*_openjd(), "check", str(TEMPLATE)], capture_output=True, check=False,
                              text=True, stdin=subprocess.DEVNULL, timeout=60)
         assert run.returncode == 0, run.stdout + run.stderr
         assert "passes validation" in run.stdout
@@ -49,7 +50,7 @@ class TestOpenJDTemplate:
              "-p", f"OutputPattern={tmp_path / 'out/s.%03d.jpg'}", "-p", "Frames=1-11:2",
              "-p", "ChunkSize=3", "-p", "FaceSize=16", "-p", "Jobs=1",
              "-p", f"Panoconv={PANOCONV}"],
-            capture_output=True, text=True, stdin=subprocess.DEVNULL, timeout=300)
+            capture_output=True, text=True, stdin=subprocess.DEVNULL, check=False, timeout=300)
         log = run.stdout + run.stderr
         assert run.returncode == 0, log
         # The chunk strings this template makes OpenJD hand over, and how they read.
@@ -91,13 +92,13 @@ class TestDask:
         opts = ["--face-size", "16", "--json"]
         run = subprocess.run([*base, str(tmp_path / "a/s.####.jpg"), *opts,
                               "--scheduler", dask_cluster], capture_output=True, text=True,
-                             stdin=subprocess.DEVNULL, timeout=300)
+                             stdin=subprocess.DEVNULL, timeout=300, check=False)
         assert run.returncode == 0, run.stderr
         summary = json.loads(run.stdout)
         assert summary["engine"] == "dask" and len(summary["done"]) == 12
         assert {w["pid"] for w in summary["workers"]} == {os.getpid()}  # our worker threads
         pooled = subprocess.run([*base, str(tmp_path / "b/s.####.jpg"), *opts, "-j", "2"],
-                                capture_output=True, text=True, stdin=subprocess.DEVNULL,
+                                capture_output=True, text=True, stdin=subprocess.DEVNULL, check=False,
                                 timeout=300)
         assert pooled.returncode == 0, pooled.stderr
         names = sorted(os.listdir(tmp_path / "a"))
@@ -125,3 +126,49 @@ class TestDask:
             panoconv.convert_sequence(pattern, tmp_path / "s.####.jpg", face_size=16,
                                       scheduler="tcp://127.0.0.1:9")
         assert not (tmp_path / "s.0001.jpg").exists()
+
+
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "farm.md"
+
+
+def _doc_line(marker: str) -> str:
+    """The command line of docs/farm.md's ``sh`` blocks that holds ``marker``."""
+    if not DOCS.exists():
+        pytest.skip(f"docs/farm.md is not beside these tests ({DOCS})")
+    for block in re.findall(r"```sh\n(.*?)```", DOCS.read_text(encoding="utf-8"), re.DOTALL):
+        for line in block.splitlines():
+            if marker in line:
+                return line
+    pytest.fail(f"docs/farm.md has no command with {marker}")
+
+
+class TestDocumentedCommandLines:
+    """Deadline's and OpenCue's command lines from docs/farm.md, tokens filled in."""
+
+    def _run(self, tmp_path, arguments: str) -> subprocess.CompletedProcess:
+        write_sequence(tmp_path, pattern="shot_TB.{:04d}.exr", frames=range(1, 6))
+        (tmp_path / "gearvr").mkdir()
+        # Small faces keep it quick; everything else is the documented line.
+        return subprocess.run([sys.executable, "-m", "panoconv", *shlex.split(arguments),
+                               "--face-size", "16"], cwd=tmp_path, capture_output=True, check=False,
+                              text=True, stdin=subprocess.DEVNULL, timeout=120)
+
+    def test_deadline(self, tmp_path) -> None:
+        words = shlex.split(_doc_line("deadlinecommand"))
+        assert words[words.index("-executable") + 1] == "panoconv"
+        arguments = words[words.index("-arguments") + 1]
+        # Deadline hands each task its chunk's first and last frame.
+        run = self._run(tmp_path, arguments.replace("<STARTFRAME>", "2")
+                        .replace("<ENDFRAME>", "4"))
+        assert run.returncode == 0, run.stderr
+        progress = [int(m) for m in re.findall(r"^Progress: (\d+)%", run.stdout, re.MULTILINE)]
+        assert progress == [33, 66, 100]
+        assert sorted(os.listdir(tmp_path / "gearvr")) == [f"shot.{f:04d}.jpg" for f in (2, 3, 4)]
+
+    @pytest.mark.parametrize(("framespec", "frames"), [("1-5", (1, 2, 3, 4, 5)),
+                                                       ("1-5x2", (1, 3, 5))])
+    def test_opencue(self, tmp_path, framespec, frames) -> None:
+        run = self._run(tmp_path, _doc_line("#FRAMESPEC#").replace("#FRAMESPEC#", framespec)
+                        .removeprefix("panoconv "))
+        assert run.returncode == 0, run.stderr
+        assert sorted(os.listdir(tmp_path / "gearvr")) == [f"shot.{f:04d}.jpg" for f in frames]
