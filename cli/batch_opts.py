@@ -198,7 +198,7 @@ def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any]
               skip_existing: bool, skip_bad_frames: bool, progress: str, as_json: bool,
               dry_run: bool, scheduler: str | None) -> None:
     """Plan and run a batch; raise :class:`Failure` with the exit code when not 0."""
-    from panoconv.batch import SequenceResult, iter_sequence, plan_sequence
+    from panoconv.batch import iter_sequence, plan_sequence
 
     plan = plan_sequence(in_path, out_path, frames=frames, skip_existing=skip_existing,
                          hash_pad=hash_pad, views=_views(views), **options)
@@ -210,9 +210,10 @@ def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any]
                    f"{','.join(map(str, plan.holes))}", err=True)
     stream = sys.stderr if as_json else sys.stdout  # stdout stays pure JSON
     report = _Progress(progress, len(plan.frames), stream, quiet)
-    stats: dict[str, Any] = {}
+    received: list[int] = []  # signals caught during the run
+    run = iter_sequence(plan, jobs=jobs, skip_bad_frames=skip_bad_frames, scheduler=scheduler,
+                        stop=lambda: bool(received))
     results: list[Any] = []
-    received: list[int] = []
     start = time.perf_counter()
 
     def on_signal(signum: int, frame: Any) -> None:
@@ -221,7 +222,7 @@ def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any]
         # removes its temporary file, as a one-file conversion does.
         first = not received
         received.append(signum)
-        if first and stats.get("engine") == "in-process":
+        if first and run.engine == "in-process":
             raise KeyboardInterrupt if signum == signal.SIGINT else SystemExit(128 + signum)
 
     import threading
@@ -231,9 +232,7 @@ def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any]
                 if main_thread}
     interrupted = False
     try:
-        for result in iter_sequence(plan, jobs=jobs, skip_bad_frames=skip_bad_frames,
-                                    scheduler=scheduler, stop=lambda: bool(received),
-                                    _stats=stats):
+        for result in run:
             results.append(result)
             report(result)
     except (KeyboardInterrupt, SystemExit):
@@ -243,10 +242,7 @@ def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any]
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         report.close()
-        result = SequenceResult(plan, tuple(results), tuple(stats.get("not_run", ())),
-                                stats.get("table_source", ""), stats.get("table_seconds", 0.0),
-                                stats.get("engine", ""), stats.get("jobs", 0),
-                                time.perf_counter() - start)
+        result = run.result(time.perf_counter() - start, results)
         interrupted = interrupted or bool(received)
         code = (128 + received[0]) if received else 0 if result.ok else 1
         _finish(command, result, plan, code, interrupted, as_json, quiet)

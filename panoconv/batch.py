@@ -42,11 +42,13 @@ from .errors import ImageIOError, OptionError, PanoconvError
 from .sequence import EYES, FramePattern, parse_frames, parse_pattern
 
 __all__ = [
+    "FRAME_STATUSES",
     "FrameJob",
     "FrameResult",
     "PlannedFrame",
     "SequencePlan",
     "SequenceResult",
+    "SequenceRun",
     "TableSpec",
     "convert_frame",
     "convert_sequence",
@@ -437,6 +439,17 @@ def plan_sequence(
         raise OptionError(f"{len(numbers)} frames but {dst.pattern} has no frame placeholder: "
                           f"every frame would overwrite one file", parameter="out_path")
     planned = []
+    temporaries: dict[str, bool] = {}  # output folder → holds any temporary (listed once)
+
+    def leftovers(job: FrameJob) -> tuple[str, ...]:
+        folders = {os.path.dirname(os.path.abspath(f)) for s in _output_sets(job) for f in s}
+        for folder in folders - set(temporaries):
+            try:
+                temporaries[folder] = any(".panoconv-" in n for n in os.listdir(folder))
+            except OSError:
+                temporaries[folder] = False
+        return tuple(_leftovers(job)) if any(temporaries[f] for f in folders) else ()
+
     for number in numbers:
         in_path, out_path = src.paths(number), dst.paths(number)
         job = FrameJob(number, in_path, out_path, dict(convert_options), skip_existing)
@@ -446,7 +459,7 @@ def plan_sequence(
             action = "skip"
         else:
             action = "convert"
-        planned.append(PlannedFrame(number, in_path, out_path, action, tuple(_leftovers(job))))
+        planned.append(PlannedFrame(number, in_path, out_path, action, leftovers(job)))
     for folder in sorted({os.path.dirname(os.path.abspath(f)) for p in planned
                           for f in _files(p.out_path)}):
         if not os.path.isdir(folder):
@@ -761,9 +774,8 @@ def iter_sequence(
     hash_pad: str = "auto",
     views: tuple[str, str] = ("left", "right"),
     stop: Callable[[], bool] | None = None,
-    _stats: dict[str, Any] | None = None,
     **convert_options: Any,
-) -> Iterator[FrameResult]:
+) -> SequenceRun:
     """Convert a frame sequence, yielding each frame's result as it finishes.
 
     The iterator form of :func:`convert_sequence` (same parameters, less
@@ -777,6 +789,12 @@ def iter_sequence(
         it returns True no new frame starts, worker processes abandon their
         frames (leaving no temporary files) and the iteration ends. A signal
         handler that only sets a flag is the safe way to stop a run.
+
+    Returns
+    -------
+    SequenceRun
+        An iterator of :class:`FrameResult`; its attributes (engine, table …)
+        are filled in as the run goes.
     """
     if isinstance(in_pattern, SequencePlan):
         plan = in_pattern
@@ -785,29 +803,72 @@ def iter_sequence(
             raise OptionError("out_pattern is required", parameter="out_pattern")
         plan = plan_sequence(in_pattern, out_pattern, frames=frames, skip_existing=skip_existing,
                              hash_pad=hash_pad, views=views, **convert_options)
-    stats = _stats if _stats is not None else {}
-    stats.update(table_source="", table_seconds=0.0, not_run=[])
-    for planned in plan.frames:
-        if planned.action == "skip":
-            yield FrameResult(planned.frame, "skipped", _files(planned.in_path),
-                              _files(planned.out_path), worker=os.getpid())
-    todo = [p for p in plan.frames if p.action != "skip"]
     if jobs is not None and (isinstance(jobs, bool) or int(jobs) != jobs or jobs < 0):
         raise OptionError(f"jobs must be a positive integer (0: one per core), got {jobs!r}",
                           parameter="jobs")
     if scheduler is not None and "://" not in str(scheduler):
         raise OptionError(f"scheduler must be an address such as tcp://HOST:8786, got "
                           f"{scheduler!r}", parameter="scheduler")
+    return SequenceRun(plan, jobs=jobs, skip_bad_frames=skip_bad_frames, scheduler=scheduler,
+                       stop=stop)
+
+
+class SequenceRun(Iterator[FrameResult]):
+    """A running :func:`iter_sequence`: an iterator of :class:`FrameResult`.
+
+    Attributes
+    ----------
+    plan
+        The plan being run.
+    engine, jobs
+        ``"in-process"``, ``"processes"`` or ``"dask"``, and frames at once
+        (known once the first result is asked for).
+    table_source, table_seconds
+        How the run fetched its remap table before the frames, and how long it took.
+    not_run
+        Frames that will not run (a failure or a stop came first), filled as known.
+    """
+
+    def __init__(self, plan: SequencePlan, **options: Any) -> None:
+        self.plan = plan
+        self.engine, self.jobs = "", 0
+        self.table_source, self.table_seconds = "", 0.0
+        self.not_run: list[int | None] = []
+        self._frames = _run_plan(self, plan, **options)
+
+    def __iter__(self) -> SequenceRun:
+        return self
+
+    def __next__(self) -> FrameResult:
+        return next(self._frames)
+
+    def close(self) -> None:
+        """Stop the run now (as an interrupt would) and release its workers."""
+        self._frames.close()
+
+    def result(self, seconds: float, frames: list[FrameResult]) -> SequenceResult:
+        """The :class:`SequenceResult` of the frames taken from this run so far."""
+        return SequenceResult(self.plan, tuple(frames), tuple(self.not_run), self.table_source,
+                              self.table_seconds, self.engine, self.jobs, seconds)
+
+
+def _run_plan(run: SequenceRun, plan: SequencePlan, *, jobs: int | None, skip_bad_frames: bool,
+              scheduler: str | None, stop: Callable[[], bool] | None) -> Iterator[FrameResult]:
+    for planned in plan.frames:
+        if planned.action == "skip":
+            yield FrameResult(planned.frame, "skipped", _files(planned.in_path),
+                              _files(planned.out_path), worker=os.getpid())
+    todo = [p for p in plan.frames if p.action != "skip"]
     workers = min(int(jobs) if jobs else _default_jobs(), max(1, len(todo)))
     engine = "dask" if scheduler else "processes" if workers > 1 else "in-process"
-    stats.update(engine=engine, jobs=workers)
+    run.engine, run.jobs = engine, workers
     if not todo:
         return
     spec = table_spec(plan)
-    stopped: list[int | None] = stats["not_run"]
+    stopped = run.not_run
     stop = stop or (lambda: False)
     with _shared_table(spec if engine != "dask" else None, engine) as (source, secs, cache):
-        stats.update(table_source=source, table_seconds=secs)
+        run.table_source, run.table_seconds = source, secs
         run_jobs = plan.jobs(spec)
         if engine == "dask":
             yield from _run_dask(run_jobs, str(scheduler), not skip_bad_frames, stop, stopped)
@@ -891,17 +952,14 @@ def convert_sequence(
         frame does not raise: it is a failed :class:`FrameResult`.
     """
     start = time.perf_counter()
-    stats: dict[str, Any] = {}
     results = []
     plan = in_pattern if isinstance(in_pattern, SequencePlan) else plan_sequence(
         in_pattern, out_pattern or "", frames=frames, skip_existing=skip_existing,
         hash_pad=hash_pad, views=views, **convert_options)
-    for result in iter_sequence(plan, jobs=jobs, skip_bad_frames=skip_bad_frames,
-                                scheduler=scheduler, stop=stop, _stats=stats):
+    run = iter_sequence(plan, jobs=jobs, skip_bad_frames=skip_bad_frames, scheduler=scheduler,
+                        stop=stop)
+    for result in run:
         results.append(result)
         if on_frame is not None:
             on_frame(result)
-    return SequenceResult(plan, tuple(results), tuple(stats.get("not_run", ())),
-                          stats.get("table_source", ""), stats.get("table_seconds", 0.0),
-                          stats.get("engine", "in-process"), stats.get("jobs", 1),
-                          time.perf_counter() - start)
+    return run.result(time.perf_counter() - start, results)

@@ -235,6 +235,17 @@ class TestConvertSequence:
         assert [(r.frame, r.status) for r in again] == [
             (1001, "skipped"), (1002, "skipped"), (1003, "skipped"), (1004, "done")]
 
+    def test_iterator_closed_early(self, seq) -> None:
+        folder, pattern = seq
+        run = iter_sequence(pattern, folder / "out/s.####.jpg", jobs=2, **OPTS)
+        first = next(run)
+        assert run.engine == "processes" and run.jobs == 2 and first.status == "done"
+        run.close()  # stops the workers; frames not started are reported
+        assert run.not_run and first.frame not in run.not_run
+        assert all(".panoconv-" not in n for n in os.listdir(folder / "out"))
+        for name in os.listdir(folder / "out"):
+            assert panoconv.read_image(folder / "out" / name).shape == (12 * FACE, FACE, 3)
+
     def test_per_eye_inputs(self, tmp_path) -> None:
         (tmp_path / "out").mkdir()
         write_sequence(tmp_path, frames=range(1, 4))

@@ -74,11 +74,15 @@ class TestBatchCommand:
 
     def test_dry_run_writes_nothing(self, run_cli, seq) -> None:
         folder, pattern = seq
-        before = _outputs(folder)
+        leftover = tmp_name(str(folder / "out/s.1011.jpg"))
+        open(leftover, "wb").close()
+        before = _outputs(folder), _outputs(folder / "out")
         code, out, _ = run_cli("equi2cube", pattern, folder / "out/s.####.jpg", "--dry-run",
                                "--frames", "1010-1013")
-        assert code == 0 and _outputs(folder) == before and _outputs(folder / "out") == []
+        assert code == 0 and (_outputs(folder), _outputs(folder / "out")) == before
         assert "4 frames" in out and "in_TB.1013.exr" in out and "[missing]" in out
+        assert "1011: " in out and "removes 1 leftover temporaries" in out
+        os.remove(leftover)
         code, out, _ = run_cli("equi2cube", pattern, folder / "out/s.####.jpg", "--dry-run",
                                "--json")
         plan = json.loads(out)
