@@ -100,12 +100,16 @@ class _Progress:
         if mode == "bar":
             from tqdm import tqdm  # only on a terminal: off the farm's start-up path
 
-            self.bar = tqdm(total=total, unit="frame", file=sys.stderr, dynamic_ncols=True)
+            self.bar = tqdm(total=total, unit="frame", file=sys.stderr)
 
     def __call__(self, result: Any) -> None:
         self.count += 1
         if result.status == "failed":
-            click.echo(f"panoconv: error: {_label(result.frame)}: {result.error}", err=True)
+            message = f"panoconv: error: {_label(result.frame)}: {result.error}"
+            if self.bar is not None:
+                self.bar.write(message, file=sys.stderr)  # above the bar, not through it
+            else:
+                click.echo(message, err=True)
         percent = int(100 * self.count / self.total)
         what = {"done": f"done in {result.seconds:.2f} s", "skipped": "skipped (output exists)",
                 "failed": "failed"}.get(result.status, result.status)

@@ -583,34 +583,42 @@ def _default_jobs() -> int:
 
 
 @contextlib.contextmanager
-def _shared_table(spec: TableSpec | None, engine: str) -> Iterator[tuple[str, float, str]]:
-    """Fetch the run's table once; yield (source, seconds, cache folder for workers).
+def _table_folder(engine: str) -> Iterator[tuple[str, str | None]]:
+    """Yield (cache folder for workers, temporary folder or None) for a run.
 
-    Worker processes memory-map it from the disk cache; with the cache off, a
-    temporary cache folder holds it for the run.
+    Worker processes memory-map the run's table from the on-disk cache; with the
+    cache off, a temporary cache folder holds it for the run.
     """
     from .remap import table_cache_dir
 
     folder, temporary = table_cache_dir(), None
     if engine == "processes" and folder is None:
         temporary = folder = tempfile.mkdtemp(prefix="panoconv-run-tables-")
+    try:
+        yield folder or "off", temporary
+    finally:
+        if temporary is not None:
+            shutil.rmtree(temporary, ignore_errors=True)
+
+
+def _fetch_table(spec: TableSpec | None, temporary: str | None) -> tuple[str, float]:
+    """Build or load the run's table here (into ``temporary`` if given): (source, seconds)."""
+    if spec is None:
+        return "", 0.0
     saved = os.environ.get("PANOCONV_CACHE_DIR")
     try:
         if temporary is not None:
             os.environ["PANOCONV_CACHE_DIR"] = temporary
-        source, seconds = "", 0.0
-        if spec is not None:
-            with contextlib.suppress(PanoconvError):
-                _, source, seconds = spec.load()
-        if temporary is not None:  # workers get it explicitly; restore ours
+        _, source, seconds = spec.load()
+        return source, seconds
+    except PanoconvError:
+        return "", 0.0  # the frames will report it
+    finally:
+        if temporary is not None:  # workers are given it explicitly; restore ours
             if saved is None:
                 os.environ.pop("PANOCONV_CACHE_DIR", None)
             else:
                 os.environ["PANOCONV_CACHE_DIR"] = saved
-        yield source, seconds, folder or "off"
-    finally:
-        if temporary is not None:
-            shutil.rmtree(temporary, ignore_errors=True)
 
 
 def _worker_stop(signum: int, frame: Any) -> None:
@@ -657,8 +665,13 @@ def _interrupted(exc: BaseException | None) -> bool:
     return isinstance(exc, (SystemExit, KeyboardInterrupt))
 
 
+def _warm() -> int:
+    return os.getpid()
+
+
 def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failure: bool,
-              stop: Callable[[], bool], stopped: list[int | None]) -> Iterator[FrameResult]:
+              stop: Callable[[], bool], stopped: list[int | None],
+              prepare: Callable[[], None]) -> Iterator[FrameResult]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     ctx = _pool_context()
@@ -666,6 +679,15 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
     threads = max(1, _default_jobs() // workers)
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
                                initargs=(event, cache_dir, pids, threads))
+    # The workers start (and import) while this process fetches the table;
+    # frames are submitted only once it is in the cache.
+    warming = [pool.submit(_warm) for _ in range(workers)]
+    try:
+        prepare()
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    del warming
     pending = {pool.submit(convert_frame, job): job for job in jobs}
     abandoned = False
 
@@ -867,14 +889,20 @@ def _run_plan(run: SequenceRun, plan: SequencePlan, *, jobs: int | None, skip_ba
     spec = table_spec(plan)
     stopped = run.not_run
     stop = stop or (lambda: False)
-    with _shared_table(spec if engine != "dask" else None, engine) as (source, secs, cache):
-        run.table_source, run.table_seconds = source, secs
+    with _table_folder(engine) as (cache, temporary):
+
+        def prepare() -> None:  # the table, once, before any frame (not for Dask: remote)
+            if engine != "dask":
+                run.table_source, run.table_seconds = _fetch_table(spec, temporary)
+
         run_jobs = plan.jobs(spec)
         if engine == "dask":
             yield from _run_dask(run_jobs, str(scheduler), not skip_bad_frames, stop, stopped)
         elif engine == "processes":
-            yield from _run_pool(run_jobs, workers, cache, not skip_bad_frames, stop, stopped)
+            yield from _run_pool(run_jobs, workers, cache, not skip_bad_frames, stop, stopped,
+                                 prepare)
         else:
+            prepare()
             for k, job in enumerate(run_jobs):
                 if stop():
                     stopped.extend(j.frame for j in run_jobs[k:])
