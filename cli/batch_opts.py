@@ -134,8 +134,9 @@ def _plan_json(plan: Any) -> dict[str, Any]:
         "input": {"pattern": plan.input.pattern, "printf": plan.input.printf},
         "output": {"pattern": plan.output.pattern, "printf": plan.output.printf},
         "frames": [{"frame": p.frame, "input": p.in_path, "output": p.out_path,
-                    "action": p.action, "leftovers": list(p.leftovers)} for p in plan.frames],
+                    "action": p.action} for p in plan.frames],
         "holes": list(plan.holes),
+        "leftovers": list(plan.leftovers),
     }
 
 
@@ -152,11 +153,12 @@ def _print_plan(plan: Any, as_json: bool, command: str) -> None:
         return " + ".join(paths.values()) if isinstance(paths, dict) else paths
 
     for p in plan.frames:
-        extra = f"  (removes {len(p.leftovers)} leftover temporaries)" if p.leftovers else ""
         click.echo(f"  {'-' if p.frame is None else p.frame}: {show(p.in_path)} → "
-                   f"{show(p.out_path)}  [{p.action}]{extra}")
+                   f"{show(p.out_path)}  [{p.action}]")
     if plan.holes:
         click.echo(f"  frames missing on disk: {','.join(map(str, plan.holes))}")
+    for path in plan.leftovers:
+        click.echo(f"  would remove a killed run's leftover: {path}")
 
 
 def _summary(command: str, result: Any, plan: Any, code: int,
@@ -186,6 +188,7 @@ def _summary(command: str, result: Any, plan: Any, code: int,
                    for r in frames if r.status == "failed"],
         "not_run": not_run,
         "holes": list(plan.holes),
+        "removed_leftovers": list(getattr(result, "recovered", ())),
         "seconds": round(getattr(result, "seconds", 0.0), 4),
         "seconds_per_frame": round(sum(r.seconds for r in done) / len(done), 4) if done else None,
         "table": {"source": getattr(result, "table_source", ""),

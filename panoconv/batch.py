@@ -16,8 +16,9 @@ Farm behaviour (``docs/farm.md``):
   rebuilding it (tables under a megapixel, which build faster than they load,
   are built once per worker);
 * outputs are overwritten atomically; ``skip_existing`` leaves a valid output
-  alone; a leftover temporary file of a killed run is removed, never taken for
-  an output;
+  alone; the leftovers of killed runs in the output folders are removed first
+  (:func:`~panoconv.io.recover_folder`: only files of dead processes), and a
+  temporary is never taken for an output;
 * a failing frame is reported with its number; the run stops at the first
   failure (frames in flight finish) unless ``skip_bad_frames``;
 * when the caller is interrupted (``KeyboardInterrupt``, ``SystemExit`` from a
@@ -54,6 +55,7 @@ __all__ = [
     "convert_sequence",
     "existing_outputs",
     "iter_sequence",
+    "leftovers_in",
     "plan_sequence",
 ]
 
@@ -142,8 +144,6 @@ class FrameResult:
     table_source, table_seconds
         How this frame's worker got the remap table (``memory``, ``disk``,
         ``built``, or ``""`` when not fetched) and how long it took.
-    removed_temporaries
-        Leftover temporary files of earlier, killed runs that were removed.
     notes
         The conversion's notes (dropped alpha, repaired NaN …).
     worker
@@ -161,7 +161,6 @@ class FrameResult:
     error_type: str = ""
     table_source: str = ""
     table_seconds: float = 0.0
-    removed_temporaries: tuple[str, ...] = ()
     notes: tuple[str, ...] = ()
     worker: int = 0
     peak_rss: int = 0
@@ -208,10 +207,21 @@ def existing_outputs(job: FrameJob) -> tuple[str, ...]:
     return ()
 
 
-def _leftovers(job: FrameJob) -> list[str]:
-    from .io import leftover_temporaries
+def leftovers_in(folder: str) -> tuple[str, ...]:
+    """Files of dead panoconv processes in ``folder`` (what a write there removes first)."""
+    from .io.tempfiles import owner_is_gone, parse_temp_name
 
-    return [t for files in _output_sets(job) for f in files for t in leftover_temporaries(f)]
+    try:
+        names = sorted(n for n in os.listdir(folder) if ".panoconv-" in n)
+    except OSError:
+        return ()
+    found = []
+    for name in names:
+        owner = parse_temp_name(name)
+        path = os.path.join(folder, name)
+        if owner is not None and owner_is_gone(owner, path):
+            found.append(path)
+    return tuple(found)
 
 
 # Pool workers only: the parent's "stop" event, and this process's signal state.
@@ -226,9 +236,9 @@ def _peak_rss() -> int:
 def convert_frame(job: FrameJob) -> FrameResult:
     """Convert one frame: the per-frame function every engine calls.
 
-    Removes leftover temporaries of the frame's outputs, skips the frame when
-    ``job.skip_existing`` and a valid output exists, fetches the remap table
-    (timed), then calls :func:`~panoconv.convert`. Never raises for a bad frame:
+    Skips the frame when ``job.skip_existing`` and a valid output exists, fetches
+    the remap table (timed), then calls :func:`~panoconv.convert` (whose writes
+    first remove the leftovers of killed runs in the output folder). Never raises for a bad frame:
     the error is in the result.
 
     Parameters
@@ -261,17 +271,12 @@ def convert_frame(job: FrameJob) -> FrameResult:
 
 def _convert_frame(job: FrameJob, start: float, inputs: tuple[str, ...],
                    base: dict[str, Any]) -> FrameResult:
-    removed = []
-    for tmp in _leftovers(job):
-        with contextlib.suppress(FileNotFoundError):
-            os.remove(tmp)
-            removed.append(tmp)
     if job.skip_existing:
         existing = existing_outputs(job)
         if existing:
             return FrameResult(status="skipped", outputs=existing,
                                seconds=time.perf_counter() - start,
-                               removed_temporaries=tuple(removed), peak_rss=_peak_rss(), **base)
+                               peak_rss=_peak_rss(), **base)
     source, table_seconds = "", 0.0
     try:
         missing = [p for p in inputs if not os.path.exists(p)]
@@ -287,15 +292,14 @@ def _convert_frame(job: FrameJob, start: float, inputs: tuple[str, ...],
         message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         return FrameResult(status="failed", error=message, error_type=type(exc).__name__,
                            seconds=time.perf_counter() - start, table_source=source,
-                           table_seconds=table_seconds, removed_temporaries=tuple(removed),
-                           peak_rss=_peak_rss(), **base)
+                           table_seconds=table_seconds, peak_rss=_peak_rss(), **base)
     except Exception as exc:  # noqa: BLE001 - a bug, not a bad frame: still this frame's failure
         return FrameResult(status="failed", error=f"internal error: {type(exc).__name__}: {exc}",
                            error_type=type(exc).__name__,
                            seconds=time.perf_counter() - start, peak_rss=_peak_rss(), **base)
     return FrameResult(status="done", outputs=done.outputs, seconds=time.perf_counter() - start,
                        table_source=source, table_seconds=table_seconds,
-                       removed_temporaries=tuple(removed), notes=done.notes,
+                       notes=done.notes,
                        peak_rss=_peak_rss(), **base)
 
 
@@ -314,15 +318,12 @@ class PlannedFrame:
     action
         ``"convert"``, ``"skip"`` (a valid output exists and ``skip_existing``)
         or ``"missing"`` (an input file does not exist: the frame will fail).
-    leftovers
-        Temporary files of a killed run that a run would remove.
     """
 
     frame: int | None
     in_path: str | dict[str, str]
     out_path: str | dict[str, str]
     action: str
-    leftovers: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -342,6 +343,10 @@ class SequencePlan:
         The :func:`~panoconv.convert` options of every frame.
     skip_existing
         As given.
+    folders
+        The output folders.
+    leftovers
+        Files of killed runs in them, which a run removes before any frame.
     """
 
     input: FramePattern
@@ -350,6 +355,8 @@ class SequencePlan:
     holes: tuple[int, ...]
     options: Mapping[str, Any]
     skip_existing: bool
+    folders: tuple[str, ...] = ()
+    leftovers: tuple[str, ...] = ()
 
     def jobs(self, table: TableSpec | None = None) -> list[FrameJob]:
         """A :class:`FrameJob` for every frame to convert (skips excluded)."""
@@ -439,17 +446,6 @@ def plan_sequence(
         raise OptionError(f"{len(numbers)} frames but {dst.pattern} has no frame placeholder: "
                           f"every frame would overwrite one file", parameter="out_path")
     planned = []
-    temporaries: dict[str, bool] = {}  # output folder → holds any temporary (listed once)
-
-    def leftovers(job: FrameJob) -> tuple[str, ...]:
-        folders = {os.path.dirname(os.path.abspath(f)) for s in _output_sets(job) for f in s}
-        for folder in folders - set(temporaries):
-            try:
-                temporaries[folder] = any(".panoconv-" in n for n in os.listdir(folder))
-            except OSError:
-                temporaries[folder] = False
-        return tuple(_leftovers(job)) if any(temporaries[f] for f in folders) else ()
-
     for number in numbers:
         in_path, out_path = src.paths(number), dst.paths(number)
         job = FrameJob(number, in_path, out_path, dict(convert_options), skip_existing)
@@ -459,12 +455,15 @@ def plan_sequence(
             action = "skip"
         else:
             action = "convert"
-        planned.append(PlannedFrame(number, in_path, out_path, action, leftovers(job)))
-    for folder in sorted({os.path.dirname(os.path.abspath(f)) for p in planned
-                          for f in _files(p.out_path)}):
+        planned.append(PlannedFrame(number, in_path, out_path, action))
+    folders = tuple(sorted({os.path.dirname(os.path.abspath(f)) for p in planned
+                            for f in _files(p.out_path)}))
+    for folder in folders:
         if not os.path.isdir(folder):
             raise ImageIOError(f"output folder does not exist: {folder}")
-    return SequencePlan(src, dst, tuple(planned), holes, dict(convert_options), skip_existing)
+    leftovers = tuple(f for folder in folders for f in leftovers_in(folder))
+    return SequencePlan(src, dst, tuple(planned), holes, dict(convert_options), skip_existing,
+                        folders, leftovers)
 
 
 def table_spec(plan: SequencePlan) -> TableSpec | None:
@@ -540,6 +539,8 @@ class SequenceResult:
         Frames converted at once.
     seconds
         Wall-clock time of the run.
+    recovered
+        Files of killed runs removed from the output folders before the frames.
     """
 
     plan: SequencePlan
@@ -550,6 +551,7 @@ class SequenceResult:
     engine: str
     jobs: int
     seconds: float
+    recovered: tuple[str, ...] = ()
 
     def _with(self, status: str) -> tuple[FrameResult, ...]:
         return tuple(r for r in self.frames if r.status == status)
@@ -849,10 +851,13 @@ class SequenceRun(Iterator[FrameResult]):
         How the run fetched its remap table before the frames, and how long it took.
     not_run
         Frames that will not run (a failure or a stop came first), filled as known.
+    recovered
+        Files of killed runs removed from the output folders before the frames.
     """
 
     def __init__(self, plan: SequencePlan, **options: Any) -> None:
         self.plan = plan
+        self.recovered: tuple[str, ...] = ()
         self.engine, self.jobs = "", 0
         self.table_source, self.table_seconds = "", 0.0
         self.not_run: list[int | None] = []
@@ -871,11 +876,16 @@ class SequenceRun(Iterator[FrameResult]):
     def result(self, seconds: float, frames: list[FrameResult]) -> SequenceResult:
         """The :class:`SequenceResult` of the frames taken from this run so far."""
         return SequenceResult(self.plan, tuple(frames), tuple(self.not_run), self.table_source,
-                              self.table_seconds, self.engine, self.jobs, seconds)
+                              self.table_seconds, self.engine, self.jobs, seconds,
+                              self.recovered)
 
 
 def _run_plan(run: SequenceRun, plan: SequencePlan, *, jobs: int | None, skip_bad_frames: bool,
               scheduler: str | None, stop: Callable[[], bool] | None) -> Iterator[FrameResult]:
+    from .io import recover_folder
+
+    for folder in plan.folders:  # a killed run's leftovers go before any frame
+        run.recovered += recover_folder(folder).removed
     for planned in plan.frames:
         if planned.action == "skip":
             yield FrameResult(planned.frame, "skipped", _files(planned.in_path),

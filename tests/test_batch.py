@@ -5,6 +5,8 @@ from __future__ import annotations
 import filecmp
 import os
 import pickle
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -17,11 +19,11 @@ from panoconv.batch import (
     convert_sequence,
     existing_outputs,
     iter_sequence,
+    leftovers_in,
     plan_sequence,
 )
 from panoconv.errors import ImageIOError, OptionError
-from panoconv.io import leftover_temporaries
-from panoconv.io.paths import tmp_name
+from panoconv.io.tempfiles import temp_path
 from panoconv.layouts import equirect_eye_slices
 
 FRAMES = range(1001, 1013)  # the 12-frame sequence
@@ -37,6 +39,19 @@ def write_sequence(folder, pattern="in_TB.{:04d}.exr", frames=FRAMES, side=SIDE)
         panoconv.write_image(folder / pattern.format(f),
                              rng.random((side, side, 3), np.float32).astype(np.float16))
     return str(folder / pattern.replace("{:04d}", "####"))
+
+
+def dead_leftover(target) -> str:
+    """A temporary of ``target`` left by a process that has ended, as a killed run leaves one."""
+    code = ("import sys; from panoconv.io.tempfiles import temp_path; p = temp_path(sys.argv[1]);"
+            " open(p, 'wb').write(b'half a frame'); print(p)")
+    run = subprocess.run([sys.executable, "-c", code, str(target)], capture_output=True,
+                         text=True, check=True)
+    return run.stdout.strip()
+
+
+def temporaries(folder) -> list[str]:
+    return [n for n in os.listdir(folder) if ".panoconv-" in n]
 
 
 def corrupt(path) -> None:
@@ -85,20 +100,17 @@ class TestConvertFrame:
                                         str(folder / "out/s.1005.jpg"), OPTS))
         assert result.status == "failed" and "\n" not in result.error
         assert not (folder / "out/s.1005.jpg").exists()
-        assert leftover_temporaries(folder / "out/s.1005.jpg") == []
+        assert temporaries(folder / "out") == []
 
-    def test_skip_existing_and_leftovers(self, seq) -> None:
+    def test_skip_existing(self, seq) -> None:
         folder, _ = seq
         out = folder / "out/s.1001.jpg"
         job = FrameJob(1001, str(folder / "in_TB.1001.exr"), str(out), OPTS, skip_existing=True)
         assert convert_frame(job).status == "done"
         stat = out.stat()
-        leftover = tmp_name(str(out))
-        open(leftover, "wb").close()  # what a killed run leaves behind
         result = convert_frame(job)
-        assert result.status == "skipped" and result.removed_temporaries == (leftover,)
+        assert result.status == "skipped" and result.outputs == (str(out),)
         assert out.stat().st_mtime_ns == stat.st_mtime_ns and out.stat().st_ino == stat.st_ino
-        assert not os.path.exists(leftover)
 
     def test_invalid_existing_output_is_rewritten(self, seq) -> None:
         folder, _ = seq
@@ -118,14 +130,16 @@ class TestConvertFrame:
         assert first.table_source in ("built", "memory") and second.table_source == "memory"
 
 
-class TestLeftoverTemporaries:
-    def test_lists_only_temporaries_of_that_file(self, tmp_path) -> None:
-        target = str(tmp_path / "s.1001.jpg")
-        mine = [tmp_name(target) for _ in range(2)]
-        for name in mine + [tmp_name(str(tmp_path / "s.1002.jpg")), target]:
-            open(name, "wb").close()
-        (tmp_path / ".s.1001.panoconv-zzzzzzzz.jpg").touch()  # not hex: not ours
-        assert leftover_temporaries(target) == sorted(mine)
+class TestLeftoversIn:
+    def test_only_dead_processes_files(self, tmp_path) -> None:
+        dead = dead_leftover(tmp_path / "s.1001.jpg")
+        live = temp_path(str(tmp_path / "s.1002.jpg"))  # this process is alive
+        open(live, "wb").close()
+        (tmp_path / "s.1001.jpg").touch()
+        assert leftovers_in(str(tmp_path)) == (dead,)
+
+    def test_missing_folder(self, tmp_path) -> None:
+        assert leftovers_in(str(tmp_path / "nowhere")) == ()
 
 
 class TestPlanSequence:
@@ -151,9 +165,11 @@ class TestPlanSequence:
 
     def test_touches_nothing(self, seq) -> None:
         folder, pattern = seq
+        leftover = dead_leftover(folder / "out/s.1003.jpg")
         before = sorted(os.listdir(folder)) + sorted(os.listdir(folder / "out"))
-        plan_sequence(pattern, folder / "out/s.####.jpg", **OPTS)
+        plan = plan_sequence(pattern, folder / "out/s.####.jpg", **OPTS)
         assert sorted(os.listdir(folder)) + sorted(os.listdir(folder / "out")) == before
+        assert plan.folders == (str(folder / "out"),) and plan.leftovers == (leftover,)
 
     @pytest.mark.parametrize(("out", "kwargs", "match"), [
         ("out/one.jpg", {}, "no frame placeholder"),
@@ -224,6 +240,17 @@ class TestConvertSequence:
         assert ran | set(result.not_run) == set(FRAMES) and len(result.not_run) >= 6
         assert len(os.listdir(folder / "out")) == len(result.done)
 
+    def test_leftovers_removed_first(self, seq) -> None:
+        folder, pattern = seq
+        convert_sequence(pattern, folder / "out/s.####.jpg", jobs=1, frames="1001-1002", **OPTS)
+        stat = os.stat(folder / "out/s.1001.jpg")
+        leftover = dead_leftover(folder / "out/s.1001.jpg")  # killed while overwriting it
+        result = convert_sequence(pattern, folder / "out/s.####.jpg", jobs=1, frames="1001-1002",
+                                  skip_existing=True, **OPTS)
+        assert [r.status for r in result.frames] == ["skipped", "skipped"]
+        assert result.recovered == (leftover,) and temporaries(folder / "out") == []
+        assert os.stat(folder / "out/s.1001.jpg").st_ino == stat.st_ino
+
     def test_on_frame_and_iterator(self, seq) -> None:
         folder, pattern = seq
         seen = []
@@ -242,7 +269,7 @@ class TestConvertSequence:
         assert run.engine == "processes" and run.jobs == 2 and first.status == "done"
         run.close()  # stops the workers; frames not started are reported
         assert run.not_run and first.frame not in run.not_run
-        assert all(".panoconv-" not in n for n in os.listdir(folder / "out"))
+        assert temporaries(folder / "out") == []
         for name in os.listdir(folder / "out"):
             assert panoconv.read_image(folder / "out" / name).shape == (12 * FACE, FACE, 3)
 

@@ -11,10 +11,9 @@ import sys
 import time
 
 import pytest
-from test_batch import FRAMES, corrupt, write_sequence
+from test_batch import FRAMES, corrupt, dead_leftover, write_sequence
 
 import panoconv
-from panoconv.io.paths import tmp_name
 
 
 @pytest.fixture
@@ -74,14 +73,13 @@ class TestBatchCommand:
 
     def test_dry_run_writes_nothing(self, run_cli, seq) -> None:
         folder, pattern = seq
-        leftover = tmp_name(str(folder / "out/s.1011.jpg"))
-        open(leftover, "wb").close()
+        leftover = dead_leftover(folder / "out/s.1011.jpg")
         before = _outputs(folder), _outputs(folder / "out")
         code, out, _ = run_cli("equi2cube", pattern, folder / "out/s.####.jpg", "--dry-run",
                                "--frames", "1010-1013")
         assert code == 0 and (_outputs(folder), _outputs(folder / "out")) == before
         assert "4 frames" in out and "in_TB.1013.exr" in out and "[missing]" in out
-        assert "1011: " in out and "removes 1 leftover temporaries" in out
+        assert f"would remove a killed run's leftover: {leftover}" in out
         os.remove(leftover)
         code, out, _ = run_cli("equi2cube", pattern, folder / "out/s.####.jpg", "--dry-run",
                                "--json")
@@ -183,8 +181,7 @@ class TestInterrupts:
         done = {n: os.stat(out / n) for n in os.listdir(out) if not n.startswith(".")}
         assert len(frames) // 2 <= len(done) < len(frames)
         todo = next(f"s.{f:04d}.exr" for f in frames if f"s.{f:04d}.exr" not in done)
-        with open(tmp_name(str(out / todo)), "wb") as fh:  # as if killed mid-write
-            fh.write(b"\x76\x2f\x31\x01 half a frame")
+        dead_leftover(out / todo)  # one more, certain, killed mid-write
         resume = _start([*args, "--skip-existing", "--json"], folder)
         stdout, stderr = resume.communicate(timeout=120)
         assert resume.returncode == 0, stderr
