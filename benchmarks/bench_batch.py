@@ -27,6 +27,7 @@ import argparse
 import filecmp
 import json
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -63,32 +64,42 @@ def _make_frames(folder: str, count: int, size: int) -> list[str]:
     return paths
 
 
-def _wall(cmd: list[str] | str, **kwargs: object) -> tuple[float, subprocess.CompletedProcess]:
+def _cpu_children() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)  # every waited-for descendant
+    return usage.ru_utime + usage.ru_stime
+
+
+def _wall(cmd: list[str] | str, **kwargs: object) -> tuple[float, float, subprocess.CompletedProcess]:
+    """Run ``cmd``: (wall seconds, CPU seconds of it and its children, the process)."""
+    cpu = _cpu_children()
     start = time.perf_counter()
     run = subprocess.run(cmd, capture_output=True, text=True, stdin=subprocess.DEVNULL,
                          check=False, **kwargs)  # type: ignore[call-overload]
     seconds = time.perf_counter() - start
     if run.returncode:
         sys.exit(f"failed: {cmd}\n{run.stderr}")
-    return seconds, run
+    return seconds, _cpu_children() - cpu, run
 
 
-def _decode_encode(inputs: list[str], outputs: list[str]) -> tuple[float, float]:
-    """Sum over frames of decoding each input and encoding each output alone."""
-    decode = encode = 0.0
+def _decode_encode(inputs: list[str], outputs: list[str]) -> tuple[float, float, float]:
+    """Sum over frames of decoding each input and encoding each output alone:
+    (decode wall, encode wall, CPU of both)."""
+    decode = encode = cpu = 0.0
     scratch = tempfile.mkdtemp(prefix="bench-encode-")
     try:
         for src, out in zip(inputs, outputs):
-            start = time.perf_counter()
+            start, c0 = time.perf_counter(), time.process_time()
             panoconv.read_image(src)
             decode += time.perf_counter() - start
+            cpu += time.process_time() - c0
             strip = panoconv.read_image(out)
-            start = time.perf_counter()
+            start, c0 = time.perf_counter(), time.process_time()
             panoconv.write_image(os.path.join(scratch, os.path.basename(out)), strip, quality=95)
             encode += time.perf_counter() - start
+            cpu += time.process_time() - c0
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
-    return decode, encode
+    return decode, encode, cpu
 
 
 def main() -> None:
@@ -108,19 +119,26 @@ def main() -> None:
         for name in ("batch", "loop", "ffmpeg"):
             os.makedirs(os.path.join(tmp, name))
         print(f"{count} frames {args.size}² tb JPEG → {n}×{12 * n} strips, "
-              f"{os.cpu_count()} cores, jobs {args.jobs}\n")
+              f"{os.cpu_count()} cores, jobs {args.jobs}, load average "
+              f"{os.getloadavg()[0]:.1f} (wall times inflate with load; CPU seconds less)\n")
 
-        batch_s, run = _wall([*panoconv_cmd, "equi2cube", os.path.join(tmp, "in.####.jpg"),
+        batch_s, batch_cpu, run = _wall([*panoconv_cmd, "equi2cube", os.path.join(tmp, "in.####.jpg"),
                               os.path.join(tmp, "batch", "s.####.jpg"), "--face-size", str(n),
                               "-j", str(args.jobs), "--json", "--progress", "none"], env=env)
         summary = json.loads(run.stdout)
         outputs = [os.path.join(tmp, "batch", f"s.{f:04d}.jpg") for f in range(1, count + 1)]
-        decode, encode = _decode_encode(inputs, outputs)
+        decode, encode, io_cpu = _decode_encode(inputs, outputs)
         ideal = (decode + encode) / args.jobs
+        frames_cpu = sum(f["cpu_seconds"] for f in summary["per_frame"])
+        batch_cpu += frames_cpu  # the workers are the forkserver's children, not ours
         print(f"panoconv -j {args.jobs}: {batch_s:.2f} s wall ({count / batch_s:.2f} frames/s), "
-              f"fresh process, cold table cache")
+              f"{batch_cpu:.2f} CPU s ({frames_cpu:.2f} in frames); fresh process, "
+              f"cold table cache")
         print(f"  ideal (decode {decode:.2f} s + encode {encode:.2f} s) / {args.jobs} = "
               f"{ideal:.2f} s; batch / ideal = {batch_s / ideal:.2f}× (target ≤ 1.25×)")
+        print(f"  CPU: frames {frames_cpu:.2f} s vs decode + encode alone {io_cpu:.2f} s = "
+              f"{frames_cpu / io_cpu:.2f}× (the remap is the difference); with start-up and "
+              f"table {batch_cpu:.2f} s")
         sources = sorted({w["table_source"] for w in summary["workers"]})
         print(f"  table: {summary['table']['source']} once in {summary['table']['seconds']:.3f} s "
               f"before the workers; workers got it from: {', '.join(sources)}")
@@ -132,26 +150,27 @@ def main() -> None:
         loop = " ; ".join(
             f"{' '.join(panoconv_cmd)} equi2cube {src} {os.path.join(tmp, 'loop', os.path.basename(out))}"
             f" --face-size {n} -q" for src, out in zip(inputs, outputs))
-        loop_s, _ = _wall(["bash", "-c", f"set -e; {loop}"], env=env)  # warm table cache now
+        loop_s, loop_cpu, _ = _wall(["bash", "-c", f"set -e; {loop}"], env=env)  # warm cache
         same = all(filecmp.cmp(out, os.path.join(tmp, "loop", os.path.basename(out)),
                                shallow=False) for out in outputs)
         print(f"\nshell loop of {count} one-frame panoconv calls: {loop_s:.2f} s "
-              f"({count / loop_s:.2f} frames/s); batch is {loop_s / batch_s:.2f}× faster; "
-              f"outputs byte-identical to the batch's: {same}")
+              f"({count / loop_s:.2f} frames/s), {loop_cpu:.2f} CPU s; batch is "
+              f"{loop_s / batch_s:.2f}× faster; outputs byte-identical to the batch's: {same}")
 
         ffmpeg = shutil.which("ffmpeg")
         if ffmpeg:
             v360 = f"v360=e:c1x6:w={n}:h={6 * n}:{GEARVR_V360}"
             graph = (f"[0:v]split[a][b];[a]crop=iw:ih/2:0:ih/2,{v360}[r];"
                      f"[b]crop=iw:ih/2:0:0,{v360}[l];[r][l]vstack")
-            ff_s, _ = _wall([ffmpeg, "-v", "error", "-y", "-start_number", "1", "-i",
+            ff_s, ff_cpu, _ = _wall([ffmpeg, "-v", "error", "-y", "-start_number", "1", "-i",
                              os.path.join(tmp, "in.%04d.jpg"), "-filter_complex", graph,
                              "-q:v", "2", "-pix_fmt", "yuvj444p", "-start_number", "1",
                              os.path.join(tmp, "ffmpeg", "s.%04d.jpg")])
             made = len(os.listdir(os.path.join(tmp, "ffmpeg")))
             print(f"ffmpeg v360 (one process, Gear VR order, right eye first): {ff_s:.2f} s "
-                  f"({made / ff_s:.2f} frames/s, {made} frames); panoconv -j {args.jobs} is "
-                  f"{ff_s / batch_s:.2f}× faster")
+                  f"({made / ff_s:.2f} frames/s, {made} frames), {ff_cpu:.2f} CPU s; "
+                  f"panoconv -j {args.jobs} is {ff_s / batch_s:.2f}× faster "
+                  f"({ff_cpu / batch_cpu:.2f}× less CPU)")
         else:
             print("ffmpeg: not on PATH (apt-get install ffmpeg to compare)")
     finally:

@@ -29,6 +29,7 @@ Farm behaviour (``docs/farm.md``):
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import os
 import resource
 import shutil
@@ -137,6 +138,9 @@ class FrameResult:
         Files read; files written (or, when skipped, left alone).
     seconds
         Wall-clock time of the frame, including the table fetch.
+    cpu_seconds
+        CPU time its process spent on it (all threads; with Dask, a worker's
+        other threads' too).
     error
         One-line reason when failed or cancelled, else ``""``.
     error_type
@@ -157,6 +161,7 @@ class FrameResult:
     inputs: tuple[str, ...] = ()
     outputs: tuple[str, ...] = ()
     seconds: float = 0.0
+    cpu_seconds: float = 0.0
     error: str = ""
     error_type: str = ""
     table_source: str = ""
@@ -263,10 +268,12 @@ def convert_frame(job: FrameJob) -> FrameResult:
     if _worker_state["stopping"] or (_stop_event is not None and _stop_event.is_set()):
         return FrameResult(status="cancelled", error="the run was stopped", **base)
     _worker_state["in_frame"] = True
+    cpu = time.process_time()
     try:
-        return _convert_frame(job, start, inputs, base)
+        result = _convert_frame(job, start, inputs, base)
     finally:
         _worker_state["in_frame"] = False
+    return dataclasses.replace(result, cpu_seconds=time.process_time() - cpu)
 
 
 def _convert_frame(job: FrameJob, start: float, inputs: tuple[str, ...],
