@@ -1,6 +1,6 @@
 """Frame-sequence options of ``equi2cube``/``cube2equi`` and the batch driver.
 
-A command runs as a batch when IN is a frame pattern (``shot.####.exr``,
+A command runs as a batch when IN or OUT is a frame pattern (``shot.####.exr``,
 ``render_%V.####.exr`` …; an existing file is always just a file) or any batch
 option is given. The driver plans the run, prints one flushed progress line per
 finished frame (``--progress``), a summary (``--json``: one JSON object on
@@ -67,15 +67,15 @@ def take_batch(kwargs: dict[str, Any]) -> dict[str, Any]:
     return {name: kwargs.pop(name) for name in _DEFAULTS}
 
 
-def wants_batch(in_path: str, batch: dict[str, Any]) -> bool:
-    """Run as a batch: IN is a pattern, or a batch option differs from its default."""
+def wants_batch(in_path: str, out_path: str, batch: dict[str, Any]) -> bool:
+    """Run as a batch: IN or OUT is a pattern (and not an existing file), or a batch
+    option differs from its default."""
     if any(batch.get(k, v) != v for k, v in _DEFAULTS.items()):
         return True
-    if os.path.exists(in_path):
-        return False
     from panoconv.sequence import is_pattern
 
-    return is_pattern(in_path, batch.get("hash_pad", "auto"))
+    return any(not os.path.exists(p) and is_pattern(p, batch.get("hash_pad", "auto"))
+               for p in (in_path, out_path))
 
 
 def _views(text: str) -> tuple[str, str]:

@@ -48,7 +48,7 @@ def equi2cube_cmd(in_path: str, out_path: str, stereo: bool | None, in_stereo: s
     options = dict(to="cube", stereo=stereo, in_stereo=in_stereo, face_size=face_size,
                    layout=layout, convention=convention, interp=interp, quality=quality,
                    colour=make_colour(colour))
-    if wants_batch(in_path, batch):
+    if wants_batch(in_path, out_path, batch):
         run_batch("equi2cube", in_path, out_path, options, quiet=quiet, **batch)
         return
     print_result(panoconv.convert(in_path, out_path, **options), quiet)
@@ -80,7 +80,7 @@ def cube2equi_cmd(in_path: str, out_path: str, stereo: bool | None, in_layout: s
     options = dict(to="equirect", stereo=stereo, in_layout=in_layout, out_stereo=out_stereo,
                    width=width, convention=convention, interp=interp, quality=quality,
                    colour=make_colour(colour))
-    if wants_batch(in_path, batch):
+    if wants_batch(in_path, out_path, batch):
         run_batch("cube2equi", in_path, out_path, options, quiet=quiet, **batch)
         return
     print_result(panoconv.convert(in_path, out_path, **options), quiet)

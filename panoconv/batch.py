@@ -243,8 +243,8 @@ def convert_frame(job: FrameJob) -> FrameResult:
 
     Skips the frame when ``job.skip_existing`` and a valid output exists, fetches
     the remap table (timed), then calls :func:`~panoconv.convert` (whose writes
-    first remove the leftovers of killed runs in the output folder). Never raises for a bad frame:
-    the error is in the result.
+    first remove the leftovers of killed runs in the output folder). Never raises
+    for a bad frame: the error is in the result.
 
     Parameters
     ----------
@@ -449,6 +449,9 @@ def plan_sequence(
         numbers = found
     else:
         numbers = (None,)
+    if numbers == (None,) and dst.numbered:
+        raise OptionError(f"{dst.pattern} has a frame placeholder but {src.pattern} is one "
+                          f"file: give IN as a frame pattern", parameter="out_path")
     if len(numbers) > 1 and not dst.numbered:
         raise OptionError(f"{len(numbers)} frames but {dst.pattern} has no frame placeholder: "
                           f"every frame would overwrite one file", parameter="out_path")

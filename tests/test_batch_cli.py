@@ -123,6 +123,12 @@ class TestBatchCommand:
         assert code == 0 and json.loads(out)["done"] == [None]
         assert panoconv.read_image(folder / "out/one.jpg").shape == (192, 16, 3)
 
+    def test_output_pattern_for_one_file(self, run_cli, seq) -> None:
+        folder, _ = seq
+        code, _, err = run_cli("equi2cube", folder / "in_TB.1001.exr", folder / "out/s.####.jpg")
+        assert code == 2 and "has a frame placeholder but" in err
+        assert _outputs(folder / "out") == []
+
     @pytest.mark.parametrize(("args", "flag"), [
         (["--frames", "1-x"], "--frames"),
         (["--frames", "1001-1002"], "--out-path"),   # OUT has no placeholder
