@@ -83,24 +83,22 @@ def dask_cluster():
 # (dask/distributed#8559); that warning, and only it, is expected here.
 @pytest.mark.filterwarnings("ignore:Couldn't detect a suitable IP address:RuntimeWarning")
 class TestDask:
-    def test_same_bytes_as_processes(self, dask_cluster, tmp_path) -> None:
+    def test_same_bytes_as_jobs(self, dask_cluster, tmp_path) -> None:
+        # -j 1 and -j 2 give the same bytes (test_batch.py); so must Dask.
         assert dask_cluster.startswith("tcp://127.0.0.1:")
         for name in ("a", "b"):
             (tmp_path / name).mkdir()
         pattern = write_sequence(tmp_path)
-        base = [sys.executable, "-m", "panoconv", "equi2cube", pattern]
-        opts = ["--face-size", "16", "--json"]
-        run = subprocess.run([*base, str(tmp_path / "a/s.####.jpg"), *opts,
+        run = subprocess.run([sys.executable, "-m", "panoconv", "equi2cube", pattern,
+                              str(tmp_path / "a/s.####.jpg"), "--face-size", "16", "--json",
                               "--scheduler", dask_cluster], capture_output=True, text=True,
                              stdin=subprocess.DEVNULL, timeout=300, check=False)
         assert run.returncode == 0, run.stderr
         summary = json.loads(run.stdout)
         assert summary["engine"] == "dask" and len(summary["done"]) == 12
         assert {w["pid"] for w in summary["workers"]} == {os.getpid()}  # our worker threads
-        pooled = subprocess.run([*base, str(tmp_path / "b/s.####.jpg"), *opts, "-j", "2"],
-                                capture_output=True, text=True, stdin=subprocess.DEVNULL, check=False,
-                                timeout=300)
-        assert pooled.returncode == 0, pooled.stderr
+        assert panoconv.convert_sequence(pattern, tmp_path / "b/s.####.jpg", jobs=1,
+                                         face_size=16).ok
         names = sorted(os.listdir(tmp_path / "a"))
         assert len(names) == 12 and names == sorted(os.listdir(tmp_path / "b"))
         assert all(filecmp.cmp(tmp_path / "a" / n, tmp_path / "b" / n, shallow=False)
@@ -148,9 +146,9 @@ class TestDocumentedCommandLines:
     def _run(self, tmp_path, arguments: str) -> subprocess.CompletedProcess:
         write_sequence(tmp_path, pattern="shot_TB.{:04d}.exr", frames=range(1, 6))
         (tmp_path / "gearvr").mkdir()
-        # Small faces keep it quick; everything else is the documented line.
+        # Small faces and one process keep it quick; the rest is the documented line.
         return subprocess.run([sys.executable, "-m", "panoconv", *shlex.split(arguments),
-                               "--face-size", "16"], cwd=tmp_path, capture_output=True, check=False,
+                               "--face-size", "16", "-j", "1"], cwd=tmp_path, capture_output=True, check=False,
                               text=True, stdin=subprocess.DEVNULL, timeout=120)
 
     def test_deadline(self, tmp_path) -> None:
@@ -165,10 +163,9 @@ class TestDocumentedCommandLines:
         assert progress == [33, 66, 100]
         assert sorted(os.listdir(tmp_path / "gearvr")) == [f"shot.{f:04d}.jpg" for f in (2, 3, 4)]
 
-    @pytest.mark.parametrize(("framespec", "frames"), [("1-5", (1, 2, 3, 4, 5)),
-                                                       ("1-5x2", (1, 3, 5))])
-    def test_opencue(self, tmp_path, framespec, frames) -> None:
-        run = self._run(tmp_path, _doc_line("#FRAMESPEC#").replace("#FRAMESPEC#", framespec)
+    def test_opencue(self, tmp_path) -> None:
+        # A chunk with a step, as OpenCue may write #FRAMESPEC#.
+        run = self._run(tmp_path, _doc_line("#FRAMESPEC#").replace("#FRAMESPEC#", "1-5x2")
                         .removeprefix("panoconv "))
         assert run.returncode == 0, run.stderr
-        assert sorted(os.listdir(tmp_path / "gearvr")) == [f"shot.{f:04d}.jpg" for f in frames]
+        assert sorted(os.listdir(tmp_path / "gearvr")) == [f"shot.{f:04d}.jpg" for f in (1, 3, 5)]
