@@ -80,8 +80,6 @@ class TableSpec:
 
     def load(self) -> tuple[Any, str, float]:
         """Fetch the table: ``(table, source, seconds)``, source ``memory``/``disk``/``built``."""
-        import numpy as np
-
         from . import remap
 
         function = (remap.equirect_to_cube_table if self.kind == "e2c"
@@ -93,8 +91,24 @@ class TableSpec:
         if function.cache_info().hits > hits:
             source = "memory"
         else:
-            source = "disk" if isinstance(table.map_x, np.memmap) else "built"
+            source = "disk" if _is_mapped(table.map_x) else "built"
         return table, source, seconds
+
+
+def _is_mapped(array: Any) -> bool:
+    """Whether an array's memory is a mapped file (a table loaded from the disk cache)."""
+    import mmap
+
+    import numpy as np
+
+    owner = array
+    for _ in range(16):  # views of views of … the buffer
+        if isinstance(owner, (mmap.mmap, np.memmap)):
+            return True
+        owner = owner.obj if isinstance(owner, memoryview) else getattr(owner, "base", None)
+        if owner is None:
+            return False
+    return False
 
 
 @dataclass(frozen=True)
@@ -601,9 +615,9 @@ def _table_folder(engine: str) -> Iterator[tuple[str, str | None]]:
     Worker processes memory-map the run's table from the on-disk cache; with the
     cache off, a temporary cache folder holds it for the run.
     """
-    from .remap import table_cache_dir
+    from .cache import cache_dir
 
-    folder, temporary = table_cache_dir(), None
+    folder, temporary = cache_dir(), None
     if engine == "processes" and folder is None:
         temporary = folder = tempfile.mkdtemp(prefix="panoconv-run-tables-")
     try:

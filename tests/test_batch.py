@@ -302,10 +302,10 @@ class TestConvertSequence:
                                                         str(folder / "out/e_r.1001.exr"))
 
     def test_table_shared_by_workers(self, tmp_path) -> None:
-        # A table above the disk-cache threshold (1 Mpx) is built once, here,
-        # and memory-mapped by every worker: none rebuilds it.
+        # A table the disk cache keeps (over 1 Mpx, under 64× its source) is
+        # built once, here, and memory-mapped by every worker: none rebuilds it.
         (tmp_path / "out").mkdir()
-        pattern = write_sequence(tmp_path, frames=range(1, 5), side=128)
+        pattern = write_sequence(tmp_path, frames=range(1, 5), side=256)
         result = convert_sequence(pattern, tmp_path / "out/s.####.jpg", jobs=2, face_size=420)
         assert result.ok and result.table_source == "built"
         assert {r.table_source for r in result.frames} <= {"disk", "memory"}
@@ -314,7 +314,7 @@ class TestConvertSequence:
     def test_table_shared_with_cache_off(self, tmp_path, monkeypatch) -> None:
         monkeypatch.setenv("PANOCONV_CACHE_DIR", "off")
         (tmp_path / "out").mkdir()
-        pattern = write_sequence(tmp_path, frames=range(1, 3), side=128)
+        pattern = write_sequence(tmp_path, frames=range(1, 3), side=256)
         result = convert_sequence(pattern, tmp_path / "out/s.####.jpg", jobs=2, face_size=421)
         assert result.ok and {r.table_source for r in result.frames} == {"disk"}
         assert os.environ["PANOCONV_CACHE_DIR"] == "off"
