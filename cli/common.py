@@ -67,7 +67,8 @@ def report(func: Callable[..., None] | None = None, *,
                 raise
             click.echo(f"panoconv: error: {cli_message(exc, names)}", err=True)
             raise Failure(2 if isinstance(exc, OptionError) else 1) from exc
-        except (KeyboardInterrupt, SystemExit, BrokenPipeError, click.ClickException):
+        except (KeyboardInterrupt, SystemExit, BrokenPipeError, click.ClickException,
+                Failure):  # Failure: already reported
             raise
         except Exception as exc:  # an unexpected bug: still one line unless --debug
             if debug:

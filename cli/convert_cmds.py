@@ -11,6 +11,7 @@ import click
 import panoconv
 from panoconv.options import GEARVR_LAYOUTS
 
+from .batch_opts import batch_options, run_batch, take_batch, wants_batch
 from .common import (
     CONVENTIONS,
     FORMATS,
@@ -49,20 +50,20 @@ def _paths(func: Any) -> Any:
 @rotation_options
 @shared_options
 @colour_options
+@batch_options
 @common
 @report(flags={"to": "--layout", "out_convention": "--convention"})
 def equi2cube_cmd(in_path: str, out_path: str, in_stereo: str, face_size: int, layout: str,
                   convention: str, interp: str, quality: int, quiet: bool,
                   **options: Any) -> None:
-    """Equirect IN (mono, tb, bt, lr, rl) → Gear VR cube OUT (stereo: right eye first)."""
-    result = panoconv.convert(
-        in_path, out_path, to=layout, source="equirect", stereo=resolve_stereo(options),
-        packing=None if in_stereo == "auto" else in_stereo, face_size=face_size,
-        out_convention=convention, interp=interp, rotation=rotation_of(options),
-        quality=quality, colour=make_colour(options),
-        compression=options.pop("compression"), max_memory=options.pop("max_memory"),
-    )
-    print_result(result, quiet)
+    """Equirect IN (mono, tb, bt, lr, rl) → Gear VR cube OUT (stereo: right eye first).
+
+    IN and OUT may be frame patterns (shot.####.exr, shot.%04d.exr, render_%V.####.exr):
+    see --frames and docs/farm.md.
+    """
+    _run("equi2cube", in_path, out_path, quiet, options, dict(
+        to=layout, source="equirect", packing=None if in_stereo == "auto" else in_stereo,
+        face_size=face_size, out_convention=convention, interp=interp, quality=quality))
 
 
 @click.command("cube2equi")
@@ -79,20 +80,21 @@ def equi2cube_cmd(in_path: str, out_path: str, in_stereo: str, face_size: int, l
 @rotation_options
 @shared_options
 @colour_options
+@batch_options
 @common
 @report(flags={"source": "--in-layout"})
 def cube2equi_cmd(in_path: str, out_path: str, in_layout: str, out_stereo: str,
                   width: int | None, convention: str | None, interp: str, quality: int,
                   quiet: bool, **options: Any) -> None:
-    """Gear VR cube IN (strip, hstrip or face set) → equirect OUT."""
-    result = panoconv.convert(
-        in_path, out_path, to="equirect", source=None if in_layout == "auto" else in_layout,
-        candidates=GEARVR_LAYOUTS, stereo=resolve_stereo(options), out_packing=out_stereo,
-        width=width, convention=convention, interp=interp, rotation=rotation_of(options),
-        quality=quality, colour=make_colour(options),
-        compression=options.pop("compression"), max_memory=options.pop("max_memory"),
-    )
-    print_result(result, quiet)
+    """Gear VR cube IN (strip, hstrip or face set) → equirect OUT.
+
+    IN and OUT may be frame patterns (per-eye outputs: render_%V.####.exr); see
+    --frames and docs/farm.md.
+    """
+    _run("cube2equi", in_path, out_path, quiet, options, dict(
+        to="equirect", source=None if in_layout == "auto" else in_layout,
+        candidates=GEARVR_LAYOUTS, out_packing=out_stereo, width=width,
+        convention=convention, interp=interp, quality=quality))
 
 
 @click.command("convert")
@@ -117,21 +119,34 @@ def cube2equi_cmd(in_path: str, out_path: str, in_layout: str, out_stereo: str,
 @rotation_options
 @shared_options
 @colour_options
+@batch_options
 @common
 @report(flags={"packing": "--in-stereo", "out_convention": "--out-convention"})
 def convert_cmd(in_path: str, out_path: str, to: str, source: str | None,
                 in_stereo: str | None, out_stereo: str | None, face_size: int | None,
                 width: int | None, convention: str | None, out_convention: str | None,
                 interp: str, quality: int, quiet: bool, **options: Any) -> None:
-    """Convert IN of any format into OUT of format --to (rotated with --yaw/--pitch/--roll)."""
-    result = panoconv.convert(
-        in_path, out_path, to=to, source=source, stereo=resolve_stereo(options),
-        packing=in_stereo, out_packing=out_stereo, face_size=face_size, width=width,
-        convention=convention, out_convention=out_convention, interp=interp,
-        rotation=rotation_of(options), quality=quality, colour=make_colour(options),
-        compression=options.pop("compression"), max_memory=options.pop("max_memory"),
-    )
-    print_result(result, quiet)
+    """Convert IN of any format into OUT of format --to (rotated with --yaw/--pitch/--roll).
+
+    IN and OUT may be frame patterns: see --frames and docs/farm.md.
+    """
+    _run("convert", in_path, out_path, quiet, options, dict(
+        to=to, source=source, packing=in_stereo, out_packing=out_stereo,
+        face_size=face_size, width=width, convention=convention,
+        out_convention=out_convention, interp=interp, quality=quality))
+
+
+def _run(command: str, in_path: str, out_path: str, quiet: bool, options: dict[str, Any],
+         job: dict[str, Any]) -> None:
+    """One conversion, or a batch when IN/OUT are frame patterns or batch options are given."""
+    batch = take_batch(options)
+    job.update(stereo=resolve_stereo(options), rotation=rotation_of(options),
+               colour=make_colour(options), compression=options.pop("compression"),
+               max_memory=options.pop("max_memory"))
+    if wants_batch(in_path, out_path, batch):
+        run_batch(command, in_path, out_path, job, quiet=quiet, **batch)
+        return
+    print_result(panoconv.convert(in_path, out_path, **job), quiet)
 
 
 @click.command("formats")

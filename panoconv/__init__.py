@@ -42,6 +42,14 @@ from .errors import (
 # a farm task that only converts one file then imports OpenImageIO and starts
 # decoding before OpenCV and the remap code are even imported.
 _LAZY = {
+    "FrameJob": "batch",
+    "FrameResult": "batch",
+    "SequencePlan": "batch",
+    "SequenceResult": "batch",
+    "convert_frame": "batch",
+    "convert_sequence": "batch",
+    "iter_sequence": "batch",
+    "plan_sequence": "batch",
     "ImageInfo": "io",
     "read_image": "io",
     "read_image_info": "io",
@@ -64,6 +72,16 @@ _LAZY = {
 }
 
 if TYPE_CHECKING:
+    from .batch import (
+        FrameJob,
+        FrameResult,
+        SequencePlan,
+        SequenceResult,
+        convert_frame,
+        convert_sequence,
+        iter_sequence,
+        plan_sequence,
+    )
     from .detect import describe_input
     from .io import ImageInfo, read_image, read_image_info, write_image
     from .pipeline import (
@@ -99,6 +117,8 @@ def __dir__() -> list[str]:
 __all__ = [
     "ColourSpaceError",
     "ConvertResult",
+    "FrameJob",
+    "FrameResult",
     "FileDescription",
     "ImageIOError",
     "ImageInfo",
@@ -106,15 +126,21 @@ __all__ = [
     "OptionError",
     "PanoconvError",
     "RemapTable",
+    "SequencePlan",
+    "SequenceResult",
     "ShapeError",
     "__version__",
     "convert",
+    "convert_frame",
+    "convert_sequence",
     "cube2equi",
     "cube_to_equirect_table",
     "describe_file",
     "describe_input",
     "equi2cube",
     "equirect_to_cube_table",
+    "iter_sequence",
+    "plan_sequence",
     "read_image",
     "make_projection",
     "read_image_info",

@@ -176,7 +176,7 @@ def describe_input(
 def _by_aspect(height: int, width: int, pool: list[str], stereo: bool | None,
                packing: str | None, convention: str) -> str:
     # A face set is recognised by its files' names, never by a shape.
-    fitting = [f for f in pool if f != "faces"
+    fitting = [f for f in pool if f != "faces" and FORMAT_INFO[f].by_aspect
                and _fits(height, width, f, stereo, packing, convention, None)]
     primary = [f for f in fitting if FORMAT_INFO[f].primary]
     if len(primary) == 1:
@@ -197,6 +197,6 @@ def _by_aspect(height: int, width: int, pool: list[str], stereo: bool | None,
     # Nothing fits: a family's own detector says what it expected.
     if set(pool) <= {"strip", "hstrip", "faces"}:
         detect_cube_layout(height, width, stereo=stereo)
-    if pool == ["equirect"]:
+    if "equirect" in pool:  # the commonest input: its refusal says what was expected
         source_side(height, width, "equirect", stereo=stereo, packing=packing)
     raise LayoutError(f"a {width}×{height} image fits none of: {', '.join(pool)}")

@@ -66,6 +66,10 @@ class TestDescribeInput:
     def test_vr180(self) -> None:
         assert describe_input(1024, 1024, source="vr180").packing is None
         assert describe_input(1024, 2048, source="vr180").packing == "lr"
+        # Never by its shape alone: an over/under equirect is as square.
+        assert describe_input(1024, 1024).format == "equirect"
+        with pytest.raises(LayoutError, match="2:1"):
+            describe_input(1024, 1024, stereo=False, candidates=("vr180", "equirect"))
         # A 1:1 image asked to be mono is not silently taken for a VR180 eye.
         with pytest.raises(LayoutError, match="2:1"):
             describe_input(1024, 1024, stereo=False)

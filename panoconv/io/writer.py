@@ -468,6 +468,7 @@ def write_images(
     attributes: Mapping[str, Any] | None = None,
     channel_names: Sequence[str] | None = None,
     compression: str | None = None,
+    file_attributes: Sequence[Mapping[str, Any]] | None = None,
 ) -> None:
     """Write several images all-or-nothing: every file is complete, or none is replaced.
 
@@ -487,6 +488,9 @@ def write_images(
         given: no colour conversion here.
     quality, attributes, channel_names, compression
         As for :class:`ImageWriter`.
+    file_attributes
+        One mapping per path, added to ``attributes`` for that file only (e.g.
+        which eye a file of a stereo pair holds).
 
     Raises
     ------
@@ -499,6 +503,9 @@ def write_images(
     """
     if len(paths) != len(images):
         raise ShapeError(f"one image per path: {len(paths)} paths, {len(images)} images")
+    extra = list(file_attributes) if file_attributes is not None else [{}] * len(paths)
+    if len(extra) != len(paths):
+        raise OptionError("one file_attributes mapping per path", parameter="file_attributes")
     arrays = [np.asarray(image) for image in images]
     shapes = [_image_shape(a) for a in arrays]
     quality = check_quality(quality)
@@ -512,9 +519,10 @@ def write_images(
         recover_folder(folder)
     writers: list[ImageWriter] = []
     try:
-        for path, image, shape in zip(targets, arrays, shapes):
+        for path, image, shape, own in zip(targets, arrays, shapes, extra):
             writer = ImageWriter(path, shape, image.dtype, quality=quality,
-                                 attributes=attributes, channel_names=channel_names,
+                                 attributes={**(attributes or {}), **own},
+                                 channel_names=channel_names,
                                  compression=compression, recover=False)
             writers.append(writer)
             writer.write_rows(image)

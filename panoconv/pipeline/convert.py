@@ -45,7 +45,7 @@ from ..projections import FORMATS as FORMAT_INFO
 from ..resources import check_memory, parse_size
 from .common import ConvertResult, gpano_attributes, out_paths, write_attributes
 
-__all__ = ["convert"]
+__all__ = ["convert", "job_table"]
 
 PathLike = str | os.PathLike[str]
 EyePaths = Mapping[str, PathLike]
@@ -90,7 +90,10 @@ def _inputs(in_path: PathLike | EyePaths, source: str | None,
                               "in_path")
         if stereo is False:
             raise OptionError("stereo=False contradicts per-eye input files", "stereo")
-        return _Inputs("eyes", (os.fspath(in_path["left"]), os.fspath(in_path["right"])), True)
+        left, right = os.fspath(in_path["left"]), os.fspath(in_path["right"])
+        if os.path.realpath(left) == os.path.realpath(right):
+            raise OptionError(f"the left and right eyes name the same file: {left}", "in_path")
+        return _Inputs("eyes", (left, right), True)
     path = os.fspath(in_path)
     faces_possible = source in (None, "faces") and (candidates is None or "faces" in candidates)
     if faces_possible:
@@ -194,6 +197,33 @@ def convert(
         Any input, option or I/O problem, before an output file is touched.
     """
     start = time.perf_counter()
+    inputs, job = _prepare(in_path, to=to, source=source, candidates=candidates,
+                           stereo=stereo, packing=packing, out_packing=out_packing,
+                           face_size=face_size, width=width, convention=convention,
+                           out_convention=out_convention, interp=interp, rotation=rotation,
+                           quality=quality, colour=colour, compression=compression,
+                           max_memory=max_memory)
+    # Output checks come before reading a single pixel (a cheap, early error):
+    # every name the output may take, mono or stereo, against every input.
+    names = {p for stereo_set in (False, True) if inputs.stereo in (None, stereo_set)
+             for p in _outputs(out_path, to, stereo_set)}
+    for candidate in sorted(names):
+        check_output_path(candidate, inputs.paths)
+    if inputs.kind == "file" and not isinstance(out_path, Mapping) and to != "faces":
+        done = _stream(inputs.paths[0], os.fspath(out_path), job)
+    else:
+        done = _whole(inputs, out_path, job)
+    return ConvertResult(inputs=inputs.paths, seconds=time.perf_counter() - start, **done)
+
+
+def _prepare(in_path: PathLike | EyePaths, *, to: str, source: str | None,
+             candidates: Sequence[str] | None, stereo: bool | None, packing: str | None,
+             out_packing: str | None, face_size: int | None, width: int | None,
+             convention: str | None, out_convention: str | None, interp: str,
+             rotation: tuple[float, float, float] | None, quality: int,
+             colour: ColourOptions | None, compression: str | None,
+             max_memory: int | str | None) -> tuple[_Inputs, _Job]:
+    """Check a conversion's options and find its input files (reads no pixels)."""
     validate_choice("format", to, FORMATS, "to")
     limit = None if max_memory is None else parse_size(max_memory)
     for name, value in (("packing", packing), ("out_packing", out_packing)):
@@ -211,22 +241,50 @@ def convert(
     if to == "equirect" and width is not None and width % 2:
         raise OptionError(f"width must be a positive even integer, got {width}", "width")
     inputs = _inputs(in_path, source, candidates, stereo)
-    # Output checks come before reading a single pixel (a cheap, early error):
-    # every name the output may take, mono or stereo, against every input.
-    names = {p for stereo_set in (False, True) if inputs.stereo in (None, stereo_set)
-             for p in _outputs(out_path, to, stereo_set)}
-    for candidate in sorted(names):
-        check_output_path(candidate, inputs.paths)
     job = _Job(to=to, source=source, candidates=candidates, stereo=inputs.stereo,
                packing=packing, out_packing=out_packing, face_size=face_size, width=width,
                convention=convention, out_convention=out_convention, interp=interp,
                rotation=rotation, quality=quality, colour=colour or ColourOptions(),
                compression=compression, max_memory=limit)
-    if inputs.kind == "file" and not isinstance(out_path, Mapping) and to != "faces":
-        done = _stream(inputs.paths[0], os.fspath(out_path), job)
-    else:
-        done = _whole(inputs, out_path, job)
-    return ConvertResult(inputs=inputs.paths, seconds=time.perf_counter() - start, **done)
+    return inputs, job
+
+
+def job_table(in_path: PathLike | EyePaths, **options: Any) -> tuple[Any, Any, Any]:
+    """The remap table a :func:`convert` of ``in_path`` would use, from headers only.
+
+    Parameters
+    ----------
+    in_path, options
+        As for :func:`convert` (``out_path`` aside).
+
+    Returns
+    -------
+    tuple
+        ``(source projection, target projection, rotation)`` for
+        :func:`panoconv.remap.remap_table`: a batch builds it once for all frames.
+    """
+    from ..io import read_image_info
+
+    defaults = dict(to="strip", source=None, candidates=None, stereo=None, packing=None,
+                    out_packing=None, face_size=None, width=None, convention=None,
+                    out_convention=None, interp="bilinear", rotation=None, quality=95,
+                    colour=None, compression=None, max_memory=None)
+    inputs, job = _prepare(in_path, **{**defaults, **options})
+    info = read_image_info(inputs.paths[0])
+    height, width = info.height * len(inputs.paths), info.width
+    job = _for_inputs(job, inputs)
+    found = _describe(inputs.paths[0], info, height, width, job)
+    return found.side.projection, job.target(found).projection, job.rotation
+
+
+def _for_inputs(job: _Job, inputs: _Inputs) -> _Job:
+    """A face set is read as its strip, per-eye files as a tb frame."""
+    if inputs.kind == "faces":
+        return _replace(job, source="strip", packing="bt" if inputs.stereo else None,
+                        stereo=bool(inputs.stereo))
+    if inputs.kind == "eyes":
+        return _replace(job, packing="tb", stereo=True)
+    return job
 
 
 @dataclass(frozen=True)
@@ -408,7 +466,7 @@ def _read_inputs(inputs: _Inputs) -> tuple[np.ndarray, ImageInfo]:
     info = readers[0].info
     shapes = {im.shape for im in images}
     if len(shapes) != 1:
-        what = "faces of a set" if inputs.kind == "faces" else "the eyes' files"
+        what = "faces of a set" if inputs.kind == "faces" else "both eyes' files"
         raise LayoutError(f"{what} must share one size and channel count, got {sorted(shapes)}")
     if inputs.kind == "faces":
         n, m = images[0].shape[:2]
@@ -424,19 +482,21 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
 
     pixels, info = _read_inputs(inputs)
     h, w, channels = pixels.shape
-    if inputs.kind == "faces":
-        job = _replace(job, source="strip", packing="bt" if inputs.stereo else None,
-                       stereo=bool(inputs.stereo))
-    elif inputs.kind == "eyes":
-        job = _replace(job, packing="tb", stereo=True)
+    job = _for_inputs(job, inputs)
     found = _describe(inputs.paths[0], info, h, w, job)
     target = job.target(found)
+    per_eye = isinstance(out_path, Mapping)
+    if per_eye and target.packing is None:
+        raise LayoutError(f"per-eye output files need a stereo input; the input is "
+                          f"{_layout_words(found.side, found.format, (h, w))}")
     outputs = _outputs(out_path, job.to, target.packing is not None)
     out_format = output_format(outputs[0])
     plan = plan_colour(info, channels, out_format, outputs[0], job.colour)
     _check_memory(job, found.side, target, channels, plan.working_dtype, pixels.nbytes,
                   whole=True)
-    attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to))
+    # A file per eye holds one eye: it says so (mono), and which eye in panoconv:eye.
+    described = replace_side(target, None) if per_eye else target
+    attributes = write_attributes(info, plan, _panorama(described, plan, out_format, job.to))
     compression = _compression(job, info, out_format)
     out = np.empty(target.shape + (channels,), plan.working_dtype)
     for _ in reproject_bands(pixels, out, found.side, target, interp=job.interp,
@@ -447,22 +507,31 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
         n = target.projection.shape[1]
         parts = list(out.reshape((-1, n, n, channels)))
     elif isinstance(out_path, Mapping):
-        if target.packing is None:
-            raise OptionError("per-eye output files need a stereo input", "out_path")
         regions = target.regions()
         parts = [out[regions["left"]], out[regions["right"]]]
     else:
         parts = [out]
     encoded = [plan.encode(p) for p in parts]
+    eyes = [{"panoconv:eye": eye} for eye in ("left", "right")] if per_eye else None
     write_images(outputs, encoded, quality=job.quality, attributes=attributes,
-                 channel_names=info.channels[: plan.keep], compression=compression)
+                 channel_names=info.channels[: plan.keep], compression=compression,
+                 file_attributes=eyes)
     source_words = _layout_words(found.side, "faces" if inputs.kind == "faces" else found.format,
                                  (h, w))
+    if inputs.kind == "eyes":
+        source_words = f"per-eye files, {source_words}"
     return dict(
         outputs=tuple(outputs), shape=tuple(encoded[0].shape), dtype=str(encoded[0].dtype),
         source_layout=source_words, target_layout=_layout_words(target, job.to),
         notes=tuple(found.notes) + tuple(plan.finish_notes()), colour=plan.summary,
     )
+
+
+def replace_side(side: Any, packing: str | None) -> Any:
+    """The same projection with another packing (a file per eye is mono)."""
+    from ..reprojection import Side
+
+    return Side(side.projection, packing)
 
 
 def _replace(job: _Job, **changes: Any) -> _Job:

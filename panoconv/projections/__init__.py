@@ -60,6 +60,9 @@ class FormatInfo:
         Shapes matching a primary format are taken as it without asking (the
         product's own formats: equirect and the Gear VR strips); a shape that
         fits several other formats needs ``--from`` or metadata.
+    by_aspect
+        False for a format never recognised by its shape alone: a VR180 eye is
+        as square as an over/under equirect, so it needs ``--from`` or metadata.
     """
 
     name: str
@@ -69,6 +72,7 @@ class FormatInfo:
     size: str
     family: str
     primary: bool = False
+    by_aspect: bool = True
 
 
 FORMATS: dict[str, FormatInfo] = {
@@ -77,7 +81,7 @@ FORMATS: dict[str, FormatInfo] = {
         FormatInfo("equirect", "equirectangular, 360° × 180° per eye", (2, 1), "tb", "width",
                    "equirect", primary=True),
         FormatInfo("vr180", "VR180 half equirect, 180° × 180° per eye, front at the centre",
-                   (1, 1), "lr", "width", "equirect"),
+                   (1, 1), "lr", "width", "equirect", by_aspect=False),
         FormatInfo("eac", "YouTube equi-angular cubemap, 3×2 as ffmpeg's v360 lays it out",
                    (3, 2), "tb", "face_size", "cube"),
         FormatInfo("strip", "Gear VR / Oculus 360 Photos strip: faces stacked vertically, "
