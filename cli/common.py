@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -88,6 +89,13 @@ def shared_options(func: Callable[..., None]) -> Callable[..., None]:
     return func
 
 
+def _finite(ctx: click.Context, param: click.Parameter, value: float) -> float:
+    """Refuse NaN and ±inf (click's float type accepts them): a usage error."""
+    if not math.isfinite(value):
+        raise click.BadParameter(f"must be a finite number, got {value}")
+    return value
+
+
 def colour_options(func: Callable[..., None]) -> Callable[..., None]:
     for option in reversed(
         [
@@ -99,7 +107,13 @@ def colour_options(func: Callable[..., None]) -> Callable[..., None]:
                          help="Output colour space [default: sRGB for 8/16-bit, input's for float]."),
             click.option("--display", default=None, help="OCIO display for a view transform."),
             click.option("--view", default=None, help="OCIO view (with --display)."),
+            click.option("--looks", default=None,
+                         help="OCIO looks for the view, comma-separated [default: the view's]."),
+            click.option("--exact-view", is_flag=True,
+                         help="Run the view through OCIO on every pixel instead of its "
+                              "validated 3D LUT (slow; the LUT is within 1 code)."),
             click.option("--exposure", type=float, default=0.0, show_default=True,
+                         callback=_finite,
                          help="Stops, applied in linear light before the view."),
             click.option("--linear-light/--no-linear-light", default=None,
                          help="Resample 8/16-bit input in linear light [default: when the "
@@ -119,8 +133,8 @@ def colour_options(func: Callable[..., None]) -> Callable[..., None]:
 def make_colour(kwargs: dict[str, Any]) -> Any:
     from panoconv.colourplan import ColourOptions
 
-    names = ("ocio", "in_colorspace", "out_colorspace", "display", "view", "exposure",
-             "linear_light", "fixnan", "dither", "depth")
+    names = ("ocio", "in_colorspace", "out_colorspace", "display", "view", "looks",
+             "exact_view", "exposure", "linear_light", "fixnan", "dither", "depth")
     return ColourOptions(**{name: kwargs.pop(name) for name in names})
 
 

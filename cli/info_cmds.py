@@ -45,6 +45,7 @@ def colorspaces_cmd(ocio: str | None, as_json: bool) -> None:
 @report
 def info_cmd(path: str, as_json: bool) -> None:
     """Size, channels, pixel type, colour space and guessed layout of FILE."""
+    from panoconv.colour import stated_colorspace
     from panoconv.layouts import guess_layout
 
     info = panoconv.read_image_info(path)
@@ -54,7 +55,7 @@ def info_cmd(path: str, as_json: bool) -> None:
         "size": f"{info.width}×{info.height}",
         "channels": ",".join(info.channels),
         "pixel_type": info.pixel_type,
-        "colorspace": info.colorspace or "(not stated)",
+        "colorspace": stated_colorspace(info) or "(not stated)",
         "layout": guess_layout(info.height, info.width, info.path),
     }
     if as_json:

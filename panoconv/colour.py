@@ -9,8 +9,13 @@ Conventions (CONVENTIONS.md §8):
 * the config is ``--ocio``, else ``$OCIO``, else the built-in ``ocio://default``;
 * every transform comes from OCIO. Transforms that act on each channel alone
   (the sRGB curve …) are baked once into a table through OCIO and applied by
-  lookup, in parallel bands: colour stays a small part of a job. Others (view
-  transforms) run through OCIO itself;
+  lookup, in parallel bands: colour stays a small part of a job. View transforms
+  for integer outputs are baked into a validated shaped 3D LUT
+  (:mod:`panoconv.lut`), with OCIO itself for what the LUT cannot do to one
+  code; others run through OCIO itself;
+* one spelling of each colour space: :func:`canonical_colorspace` turns any
+  alias, role or interop ID (``srgb_rec709_scene``) into the config's name, and
+  every name panoconv writes or prints is one of those;
 * NaN/Inf are repaired before any filtering; negatives are clamped before display
   encoding; 8-bit outputs are dithered with noise seeded from the output's name.
 
@@ -26,34 +31,46 @@ import os
 import zlib
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from . import ocio
 from ._typing import Image
-from .errors import ColourSpaceError, PixelError, ShapeError, validate_choice
+from .errors import ColourSpaceError, PixelError, ShapeError, check_finite, validate_choice
 from .io import ImageInfo
+from .lut import MAX_ERROR_8BIT as MAX_VIEW_ERROR
+from .lut import ViewLUT, fetch_view_lut
 
 __all__ = [
     "DEFAULT_CONFIG",
     "FIXNAN_MODES",
     "LINEAR_REC709",
+    "MAX_VIEW_ERROR",
     "SRGB_REC709",
+    "COLORSPACE_ATTRIBUTE",
     "Encoder",
+    "ViewLUT",
+    "canonical_colorspace",
     "config_name",
+    "count_nonfinite",
     "convert_pixels",
     "decode_to_linear",
     "fix_nonfinite",
     "input_colorspace",
     "resolve_colorspace",
+    "stated_colorspace",
+    "view_lut",
 ]
 
 DEFAULT_CONFIG = "ocio://default"
 LINEAR_REC709 = "Linear Rec.709 (sRGB)"
 SRGB_REC709 = "sRGB Encoded Rec.709 (sRGB)"
 FIXNAN_MODES: tuple[str, ...] = ("box3", "black", "error")
+# panoconv's own statement of an output's colour space (the config's name): JPEG
+# and TIFF keep no oiio:ColorSpace of their own beyond "sRGB" (see docs/colour.md).
+COLORSPACE_ATTRIBUTE = "panoconv:colorspace"
 
 _INT_MAX = {np.dtype(np.uint8): 255, np.dtype(np.uint16): 65535}
 _LUT_SIZE = 65536  # linear 0..1 in 2^16 steps: < 0.06 of an 8-bit code anywhere
@@ -90,14 +107,49 @@ def resolve_colorspace(name: str, config: str | None = None) -> str:
     )
 
 
-def check_display_view(display: str, view: str, config: str | None = None) -> tuple[str, str]:
-    """Validate a display and view (view defaults to the display's first).
+def canonical_colorspace(name: str, config: str | None = None) -> str:
+    """The config's own name for a colour space given by any alias, role or interop ID.
+
+    ``"srgb_rec709_scene"``, ``"srgb_tx"`` and ``"color_picking"`` all give
+    ``"sRGB Encoded Rec.709 (sRGB)"`` in the default config. A name the config
+    does not know is returned unchanged (a file may name a space of another
+    config); ``""`` stays ``""``.
+
+    Examples
+    --------
+    >>> canonical_colorspace("lin_rec709_scene")
+    'Linear Rec.709 (sRGB)'
+    """
+    if not name:
+        return ""
+    return ocio.ocio_resolve(config_name(config), name) or name
+
+
+def stated_colorspace(info: ImageInfo, config: str | None = None) -> str:
+    """The canonical name of the colour space a file states, or ``""`` if it states none.
+
+    panoconv's own ``panoconv:colorspace`` first (JPEG and TIFF cannot keep
+    anything but "sRGB" in ``oiio:ColorSpace``), then ``oiio:ColorSpace``.
+    """
+    stated = str(info.attributes.get(COLORSPACE_ATTRIBUTE, "")) or info.colorspace
+    return canonical_colorspace(stated, config)
+
+
+def check_display_view(display: str, view: str, config: str | None = None,
+                       looks: str = "") -> tuple[str, str]:
+    """Validate a display and view (view defaults to the display's first) and looks.
 
     Raises
     ------
     ColourSpaceError
-        For an unknown display or view, listing the valid ones.
+        For an unknown display, view or look, listing the valid ones.
     """
+    known_looks = ocio.ocio_looks(config_name(config))
+    for look in (part.strip().lstrip("+-") for part in looks.split(",") if part.strip()):
+        if look not in known_looks:
+            raise ColourSpaceError(
+                f"unknown look {look!r}; looks: {', '.join(repr(k) for k in known_looks) or 'none'}"
+            )
     described = ocio.ocio_describe(config_name(config))
     displays = described["displays"]
     if display not in displays:
@@ -117,15 +169,17 @@ def input_colorspace(info: ImageInfo, override: str | None = None,
                      config: str | None = None) -> str:
     """The colour space of a file's pixels.
 
-    An explicit ``override`` wins; then the file's ``oiio:ColorSpace``; then, for
-    an EXR, a linear space of the config with the file's chromaticities; then the
-    default by pixel type (float → Linear Rec.709, integer → sRGB Rec.709).
+    An explicit ``override`` wins; then panoconv's own ``panoconv:colorspace``
+    (what panoconv wrote, which JPEG and TIFF cannot say otherwise); then the
+    file's ``oiio:ColorSpace``; then, for an EXR, a linear space of the config
+    with the file's chromaticities; then the default by pixel type (float →
+    Linear Rec.709, integer → sRGB Rec.709). The result is a canonical name.
     """
     config = config_name(config)
     if override:
         return resolve_colorspace(override, config)
-    if info.colorspace:
-        resolved = ocio.ocio_resolve(config, info.colorspace)
+    for stated in (str(info.attributes.get(COLORSPACE_ATTRIBUTE, "")), info.colorspace):
+        resolved = ocio.ocio_resolve(config, stated) if stated else ""
         if resolved:
             return resolved
     chroma = info.attributes.get("chromaticities")
@@ -136,6 +190,20 @@ def input_colorspace(info: ImageInfo, override: str | None = None,
             if ref and np.allclose(ref, chroma, atol=2e-3):
                 return space
     return LINEAR_REC709 if info.is_float else SRGB_REC709
+
+
+def count_nonfinite(pixels: np.ndarray) -> int:
+    """How many pixels hold NaN or ±Inf in any channel: the one count panoconv reports.
+
+    Parameters
+    ----------
+    pixels
+        ``(H, W, C)`` or ``(H, W)`` array; integer pixels are always finite.
+    """
+    if pixels.dtype.kind != "f":
+        return 0
+    bad = ~np.isfinite(pixels)
+    return int(bad.any(axis=-1).sum() if pixels.ndim == 3 else bad.sum())
 
 
 def fix_nonfinite(pixels: np.ndarray, mode: str = "box3") -> int:
@@ -153,7 +221,7 @@ def fix_nonfinite(pixels: np.ndarray, mode: str = "box3") -> int:
     Returns
     -------
     int
-        How many pixels held a non-finite value.
+        How many pixels held a non-finite value (:func:`count_nonfinite`).
 
     Raises
     ------
@@ -166,7 +234,7 @@ def fix_nonfinite(pixels: np.ndarray, mode: str = "box3") -> int:
     bad = ~np.isfinite(pixels)
     if not bad.any():
         return 0
-    count = int(bad.any(axis=-1).sum() if pixels.ndim == 3 else bad.sum())
+    count = count_nonfinite(pixels)
     if mode == "error":
         raise PixelError(f"{count} pixels hold NaN or Inf (use --fixnan box3 or black)")
     if mode == "black":
@@ -254,8 +322,10 @@ class Encoder:
         uint8, uint16, float16, float32.
     display, view
         Apply this OCIO display/view instead of ``target``.
+    looks
+        OCIO looks for the view (comma-separated); ``""``: the view's own.
     exposure
-        Stops applied in linear light first (+1 doubles).
+        Stops applied in linear light first (+1 doubles); finite.
     dither
         Add noise of one code value before 8-bit rounding.
     seed
@@ -265,6 +335,15 @@ class Encoder:
         integers (files store straight alpha), alpha is only clipped and scaled.
     config
         OCIO config.
+    lut
+        A validated :class:`~panoconv.lut.ViewLUT` of this display/view, looks and
+        exposure (see :func:`view_lut`) to use instead of OCIO where it is exact
+        to an 8-bit code; None: OCIO on every pixel.
+
+    Raises
+    ------
+    OptionError
+        For a NaN or infinite ``exposure``.
     """
 
     source: str
@@ -277,6 +356,11 @@ class Encoder:
     seed: int = 0
     alpha: int | None = None
     config: str = DEFAULT_CONFIG
+    looks: str = ""
+    lut: ViewLUT | None = field(default=None, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        check_finite("exposure", self.exposure)
 
     @property
     def to_integer(self) -> bool:
@@ -289,14 +373,27 @@ class Encoder:
         return (not self.to_integer and not self.display and self.exposure == 0
                 and self.target == self.source)
 
+    def _exact_view(self, pixels: np.ndarray) -> np.ndarray:
+        """The display/view through OCIO (exposure not applied): ``(n, 3)`` → ``(n, 3)``."""
+        rgb = np.ascontiguousarray(pixels, np.float32).reshape(1, -1, 3)
+        return ocio.ocio_apply(rgb, self.config, self.source, display=self.display,
+                               view=self.view, looks=self.looks).reshape(-1, 3)
+
     def _transform(self, band: np.ndarray) -> np.ndarray:
-        """Exposure, then the OCIO transform, in float."""
+        """Exposure, then the OCIO transform (or the view's LUT), in float."""
+        if self.display and self.lut is not None:
+            out = band.astype(np.float32, copy=True)
+            rgb = out[..., :3]
+            if self.exposure:
+                rgb *= np.float32(2.0**self.exposure)
+            out[..., :3] = self.lut.apply(rgb, self._exact_view)
+            return out
         out = band.astype(np.float32, copy=True)
         if self.exposure:
             out[..., : min(3, out.shape[-1])] *= np.float32(2.0**self.exposure)
         if self.display:
             return ocio.ocio_apply(out, self.config, self.source, display=self.display,
-                                 view=self.view)
+                                 view=self.view, looks=self.looks)
         if self.target != self.source:
             return ocio.ocio_apply(out, self.config, self.source, self.target)
         return out
@@ -481,9 +578,45 @@ def convert_pixels(pixels: Image, out_dtype: np.dtype | type, *, alpha: int | No
                    dither=dither, alpha=alpha)(pixels)
 
 
+def view_lut(source: str, display: str, view: str, looks: str = "",
+             config: str | None = None) -> ViewLUT:
+    """The shaped 3D LUT of a display/view transform, baked once (cached).
+
+    Exposure is not part of it: the encoder scales pixels first, so one LUT,
+    validated on the scene-linear values it receives, serves every exposure.
+
+    Parameters
+    ----------
+    source
+        Colour space of the scene-linear working pixels.
+    display, view, looks
+        The OCIO display, view and looks.
+    config
+        OCIO config.
+
+    Returns
+    -------
+    ViewLUT
+        Check :attr:`~panoconv.lut.ViewLUT.passed` before using it: a transform
+        the LUT cannot follow to one 8-bit code must stay on the exact path.
+    """
+    config = config_name(config)
+    key = {"config": ocio.ocio_config_identity(config), "source": source, "display": display,
+           "view": view, "looks": looks}
+    exact = Encoder(source, "", np.dtype(np.float32), display=display, view=view, looks=looks,
+                    config=config)._exact_view
+    return fetch_view_lut(key, exact)
+
+
 def describe(config: str | None = None) -> dict[str, object]:
     """What a config offers: colour spaces (aliases), linear ones, displays/views, roles."""
     return ocio.ocio_describe(config_name(config))
+
+
+def is_srgb_encoded(space: str, config: str | None = None) -> bool:
+    """True for a colour space with the sRGB curve on Rec.709 primaries (scene or display)."""
+    interop = ocio.ocio_interop_id(config_name(config), space)
+    return interop in ("srgb_rec709_scene", "srgb_rec709_display")
 
 
 def output_chromaticities(space: str, config: str | None = None) -> Sequence[float]:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from . import colour
-from .errors import OptionError, validate_choice
+from .errors import OptionError, PixelError, check_finite, validate_choice
 from .io import ImageInfo
 from .ocio import ocio_display_colorspace
 
@@ -48,8 +48,14 @@ class ColourOptions:
         linear space for float formats.
     display, view
         Apply an OCIO view transform instead (e.g. the ACES SDR view for HDR renders).
+    looks
+        OCIO looks for the view, comma-separated; default the view's own.
+    exact_view
+        Run the view through OCIO on every pixel; by default an integer output
+        uses the view's validated shaped 3D LUT (:mod:`panoconv.lut`), which is
+        within one 8-bit code of OCIO and ~20× faster.
     exposure
-        Stops, applied in linear light before the view or encoding.
+        Stops, applied in linear light before the view or encoding; finite.
     linear_light
         Resample 8/16-bit inputs in linear light; None = when input and output
         encodings differ.
@@ -59,6 +65,11 @@ class ColourOptions:
         Dither 8-bit outputs (deterministic, seeded from the output name).
     depth
         Output depth ``"8"``, ``"16"``, ``"half"``, ``"float"``; default by format.
+
+    Raises
+    ------
+    OptionError
+        For a NaN or infinite ``exposure``.
     """
 
     ocio: str | None = None
@@ -71,6 +82,11 @@ class ColourOptions:
     fixnan: str = "box3"
     dither: bool = True
     depth: str | None = None
+    looks: str | None = None
+    exact_view: bool = False
+
+    def __post_init__(self) -> None:
+        check_finite("exposure", self.exposure)
 
 
 @dataclass
@@ -93,6 +109,10 @@ class ColourPlan:
         One-line remarks for the user (dropped alpha, repaired pixels …).
     summary
         The colour transform in words, e.g. ``"Linear Rec.709 (sRGB) → sRGB …"``.
+    frame_pixels
+        Pixels in the whole input frame (all eyes, all faces of a set): with
+        ``fixnan="error"`` the refusal waits until :meth:`prepare` has seen them
+        all, so that it counts the whole frame, as the repair note does.
     """
 
     keep: int
@@ -105,11 +125,29 @@ class ColourPlan:
     notes: list[str] = field(default_factory=list)
     summary: str = ""
     repaired: int = 0
+    frame_pixels: int = 0
+    seen: int = 0
 
     def prepare(self, pixels: np.ndarray) -> np.ndarray:
-        """Decoded input → working pixels: repair NaN/Inf, decode integers to linear."""
+        """Decoded input → working pixels: repair NaN/Inf, decode integers to linear.
+
+        Called once per part of the frame (an eye, a face) or once for all of it.
+
+        Raises
+        ------
+        PixelError
+            With ``fixnan="error"``, once the whole frame has been seen and some
+            pixels are not finite; the message counts them over the whole frame.
+        """
+        self.seen += pixels.shape[0] * pixels.shape[1]
         if pixels.dtype.kind == "f":
-            self.repaired += colour.fix_nonfinite(pixels, self.fixnan)
+            if self.fixnan == "error":
+                self.repaired += colour.count_nonfinite(pixels)
+                if self.repaired and self.seen >= self.frame_pixels:
+                    raise PixelError(f"{self.repaired} pixels hold NaN or Inf (use --fixnan "
+                                     "box3 or black)")
+            else:
+                self.repaired += colour.fix_nonfinite(pixels, self.fixnan)
             return pixels
         if self.decode_from is not None:
             return colour.decode_to_linear(pixels, self.decode_from, colour.LINEAR_REC709,
@@ -124,7 +162,17 @@ class ColourPlan:
         return self.encoder(band, row0)
 
     def finish_notes(self) -> list[str]:
-        """Notes, with the NaN/Inf count once the job is done."""
+        """Notes, with the NaN/Inf count once the job is done.
+
+        Raises
+        ------
+        PixelError
+            With ``fixnan="error"`` if NaN/Inf pixels were seen but the frame was
+            not complete (a caller that did not pass all of it to :meth:`prepare`).
+        """
+        if self.repaired and self.fixnan == "error":
+            raise PixelError(f"{self.repaired} pixels hold NaN or Inf (use --fixnan box3 or "
+                             "black)")
         if self.repaired:
             self.notes.append(f"repaired {self.repaired} NaN/Inf pixels ({self.fixnan})")
         return self.notes
@@ -165,8 +213,15 @@ def _alpha_index(info: ImageInfo, channels: int) -> int | None:
 
 
 def plan_colour(info: ImageInfo, channels: int, out_format: str, out_path: str,
-                options: ColourOptions | None = None) -> ColourPlan:
+                options: ColourOptions | None = None, frame_pixels: int | None = None
+                ) -> ColourPlan:
     """Decide the colour steps of converting ``info``'s file into ``out_path``.
+
+    ``frame_pixels`` is the whole frame's pixel count when it spans several files
+    (a face set); default ``info.width × info.height``.
+
+    Baking a view transform's LUT (the first time a job uses it) happens here,
+    so a caller that decodes in the background overlaps the two.
 
     Raises
     ------
@@ -190,10 +245,11 @@ def plan_colour(info: ImageInfo, channels: int, out_format: str, out_path: str,
     out_dtype = output_dtype(out_format, info, opts.depth)
     in_space = colour.input_colorspace(info, opts.in_colorspace, config)
     display = view = ""
-    if opts.display or opts.view:
+    looks = opts.looks or ""
+    if opts.display or opts.view or looks:
         if not opts.display:
             raise OptionError("--view needs --display")
-        display, view = colour.check_display_view(opts.display, opts.view or "", config)
+        display, view = colour.check_display_view(opts.display, opts.view or "", config, looks)
         target = ""
     elif opts.out_colorspace:
         target = colour.resolve_colorspace(opts.out_colorspace, config)
@@ -210,25 +266,64 @@ def plan_colour(info: ImageInfo, channels: int, out_format: str, out_path: str,
     if in_int and not linear and not same_encoding:
         raise OptionError("--no-linear-light only applies when the encoding does not change")
     working = np.dtype(np.float32) if (info.is_float or decode_from) else np.dtype(info.pixel_type)
+    lut, how = _choose_view_lut(working_space, display, view, looks, out_dtype,
+                                opts.exact_view, config, notes)
     encoder = colour.Encoder(
         source=working_space, target=target or working_space, out_dtype=out_dtype,
         display=display, view=view, exposure=float(opts.exposure), dither=opts.dither,
-        seed=colour.dither_seed(out_path), alpha=alpha, config=config,
+        seed=colour.dither_seed(out_path), alpha=alpha, config=config, looks=looks, lut=lut,
     )
-    attributes: dict[str, Any] = {}
-    described = display and f"{display} / {view}" or target
     if display:
-        out_space = ocio_display_colorspace(config, display, view)
+        out_space = colour.canonical_colorspace(ocio_display_colorspace(config, display, view),
+                                                config)
+        described = f"{display} / {view}" + (f" + {looks}" if looks else "")
     else:
-        out_space = target
-    if out_space:
-        attributes["oiio:ColorSpace"] = out_space
-    if out_format == "openexr" and out_space:
-        chroma = colour.output_chromaticities(out_space, config)
-        if chroma:
-            attributes["chromaticities"] = tuple(chroma)
+        out_space = described = target
+    attributes = _colour_attributes(out_space, out_format, config)
     exposure = f", exposure {opts.exposure:+g} stops" if opts.exposure else ""
-    summary = f"{in_space} → {described or in_space}{exposure}"
+    summary = f"{in_space} → {described or in_space}{exposure}{how}"
     return ColourPlan(keep=keep, alpha=alpha, working_dtype=working, encoder=encoder,
                       decode_from=decode_from, fixnan=opts.fixnan, attributes=attributes,
-                      notes=notes, summary=summary)
+                      notes=notes, summary=summary,
+                      frame_pixels=frame_pixels or info.width * info.height)
+
+
+def _choose_view_lut(source: str, display: str, view: str, looks: str,
+                     out_dtype: np.dtype, exact_view: bool, config: str, notes: list[str]
+                     ) -> tuple[colour.ViewLUT | None, str]:
+    """The validated LUT for an integer output's view (None: exact), and how, in words."""
+    if not display or out_dtype.kind == "f":
+        return None, ""  # float outputs keep OCIO's full precision
+    if exact_view:
+        return None, " (exact OCIO view)"
+    lut = colour.view_lut(source, display, view, looks, config)
+    if not lut.passed:
+        notes.append(f"the view's {lut.shaper.size}³ LUT misses OCIO by up to "
+                     f"{lut.max_error_8bit:.1f} 8-bit codes (more than "
+                     f"{colour.MAX_VIEW_ERROR:g}): using the exact OCIO view (slow)")
+        return None, " (exact OCIO view)"
+    return lut, f" (via a {lut.shaper.size}³ LUT within {lut.max_error_8bit:.2f} code of OCIO)"
+
+
+def _colour_attributes(space: str, out_format: str, config: str) -> dict[str, Any]:
+    """Metadata stating an output's colour space, in the config's spelling.
+
+    ``oiio:ColorSpace`` (EXR keeps it as a colour interop ID, PNG as sRGB or
+    linear, JPEG and TIFF as sRGB only), panoconv's own ``panoconv:colorspace``
+    in other formats than EXR (PNG keeps it as written), EXR chromaticities, and for a TIFF that is not sRGB an
+    Exif ColorSpace of "uncalibrated": without it OpenImageIO reads any TIFF with
+    Exif tags back as sRGB. See docs/colour.md.
+    """
+    attributes: dict[str, Any] = {}
+    if not space:
+        return attributes
+    attributes["oiio:ColorSpace"] = space
+    if out_format != "openexr":  # EXR keeps oiio:ColorSpace itself (as an interop ID)
+        attributes[colour.COLORSPACE_ATTRIBUTE] = space
+    if out_format == "openexr":
+        chroma = colour.output_chromaticities(space, config)
+        if chroma:
+            attributes["chromaticities"] = tuple(chroma)
+    if out_format == "tiff" and not colour.is_srgb_encoded(space, config):
+        attributes["Exif:ColorSpace"] = 65535
+    return attributes

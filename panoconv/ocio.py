@@ -7,6 +7,8 @@ Part of the colour layer; failures raise :class:`~panoconv.errors.ColourSpaceErr
 from __future__ import annotations
 
 import functools
+import hashlib
+import os
 from typing import Any
 
 import numpy as np
@@ -18,11 +20,13 @@ __all__ = [
     "ocio_apply",
     "ocio_chromaticities",
     "ocio_config",
+    "ocio_config_identity",
     "ocio_describe",
     "ocio_display_colorspace",
+    "ocio_interop_id",
+    "ocio_looks",
     "ocio_resolve",
 ]
-
 
 
 @functools.lru_cache(maxsize=4)
@@ -55,6 +59,34 @@ def ocio_describe(name: str) -> dict[str, Any]:
     }
 
 
+def ocio_interop_id(name: str, colorspace: str) -> str:
+    """The colour interop ID of a colour space (``"srgb_rec709_scene"`` …), or ``""``."""
+    try:
+        return str(ocio_config(name).get_color_interop_id(colorspace) or "")
+    except Exception:  # older OpenImageIO or a space without one
+        return ""
+
+
+def ocio_looks(name: str) -> list[str]:
+    """The looks a config defines."""
+    return list(ocio_config(name).getLookNames())
+
+
+@functools.lru_cache(maxsize=8)
+def ocio_config_identity(name: str) -> str:
+    """What identifies a config's transforms, for cache keys.
+
+    A built-in ``ocio://`` config is its URI and the OCIO version; a config file
+    is its real path and a SHA-256 of its contents (files it refers to, such as
+    LUTs, are not hashed).
+    """
+    if name.startswith("ocio://") or not os.path.isfile(name):
+        return f"{name} (OCIO {oiio.get_string_attribute('opencolorio_version')})"
+    with open(name, "rb") as handle:
+        digest = hashlib.sha256(handle.read()).hexdigest()
+    return f"{os.path.realpath(name)} sha256:{digest}"
+
+
 def ocio_resolve(name: str, colorspace: str) -> str:
     """The canonical name of a colour space, alias or role in a config, or ``""``."""
     config = ocio_config(name)
@@ -83,6 +115,7 @@ def ocio_apply(
     target: str = "",
     display: str = "",
     view: str = "",
+    looks: str = "",
 ) -> np.ndarray:
     """Apply an OCIO colour-space conversion, or a display/view transform, to float pixels.
 
@@ -95,7 +128,9 @@ def ocio_apply(
     target
         Destination colour space, or
     display, view
-        a display and view.
+        a display and view,
+    looks
+        with these looks (comma-separated; ``""``: the view's own).
 
     Returns
     -------
@@ -106,8 +141,8 @@ def ocio_apply(
     buf = oiio.ImageBuf(pixels)
     roi = oiio.ROI(0, pixels.shape[1], 0, pixels.shape[0], 0, 1, 0, 3)
     if display:
-        out = oiio.ImageBufAlgo.ociodisplay(buf, display, view, source, unpremult=False,
-                                            colorconfig=config, roi=roi)
+        out = oiio.ImageBufAlgo.ociodisplay(buf, display, view, source, looks=looks,
+                                            unpremult=False, colorconfig=config, roi=roi)
     else:
         out = oiio.ImageBufAlgo.colorconvert(buf, source, target, unpremult=False,
                                              colorconfig=config, roi=roi)

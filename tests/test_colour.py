@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import shutil
+import subprocess
+import sys
 import warnings
 
 import numpy as np
@@ -11,17 +15,22 @@ from conftest import field_equirect
 
 import panoconv
 from panoconv.colour import (
+    COLORSPACE_ATTRIBUTE,
     LINEAR_REC709,
     SRGB_REC709,
     Encoder,
+    canonical_colorspace,
     convert_pixels,
+    count_nonfinite,
     decode_to_linear,
     fix_nonfinite,
     input_colorspace,
     resolve_colorspace,
+    stated_colorspace,
+    view_lut,
 )
 from panoconv.colourplan import ColourOptions
-from panoconv.errors import ColourSpaceError, PixelError, ShapeError
+from panoconv.errors import ColourSpaceError, OptionError, PixelError, ShapeError
 from panoconv.io import ImageInfo
 
 with warnings.catch_warnings():  # colour warns that SciPy/Matplotlib are absent
@@ -241,3 +250,108 @@ class TestAlphaFiles:
         raw = inp.read_image(0, 0, 0, 4, "uint8")
         inp.close()
         assert (raw[..., 0] == 118).all() and (raw[..., 3] == 128).all()
+
+
+ACES_VIEW = ("sRGB - Display", "ACES 2.0 - SDR 100 nits (Rec.709)")
+
+
+class TestCanonicalColorspace:
+    def test_aliases_interop_ids_roles(self) -> None:
+        assert canonical_colorspace("srgb_rec709_scene") == SRGB_REC709
+        assert canonical_colorspace("srgb_tx") == SRGB_REC709
+        assert canonical_colorspace("lin_rec709_scene") == LINEAR_REC709
+        assert canonical_colorspace("srgb_rec709_display") == "sRGB - Display"
+        assert canonical_colorspace("scene_linear") == "ACEScg"  # a role
+        assert canonical_colorspace(SRGB_REC709) == SRGB_REC709
+
+    def test_unknown_and_empty(self) -> None:
+        assert canonical_colorspace("studio_log_v3") == "studio_log_v3"
+        assert canonical_colorspace("") == ""
+
+
+class TestStatedColorspace:
+    def test_panoconv_statement_first(self) -> None:
+        info = _info("uint8", "srgb_rec709_scene", **{COLORSPACE_ATTRIBUTE: "sRGB - Display"})
+        assert stated_colorspace(info) == "sRGB - Display"
+        assert input_colorspace(info) == "sRGB - Display"
+
+    def test_interop_id_and_none(self) -> None:
+        assert stated_colorspace(_info("half", "lin_ap1_scene")) == "ACEScg"
+        assert stated_colorspace(_info("half")) == ""
+
+
+class TestCountNonfinite:
+    def test_pixels_not_values(self) -> None:
+        x = np.ones((4, 5, 4), np.float32)
+        x[0, 0, :3] = np.nan  # one pixel, three channels
+        x[1, 1, 3] = np.inf  # alpha counts too
+        assert count_nonfinite(x) == 2
+        assert count_nonfinite(x[..., 0]) == 1
+        assert count_nonfinite(np.zeros((2, 2, 3), np.uint8)) == 0
+        y = x.copy()
+        assert fix_nonfinite(y, "black") == count_nonfinite(x)
+
+
+class TestExposureChecks:
+    @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+    def test_non_finite_refused(self, bad: float) -> None:
+        with pytest.raises(OptionError) as caught:
+            Encoder(LINEAR_REC709, SRGB_REC709, np.uint8, exposure=bad)
+        assert caught.value.parameter == "exposure"
+        with pytest.raises(OptionError) as caught:
+            ColourOptions(exposure=bad)
+        assert caught.value.parameter == "exposure"
+
+
+class TestViewLut:
+    """The ACES 2.0 SDR view's baked LUT against OCIO itself (one bake per process)."""
+
+    def test_validated_within_one_code(self) -> None:
+        lut = view_lut(LINEAR_REC709, *ACES_VIEW)
+        assert lut.passed and lut.max_error_8bit <= 1.0
+        assert lut.max_error_16bit <= 257  # measured 221
+        assert lut.stats[:, 4].max() < 0.05  # few validation pixels go exact (measured 3 %)
+
+    def test_encoder_with_lut_matches_exact(self) -> None:
+        rng = np.random.default_rng(11)
+        x = rng.uniform(0, 1, (48, 64, 3)).astype(np.float32) ** 3 * 8
+        x[0, :8] = [[60.0, 1, 1], [400, 300, 200], [-0.3, 0.2, 0.2], [0, 0, 1.85],
+                    [1e4, 1e4, 1e4], [0.18, 0.18, 0.18], [0, 0, 0], [1, 0, 0]]
+        lut = view_lut(LINEAR_REC709, *ACES_VIEW)
+        for exposure, dtype, bound in ((0.0, np.uint8, 1), (1.5, np.uint8, 1),
+                                       (0.0, np.uint16, 257)):
+            common = dict(display=ACES_VIEW[0], view=ACES_VIEW[1], exposure=exposure,
+                          dither=False)
+            fast = Encoder(LINEAR_REC709, "", dtype, lut=lut, **common)(x).astype(int)
+            exact = Encoder(LINEAR_REC709, "", dtype, **common)(x).astype(int)
+            assert np.abs(fast - exact).max() <= bound
+            assert np.mean(fast == exact) > (0.95 if dtype == np.uint8 else 0.0)
+
+    def test_exposure_shares_one_lut(self) -> None:
+        assert view_lut(LINEAR_REC709, *ACES_VIEW) is not None
+        a = view_lut(LINEAR_REC709, *ACES_VIEW)
+        b = view_lut(LINEAR_REC709, *ACES_VIEW)
+        assert a.cube is b.cube  # cached, not baked twice
+
+
+class TestOiiotoolAgreement:
+    def test_ociodisplay_within_one_code(self, tmp_path) -> None:
+        # The same remapped pixels: panoconv's float EXR, viewed by oiiotool, against
+        # panoconv's own view output (LUT, no dither) of the same job.
+        oiiotool = shutil.which("oiiotool") or os.path.join(os.path.dirname(sys.executable),
+                                                            "oiiotool")
+        equi = np.concatenate([field_equirect(128), field_equirect(128)]) ** 2 * 6
+        equi[10:14, 20:30] = 80.0  # a lamp above the shaper's top
+        panoconv.write_image(tmp_path / "in.exr", equi.astype(np.float16))
+        panoconv.convert(tmp_path / "in.exr", tmp_path / "lin.exr", face_size=32,
+                         colour=ColourOptions(depth="float"))
+        panoconv.convert(tmp_path / "in.exr", tmp_path / "ours.png", face_size=32,
+                         colour=ColourOptions(display=ACES_VIEW[0], view=ACES_VIEW[1],
+                                              dither=False))
+        subprocess.run([oiiotool, "--colorconfig", "ocio://default", str(tmp_path / "lin.exr"),
+                        "--ociodisplay", ACES_VIEW[0], ACES_VIEW[1], "-d", "uint8",
+                        "-o", str(tmp_path / "ref.png")], check=True)
+        ours = panoconv.read_image(tmp_path / "ours.png").astype(int)
+        ref = panoconv.read_image(tmp_path / "ref.png").astype(int)
+        assert ours.shape == ref.shape and np.abs(ours - ref).max() <= 1
+        assert np.mean(ours == ref) > 0.97
