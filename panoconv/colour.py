@@ -375,9 +375,8 @@ class Encoder:
 
     def _exact_view(self, pixels: np.ndarray) -> np.ndarray:
         """The display/view through OCIO (exposure not applied): ``(n, 3)`` → ``(n, 3)``."""
-        rgb = np.ascontiguousarray(pixels, np.float32).reshape(1, -1, 3)
-        return ocio.ocio_apply(rgb, self.config, self.source, display=self.display,
-                               view=self.view, looks=self.looks).reshape(-1, 3)
+        return ocio.ocio_view_processor(self.config, self.source, self.display, self.view,
+                                        self.looks)(pixels)
 
     def _transform(self, band: np.ndarray) -> np.ndarray:
         """Exposure, then the OCIO transform (or the view's LUT), in float."""
@@ -392,8 +391,9 @@ class Encoder:
         if self.exposure:
             out[..., : min(3, out.shape[-1])] *= np.float32(2.0**self.exposure)
         if self.display:
-            return ocio.ocio_apply(out, self.config, self.source, display=self.display,
-                                 view=self.view, looks=self.looks)
+            rgb = out[..., :3]
+            out[..., :3] = self._exact_view(rgb).reshape(rgb.shape)
+            return out
         if self.target != self.source:
             return ocio.ocio_apply(out, self.config, self.source, self.target)
         return out

@@ -38,6 +38,7 @@ from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -124,12 +125,16 @@ class Shaper:
         Values outside ``[lowest, top]`` give coordinates outside ``[0, size - 1]``
         (or NaN); :class:`ViewLUT` sends those pixels to the exact transform.
         """
-        scale = np.float32(1.0 / self.step)
+        scale = np.float32(1.0 / (self.step * np.log(2.0)))
         shift = np.float32(self.below - np.log2(self.offset) / self.step)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            u = np.log2(x + np.float32(self.offset), dtype=np.float32)
-        u *= scale
+        shifted = np.asarray(x, np.float32) + np.float32(self.offset)
+        u = cv2.log(shifted.reshape(-1, 1)).reshape(shifted.shape)  # OpenCV's SIMD log
+        with np.errstate(invalid="ignore"):
+            u *= scale
         u += shift
+        bad = ~(shifted > 0)  # log of 0, negatives and NaN: make them unmistakably outside
+        if bad.any():
+            u[bad] = np.nan
         return u
 
     def key(self) -> list[float]:
@@ -219,21 +224,29 @@ class ViewLUT:
 
     def _interpolate(self, x: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Tetrahedral interpolation of ``(n, 3)`` pixels into ``out``; returns the
-        indices of pixels that need the exact transform (out of range or flagged)."""
+        indices of pixels that need the exact transform (out of range or flagged).
+
+        Written for speed on two cores: float32 throughout (no int/float mixing,
+        which NumPy promotes to float64), indices computed in float32 (exact below
+        2^24) and widened once per corner, OpenCV's SIMD log and channel merge.
+        """
         n = self.shaper.size
         count = len(x)
+        if count == 0:
+            return np.zeros(0, np.intp)
+        inside = (x >= np.float32(self.shaper.lowest)) & (x <= np.float32(self.shaper.top))
         u = self.shaper.coordinates(x)
-        inside = (u >= 0) & (u <= np.float32(n - 1))  # NaN compares False
         if not inside.all():
-            np.copyto(u, 0, where=~inside)  # computed exactly; any cell will do
-        whole = u.astype(np.int32)
-        np.minimum(whole, n - 2, out=whole)  # the top node interpolates from below
+            np.copyto(u, 0, where=~inside)  # those pixels are computed exactly
+        whole = np.floor(u)
+        np.minimum(whole, np.float32(n - 2), out=whole)  # the top node interpolates from below
         u -= whole
-        fr, fg, fb = (np.ascontiguousarray(u[:, k]) for k in range(3))
-        # Indices in int32 (size³ < 2³¹), widened once per corner for np.take.
-        base32 = whole[:, 0] * np.int32(n * n)
-        base32 += whole[:, 1] * np.int32(n)
-        base32 += whole[:, 2]
+        fr, fg, fb = cv2.split(u.reshape(count, 1, 3))
+        wr, wg, wb = cv2.split(whole.reshape(count, 1, 3))
+        fr, fg, fb = fr.ravel(), fg.ravel(), fb.ravel()
+        base = wr.ravel() * np.float32(n * n)
+        base += wg.ravel() * np.float32(n)
+        base += wb.ravel()
         big = np.maximum(fr, fg)
         np.maximum(big, fb, out=big)
         small = np.minimum(fr, fg)
@@ -248,36 +261,38 @@ class ViewLUT:
         r_ge_g = fr >= fg
         g_ge_b = fg >= fb
         r_ge_b = fr >= fb
-        step = (r_ge_g & r_ge_b).astype(np.int32)
-        step *= np.int32(n * n - 1)
+        step = np.multiply(r_ge_g & r_ge_b, np.float32(n * n - 1), dtype=np.float32)
+        step += np.multiply(g_ge_b & ~r_ge_g, np.float32(n - 1), dtype=np.float32)
+        step += base
         step += 1
-        step += (g_ge_b & ~r_ge_g) * np.int32(n - 1)
-        corner1 = (base32 + step).astype(np.intp)
-        step = (~(r_ge_g | r_ge_b)).astype(np.int32)
-        step *= np.int32(n * n - 1)
-        step += 1
-        step += (r_ge_g & ~g_ge_b) * np.int32(n - 1)
-        far32 = base32 + np.int32(n * n + n + 1)
-        corner2 = (far32 - step).astype(np.intp)
-        base = base32.astype(np.intp)
-        far = far32.astype(np.intp)
+        corner1 = step.astype(np.intp)
+        step = np.multiply(~(r_ge_g | r_ge_b), np.float32(n * n - 1), dtype=np.float32)
+        step += np.multiply(r_ge_g & ~g_ge_b, np.float32(n - 1), dtype=np.float32)
+        far = base + np.float32(n * n + n + 1)
+        np.subtract(far, step, out=step)
+        step -= 1
+        corner2 = step.astype(np.intp)
+        far_index = far.astype(np.intp)
+        base_index = base.astype(np.intp)
         big -= mid  # now the weight of corner 1
         mid -= small  # of corner 2
-        weights = ((corner1, big), (corner2, mid), (far, small))
-        first = 1 - (big + mid + small)  # of the base corner
+        first = np.float32(1) - big
+        first -= mid
+        first -= small  # of the base corner
+        weights = ((corner1, big), (corner2, mid), (far_index, small))
         gathered = np.empty(count, np.float32)
-        acc = np.empty(count, np.float32)
-        for k in range(3):
-            plane = self.planes[k]
-            np.take(plane, base, out=acc, mode="clip")
+        planes = []
+        for plane in self.planes:
+            acc = np.take(plane, base_index, mode="clip")
             acc *= first
             for index, weight in weights:
                 np.take(plane, index, out=gathered, mode="clip")
                 gathered *= weight
                 acc += gathered
-            out[:, k] = acc
+            planes.append(acc.reshape(count, 1))
+        out[:] = cv2.merge(planes).reshape(count, 3)
         need = ~(inside[:, 0] & inside[:, 1] & inside[:, 2])
-        need |= np.take(self.exact_cells, base, mode="clip")
+        need |= np.take(self.exact_cells, base_index, mode="clip")
         return np.flatnonzero(need)
 
     @functools.cached_property

@@ -1,6 +1,12 @@
 """OpenColorIO, through OpenImageIO's colour API (its wheel carries OCIO and the
 built-in ``ocio://default`` config): the only module that calls OCIO.
 
+View transforms also have a reusable processor (:func:`ocio_view_processor`),
+from OpenColorIO's own Python package when it is installed: OpenImageIO builds a
+new processor on every call (~0.1 s for ACES 2.0) and its per-pixel path is about
+4× slower, which the view LUT's bake and its exact fallback for a few pixels per
+band cannot afford. Without the package, the processor falls back to OpenImageIO.
+
 Part of the colour layer; failures raise :class:`~panoconv.errors.ColourSpaceError`.
 """
 
@@ -9,6 +15,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -26,6 +33,7 @@ __all__ = [
     "ocio_interop_id",
     "ocio_looks",
     "ocio_resolve",
+    "ocio_view_processor",
 ]
 
 
@@ -151,3 +159,51 @@ def ocio_apply(
     result = pixels.copy()
     result[..., :3] = np.asarray(out.get_pixels(oiio.FLOAT)).reshape(pixels.shape[:2] + (-1,))[..., :3]
     return result
+
+
+@functools.lru_cache(maxsize=8)
+def ocio_view_processor(name: str, source: str, display: str, view: str,
+                        looks: str = "") -> Callable[[np.ndarray], np.ndarray]:
+    """A reusable display/view transform: ``(n, 3)`` float32 pixels → ``(n, 3)`` float32.
+
+    Built once per (config, source, display, view, looks) with OpenColorIO's CPU
+    processor (the same optimisation level OpenImageIO uses, so the same values);
+    OpenImageIO's ``ociodisplay`` when the ``PyOpenColorIO`` package is absent.
+    ``looks`` overrides the view's own looks when given.
+
+    Raises
+    ------
+    ColourSpaceError
+        If OCIO cannot build the transform.
+    """
+    try:
+        import PyOpenColorIO as OCIO
+    except ImportError:  # pragma: no cover - the package is a declared dependency
+        return functools.partial(_oiio_view, name=name, source=source, display=display,
+                                 view=view, looks=looks)
+    try:
+        config = OCIO.Config.CreateFromFile(name)
+        pipeline = OCIO.LegacyViewingPipeline()
+        pipeline.setDisplayViewTransform(
+            OCIO.DisplayViewTransform(src=source, display=display, view=view))
+        if looks:
+            pipeline.setLooksOverrideEnabled(True)
+            pipeline.setLooksOverride(looks)
+        processor = pipeline.getProcessor(config).getDefaultCPUProcessor()
+    except Exception as exc:  # OCIO's own exception types
+        raise ColourSpaceError(f"OCIO cannot build {display!r} / {view!r} from {source!r}: "
+                               f"{exc}") from exc
+
+    def apply(pixels: np.ndarray) -> np.ndarray:
+        rgb = np.array(pixels, np.float32, order="C", copy=True).reshape(-1, 3)
+        if len(rgb):
+            processor.applyRGB(rgb)
+        return rgb
+
+    return apply
+
+
+def _oiio_view(pixels: np.ndarray, *, name: str, source: str, display: str, view: str,
+               looks: str) -> np.ndarray:
+    rgb = np.asarray(pixels, np.float32).reshape(1, -1, 3)
+    return ocio_apply(rgb, name, source, display=display, view=view, looks=looks).reshape(-1, 3)
