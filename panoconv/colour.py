@@ -381,11 +381,14 @@ class Encoder:
     def _transform(self, band: np.ndarray) -> np.ndarray:
         """Exposure, then the OCIO transform (or the view's LUT), in float."""
         if self.display and self.lut is not None:
-            out = band.astype(np.float32, copy=True)
-            rgb = out[..., :3]
+            rgb = band[..., :3]
             if self.exposure:
-                rgb *= np.float32(2.0**self.exposure)
-            out[..., :3] = self.lut.apply(rgb, self._exact_view)
+                rgb = rgb * np.float32(2.0**self.exposure)
+            mapped = self.lut.apply(rgb, self._exact_view)
+            if band.shape[-1] == 3:
+                return mapped
+            out = band.astype(np.float32, copy=True)
+            out[..., :3] = mapped
             return out
         out = band.astype(np.float32, copy=True)
         if self.exposure:

@@ -241,12 +241,8 @@ class ViewLUT:
         whole = np.floor(u)
         np.minimum(whole, np.float32(n - 2), out=whole)  # the top node interpolates from below
         u -= whole
-        fr, fg, fb = cv2.split(u.reshape(count, 1, 3))
-        wr, wg, wb = cv2.split(whole.reshape(count, 1, 3))
-        fr, fg, fb = fr.ravel(), fg.ravel(), fb.ravel()
-        base = wr.ravel() * np.float32(n * n)
-        base += wg.ravel() * np.float32(n)
-        base += wb.ravel()
+        fr, fg, fb = np.ascontiguousarray(u.T)
+        base = whole @ np.array([n * n, n, 1], np.float32)  # exact: below 2^24
         big = np.maximum(fr, fg)
         np.maximum(big, fb, out=big)
         small = np.minimum(fr, fg)
@@ -290,7 +286,9 @@ class ViewLUT:
                 gathered *= weight
                 acc += gathered
             planes.append(acc.reshape(count, 1))
-        out[:] = cv2.merge(planes).reshape(count, 3)
+        merged = cv2.merge(planes, dst=out.reshape(count, 1, 3))
+        if not np.shares_memory(merged, out):  # OpenCV could not write in place
+            out[:] = merged.reshape(count, 3)
         need = ~(inside[:, 0] & inside[:, 1] & inside[:, 2])
         need |= np.take(self.exact_cells, base_index, mode="clip")
         return np.flatnonzero(need)
