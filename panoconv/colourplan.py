@@ -53,7 +53,7 @@ class ColourOptions:
     exact_view
         Run the view through OCIO on every pixel; by default an integer output
         uses the view's validated shaped 3D LUT (:mod:`panoconv.lut`), which is
-        within one 8-bit code of OCIO and ~20× faster.
+        within one 8-bit code of OCIO and ~15× faster.
     exposure
         Stops, applied in linear light before the view or encoding; finite.
     linear_light

@@ -14,6 +14,7 @@ import pytest
 from conftest import field_equirect
 
 import panoconv
+from panoconv import ocio
 from panoconv.colour import (
     COLORSPACE_ATTRIBUTE,
     LINEAR_REC709,
@@ -326,6 +327,15 @@ class TestViewLut:
             exact = Encoder(LINEAR_REC709, "", dtype, **common)(x).astype(int)
             assert np.abs(fast - exact).max() <= bound
             assert np.mean(fast == exact) > (0.95 if dtype == np.uint8 else 0.0)
+
+    def test_reusable_processor_matches_openimageio(self) -> None:
+        # The exact path's processor (OpenColorIO's package) and OpenImageIO's own
+        # OCIO give the same values, so the LUT and oiiotool agree.
+        x = np.random.default_rng(2).uniform(-0.1, 60, (1, 4096, 3)).astype(np.float32)
+        ours = ocio.ocio_view_processor("ocio://default", LINEAR_REC709, *ACES_VIEW)(x[0])
+        theirs = ocio.ocio_apply(x, "ocio://default", LINEAR_REC709, display=ACES_VIEW[0],
+                                 view=ACES_VIEW[1])[0]
+        assert ours.shape == (4096, 3) and np.abs(ours - theirs).max() < 1e-5
 
     def test_exposure_shares_one_lut(self) -> None:
         assert view_lut(LINEAR_REC709, *ACES_VIEW) is not None
