@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -86,11 +87,24 @@ def run(args: argparse.Namespace, folder: str) -> None:
     def job(name: str, colour: ColourOptions | None = None) -> None:
         panoconv.convert(src, os.path.join(folder, name), face_size=1536, colour=colour)
 
-    plain = median_time(lambda: job("plain.jpg"), args.repeat)
-    fast = median_time(lambda: job("view.jpg", view), args.repeat)
-    print(f"2048×2048 tb half EXR → 1536×18432 JPEG strip, medians of {args.repeat}:")
-    print(f"  plain sRGB job      {plain:6.2f} s")
-    print(f"  ACES view via LUT   {fast:6.2f} s   ratio {fast / plain:.2f} (target ≤ 2)")
+    # Alternate the two jobs and compare each pair: the machine is shared, so load
+    # drifts; CPU time (all threads) is steadier than wall time under contention.
+    walls: dict[str, list[float]] = {"plain": [], "view": []}
+    cpus: dict[str, list[float]] = {"plain": [], "view": []}
+    for _ in range(max(1, args.repeat)):
+        for name, colour in (("plain", None), ("view", view)):
+            wall, cpu = time.perf_counter(), time.process_time()
+            job(f"{name}.jpg", colour)
+            walls[name].append(time.perf_counter() - wall)
+            cpus[name].append(time.process_time() - cpu)
+    ratio = statistics.median(v / p for v, p in zip(walls["view"], walls["plain"]))
+    cpu_ratio = statistics.median(v / p for v, p in zip(cpus["view"], cpus["plain"]))
+    plain, fast = statistics.median(walls["plain"]), statistics.median(walls["view"])
+    print(f"2048×2048 tb half EXR → 1536×18432 JPEG strip, medians of {args.repeat} "
+          "alternating pairs:")
+    print(f"  plain sRGB job      {plain:6.2f} s wall, {statistics.median(cpus['plain']):6.2f} s CPU")
+    print(f"  ACES view via LUT   {fast:6.2f} s wall, {statistics.median(cpus['view']):6.2f} s CPU")
+    print(f"  view / plain: {ratio:.2f} wall, {cpu_ratio:.2f} CPU (target ≤ 2)")
 
     job("linear.exr", ColourOptions(depth="float"))
     strip = panoconv.read_image(os.path.join(folder, "linear.exr"))

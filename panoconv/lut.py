@@ -38,7 +38,6 @@ from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -69,9 +68,10 @@ TEST_SETS: tuple[str, ...] = (
 # probed only next to nodes bending more than _D2_PROBE codes: elsewhere the
 # interpolation error is below a tenth of a code (measured on ACES 2.0 SDR).
 _CENTRE_FLAG = 0.3
-_TRAIN_FLAG = 0.4
-_D2_FLAG = 4.0
+_TRAIN_FLAG = 0.3
+_D2_FLAG = 2.5
 _D2_PROBE = 0.5
+_TRAIN_COUNT = 65536  # training pixels per test-set kind
 _CHUNK = 32768  # pixels per parallel chunk: a few arrays of it stay in cache
 _THREADS = 2
 
@@ -127,6 +127,8 @@ class Shaper:
         """
         scale = np.float32(1.0 / (self.step * np.log(2.0)))
         shift = np.float32(self.below - np.log2(self.offset) / self.step)
+        import cv2  # here, not at import: the CLI imports OpenCV while the input decodes
+
         shifted = np.asarray(x, np.float32) + np.float32(self.offset)
         u = cv2.log(shifted.reshape(-1, 1)).reshape(shifted.shape)  # OpenCV's SIMD log
         with np.errstate(invalid="ignore"):
@@ -226,23 +228,33 @@ class ViewLUT:
         """Tetrahedral interpolation of ``(n, 3)`` pixels into ``out``; returns the
         indices of pixels that need the exact transform (out of range or flagged).
 
-        Written for speed on two cores: float32 throughout (no int/float mixing,
-        which NumPy promotes to float64), indices computed in float32 (exact below
+        Written for speed on two cores. The cube is padded by one node on every
+        side, and pixels outside the shaper's range (NaN included) are clamped into
+        the padding, whose cells are all flagged: one lookup finds every pixel that
+        needs OCIO. The cube is stored as 16-bit fractions (1/65535 of an output
+        code range, 0.002 of an 8-bit code; outputs are clipped to 0..1 anyway),
+        half the cache footprint of float32. Float32 throughout (NumPy promotes
+        int/float mixing to float64), indices computed in float32 (exact below
         2^24) and widened once per corner, OpenCV's SIMD log and channel merge.
         """
+        import cv2  # here, not at import: the CLI imports OpenCV while the input decodes
+
         n = self.shaper.size
+        m = n + 2  # padded
         count = len(x)
         if count == 0:
             return np.zeros(0, np.intp)
-        inside = (x >= np.float32(self.shaper.lowest)) & (x <= np.float32(self.shaper.top))
-        u = self.shaper.coordinates(x)
-        if not inside.all():
-            np.copyto(u, 0, where=~inside)  # those pixels are computed exactly
-        whole = np.floor(u)
-        np.minimum(whole, np.float32(n - 2), out=whole)  # the top node interpolates from below
-        u -= whole
-        fr, fg, fb = np.ascontiguousarray(u.T)
-        base = whole @ np.array([n * n, n, 1], np.float32)  # exact: below 2^24
+        shifted = np.asarray(x, np.float32) + np.float32(self.shaper.offset)
+        v = cv2.log(shifted.reshape(-1, 1)).reshape(shifted.shape)  # NaN/-inf outside
+        scale = 1.0 / (self.shaper.step * np.log(2.0))
+        shift = self.shaper.below + 1 - np.log2(self.shaper.offset) / self.shaper.step
+        cv2.addWeighted(v, scale, v, 0.0, shift, dst=v)  # one pass: v·scale + shift
+        np.fmax(v, np.float32(0), out=v)  # NaN → 0: the padding
+        np.fmin(v, np.float32(n + 0.999), out=v)  # so that floor(v) ≤ n
+        whole = np.floor(v)
+        v -= whole
+        fr, fg, fb = np.ascontiguousarray(v.T)
+        base = whole @ np.array([m * m, m, 1], np.float32)  # exact: below 2^24
         big = np.maximum(fr, fg)
         np.maximum(big, fb, out=big)
         small = np.minimum(fr, fg)
@@ -253,50 +265,85 @@ class ViewLUT:
         mid -= small
         # The tetrahedron walks from the base corner along the axis of the largest
         # fraction, then the middle one: corner 1 = base + step of the largest
-        # axis, corner 2 = the far corner - step of the smallest axis.
-        r_ge_g = fr >= fg
-        g_ge_b = fg >= fb
-        r_ge_b = fr >= fb
-        step = np.multiply(r_ge_g & r_ge_b, np.float32(n * n - 1), dtype=np.float32)
-        step += np.multiply(g_ge_b & ~r_ge_g, np.float32(n - 1), dtype=np.float32)
-        step += base
-        step += 1
-        corner1 = step.astype(np.intp)
-        step = np.multiply(~(r_ge_g | r_ge_b), np.float32(n * n - 1), dtype=np.float32)
-        step += np.multiply(r_ge_g & ~g_ge_b, np.float32(n - 1), dtype=np.float32)
-        far = base + np.float32(n * n + n + 1)
-        np.subtract(far, step, out=step)
-        step -= 1
-        corner2 = step.astype(np.intp)
+        # axis, corner 2 = the far corner - step of the smallest axis. The order of
+        # the fractions, as three comparison bits, picks both steps from tables.
+        order = (fr >= fg).view(np.uint8) + np.uint8(2) * (fg >= fb).view(np.uint8)
+        order += np.uint8(4) * (fr >= fb).view(np.uint8)
+        corner1 = (base + np.take(self._steps[0], order)).astype(np.intp)
+        far = base + np.float32(m * m + m + 1)
+        corner2 = (far - np.take(self._steps[1], order)).astype(np.intp)
         far_index = far.astype(np.intp)
         base_index = base.astype(np.intp)
-        big -= mid  # now the weight of corner 1
-        mid -= small  # of corner 2
-        first = np.float32(1) - big
+        unit = np.float32(1 / 65535)
+        big -= mid
+        big *= unit  # weight of corner 1
+        mid -= small
+        mid *= unit  # of corner 2
+        small *= unit  # of the far corner
+        first = np.float32(unit) - big
         first -= mid
         first -= small  # of the base corner
         weights = ((corner1, big), (corner2, mid), (far_index, small))
-        gathered = np.empty(count, np.float32)
+        gathered = np.empty(count, np.uint16)
+        term = np.empty(count, np.float32)
         planes = []
-        for plane in self.planes:
-            acc = np.take(plane, base_index, mode="clip")
-            acc *= first
+        for plane, (low, span) in zip(self._planes16, self._ranges):
+            np.take(plane, base_index, out=gathered, mode="clip")
+            acc = np.multiply(gathered, first, dtype=np.float32)
             for index, weight in weights:
                 np.take(plane, index, out=gathered, mode="clip")
-                gathered *= weight
-                acc += gathered
+                np.multiply(gathered, weight, out=term)
+                acc += term
+            acc *= span  # the weights sum to 1/65535: back to output values
+            acc += low
             planes.append(acc.reshape(count, 1))
         merged = cv2.merge(planes, dst=out.reshape(count, 1, 3))
         if not np.shares_memory(merged, out):  # OpenCV could not write in place
             out[:] = merged.reshape(count, 3)
-        need = ~(inside[:, 0] & inside[:, 1] & inside[:, 2])
-        need |= np.take(self.exact_cells, base_index, mode="clip")
-        return np.flatnonzero(need)
+        return np.flatnonzero(np.take(self._padded_flags, base_index, mode="clip"))
 
     @functools.cached_property
-    def planes(self) -> tuple[np.ndarray, ...]:
-        """The cube's channels as contiguous ``(size³,)`` arrays (fast gathers)."""
-        return tuple(np.ascontiguousarray(self.cube[:, k]) for k in range(3))
+    def _steps(self) -> tuple[np.ndarray, np.ndarray]:
+        """Index steps of the largest and of the smallest fraction's axis (padded grid),
+        by the order bits ``r≥g + 2·(g≥b) + 4·(r≥b)``; impossible orders give 0."""
+        m = self.shaper.size + 2
+        axis_step = {"r": m * m, "g": m, "b": 1}
+        largest = np.zeros(8, np.float32)
+        smallest = np.zeros(8, np.float32)
+        for bits in range(8):
+            r_ge_g, g_ge_b, r_ge_b = bits & 1, bits >> 1 & 1, bits >> 2 & 1
+            big = "r" if r_ge_g and r_ge_b else "g" if g_ge_b and not r_ge_g else "b"
+            low = "r" if not (r_ge_g or r_ge_b) else "g" if r_ge_g and not g_ge_b else "b"
+            largest[bits], smallest[bits] = axis_step[big], axis_step[low]
+        return largest, smallest
+
+    @functools.cached_property
+    def _ranges(self) -> tuple[tuple[np.float32, np.float32], ...]:
+        """Per channel: the cube's lowest value and its range (of 65535 steps)."""
+        low = self.cube.min(axis=0)
+        span = np.maximum(self.cube.max(axis=0) - low, np.float32(1e-12))
+        return tuple((np.float32(lo), np.float32(sp)) for lo, sp in zip(low, span))
+
+    @functools.cached_property
+    def _planes16(self) -> tuple[np.ndarray, ...]:
+        """The cube padded by one node (edge values), per channel, as 16-bit fractions
+        of the channel's range."""
+        n = self.shaper.size
+        grid = self.cube.reshape(n, n, n, 3)
+        padded = np.pad(grid, ((1, 1), (1, 1), (1, 1), (0, 0)), mode="edge")
+        planes = []
+        for k, (low, span) in enumerate(self._ranges):
+            codes = np.rint((padded[..., k] - low) * (np.float32(65535) / span))
+            planes.append(np.ascontiguousarray(codes, np.uint16).ravel())
+        return tuple(planes)
+
+    @functools.cached_property
+    def _padded_flags(self) -> np.ndarray:
+        """``exact_cells`` on the padded grid, with every cell of the padding flagged."""
+        n = self.shaper.size
+        flags = np.ones((n + 2,) * 3, bool)
+        flags[1:n, 1:n, 1:n] = self.exact_cells.reshape(n, n, n)[:-1, :-1, :-1]
+        return flags.ravel()
 
 
 def _grid(values: np.ndarray) -> np.ndarray:
@@ -384,7 +431,7 @@ def bake_view_lut(exact: Callable[[np.ndarray], np.ndarray],
     centres = shaper.centres().astype(np.float32)
     pr, pg, pb = np.unravel_index(probed, (n - 1,) * 3)
     probes = np.stack([centres[pr], centres[pg], centres[pb]], axis=1)
-    train = np.concatenate(list(_test_sets(shaper, 1, 8192).values()))
+    train = np.concatenate(list(_test_sets(shaper, 1, _TRAIN_COUNT).values()))
     tests = _test_sets(shaper, 2, 16384)
     samples = np.concatenate([probes, train] + list(tests.values()))
     result = np.ascontiguousarray(exact(samples), np.float32)

@@ -310,8 +310,8 @@ class TestViewLut:
     def test_validated_within_one_code(self) -> None:
         lut = view_lut(LINEAR_REC709, *ACES_VIEW)
         assert lut.passed and lut.max_error_8bit <= 1.0
-        assert lut.max_error_16bit <= 257  # measured 221
-        assert lut.stats[:, 4].max() < 0.05  # few validation pixels go exact (measured 3 %)
+        assert lut.max_error_16bit <= 257  # measured 149
+        assert lut.stats[:, 4].max() < 0.1  # few validation pixels go exact (measured 5.9 %)
 
     def test_encoder_with_lut_matches_exact(self) -> None:
         rng = np.random.default_rng(11)

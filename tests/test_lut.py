@@ -88,7 +88,7 @@ class TestInterpolation:
         lut = _lut(np.full((n**3, 3), 0.25))
         x = np.full((300, 400, 3), 0.5, np.float32)  # more pixels than one parallel chunk
         out = lut.apply(x, _no_exact)
-        assert out.shape == x.shape and np.allclose(out, 0.25)
+        assert out.shape == x.shape and np.allclose(out, 0.25, atol=1e-5)
 
 
 def _smooth_view(x: np.ndarray) -> np.ndarray:
