@@ -23,8 +23,8 @@ error, before quantisation, is at most :data:`MAX_ERROR_8BIT` of an 8-bit code;
 otherwise the caller keeps the exact path. The figures, per test set, are in
 :attr:`ViewLUT.stats` (8-bit and 16-bit codes).
 
-Baked LUTs are kept through :func:`_fetch` (one process; the disk cache's
-``fetch`` takes its place once it exists).
+Baked LUTs are kept in the disk cache (:func:`panoconv.cache.fetch`, kind
+``view-lut``) and in the process (:func:`_fetch`).
 
 This module does not call OCIO itself: :func:`bake_view_lut` takes the exact
 transform as a function (``panoconv.ocio`` provides it).
@@ -492,15 +492,28 @@ _MEMORY: dict[str, Mapping[str, np.ndarray]] = {}
 
 def _fetch(kind: str, key: Mapping[str, object],
            build: Callable[[], Mapping[str, np.ndarray]]) -> Mapping[str, np.ndarray]:
-    """Arrays of ``(kind, key)``: a stored entry, else ``build()``.
+    """Arrays of ``(kind, key)``: from this process, else the disk cache, else ``build()``.
 
-    In-process only until the disk cache exists; then this becomes
-    ``cache.fetch(kind, key, build)``.
+    The disk cache (:func:`panoconv.cache.fetch`) shares a bake between processes
+    (a farm bakes a view once); the in-process memo spares a batch re-reading it
+    per frame, and keeps baking once per process when the cache is off.
     """
+    from . import cache
+
     token = kind + json.dumps(key, sort_keys=True)
     if token not in _MEMORY:
-        _MEMORY[token] = build()
+        _MEMORY[token] = cache.fetch(kind, key, build, check=_check_arrays)
     return _MEMORY[token]
+
+
+def _check_arrays(arrays: Mapping[str, np.ndarray]) -> bool:
+    """What only this module can check of a cached entry: shapes, types, the shaper."""
+    size = int(arrays["shaper"][0])
+    return (arrays["shaper"].shape == (4,) and arrays["cube"].shape == (size**3, 3)
+            and arrays["cube"].dtype == np.float32 and arrays["exact_cells"].dtype == bool
+            and arrays["exact_cells"].shape == (size**3,)
+            and arrays["stats"].shape == (len(TEST_SETS), 5)
+            and bool(np.isfinite(arrays["cube"]).all()))
 
 
 def fetch_view_lut(key: Mapping[str, object],

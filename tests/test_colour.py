@@ -14,7 +14,7 @@ import pytest
 from conftest import field_equirect
 
 import panoconv
-from panoconv import ocio
+from panoconv import cache, ocio
 from panoconv.colour import (
     COLORSPACE_ATTRIBUTE,
     LINEAR_REC709,
@@ -342,6 +342,11 @@ class TestViewLut:
         a = view_lut(LINEAR_REC709, *ACES_VIEW)
         b = view_lut(LINEAR_REC709, *ACES_VIEW)
         assert a.cube is b.cube  # cached, not baked twice
+
+    def test_stored_in_the_disk_cache(self) -> None:
+        view_lut(LINEAR_REC709, *ACES_VIEW)
+        entries = [e for e in cache.info().entries if e.kind == "view-lut"]
+        assert entries and any(e.key and e.key.get("view") == ACES_VIEW[1] for e in entries)
 
 
 class TestOiiotoolAgreement:
