@@ -1,12 +1,21 @@
 """OpenColorIO, through OpenImageIO's colour API (its wheel carries OCIO and the
 built-in ``ocio://default`` config): the only module that calls OCIO.
 
+View transforms also have a reusable processor (:func:`ocio_view_processor`),
+from OpenColorIO's own Python package when it is installed: OpenImageIO builds a
+new processor on every call (~0.1 s for ACES 2.0) and its per-pixel path is about
+4× slower, which the view LUT's bake and its exact fallback for a few pixels per
+band cannot afford. Without the package, the processor falls back to OpenImageIO.
+
 Part of the colour layer; failures raise :class:`~panoconv.errors.ColourSpaceError`.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
+import os
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -18,11 +27,14 @@ __all__ = [
     "ocio_apply",
     "ocio_chromaticities",
     "ocio_config",
+    "ocio_config_identity",
     "ocio_describe",
     "ocio_display_colorspace",
+    "ocio_interop_id",
+    "ocio_looks",
     "ocio_resolve",
+    "ocio_view_processor",
 ]
-
 
 
 @functools.lru_cache(maxsize=4)
@@ -55,6 +67,34 @@ def ocio_describe(name: str) -> dict[str, Any]:
     }
 
 
+def ocio_interop_id(name: str, colorspace: str) -> str:
+    """The colour interop ID of a colour space (``"srgb_rec709_scene"`` …), or ``""``."""
+    try:
+        return str(ocio_config(name).get_color_interop_id(colorspace) or "")
+    except Exception:  # older OpenImageIO or a space without one
+        return ""
+
+
+def ocio_looks(name: str) -> list[str]:
+    """The looks a config defines."""
+    return list(ocio_config(name).getLookNames())
+
+
+@functools.lru_cache(maxsize=8)
+def ocio_config_identity(name: str) -> str:
+    """What identifies a config's transforms, for cache keys.
+
+    A built-in ``ocio://`` config is its URI and the OCIO version; a config file
+    is its real path and a SHA-256 of its contents (files it refers to, such as
+    LUTs, are not hashed).
+    """
+    if name.startswith("ocio://") or not os.path.isfile(name):
+        return f"{name} (OCIO {oiio.get_string_attribute('opencolorio_version')})"
+    with open(name, "rb") as handle:
+        digest = hashlib.sha256(handle.read()).hexdigest()
+    return f"{os.path.realpath(name)} sha256:{digest}"
+
+
 def ocio_resolve(name: str, colorspace: str) -> str:
     """The canonical name of a colour space, alias or role in a config, or ``""``."""
     config = ocio_config(name)
@@ -83,6 +123,7 @@ def ocio_apply(
     target: str = "",
     display: str = "",
     view: str = "",
+    looks: str = "",
 ) -> np.ndarray:
     """Apply an OCIO colour-space conversion, or a display/view transform, to float pixels.
 
@@ -95,7 +136,9 @@ def ocio_apply(
     target
         Destination colour space, or
     display, view
-        a display and view.
+        a display and view,
+    looks
+        with these looks (comma-separated; ``""``: the view's own).
 
     Returns
     -------
@@ -106,8 +149,8 @@ def ocio_apply(
     buf = oiio.ImageBuf(pixels)
     roi = oiio.ROI(0, pixels.shape[1], 0, pixels.shape[0], 0, 1, 0, 3)
     if display:
-        out = oiio.ImageBufAlgo.ociodisplay(buf, display, view, source, unpremult=False,
-                                            colorconfig=config, roi=roi)
+        out = oiio.ImageBufAlgo.ociodisplay(buf, display, view, source, looks=looks,
+                                            unpremult=False, colorconfig=config, roi=roi)
     else:
         out = oiio.ImageBufAlgo.colorconvert(buf, source, target, unpremult=False,
                                              colorconfig=config, roi=roi)
@@ -116,3 +159,51 @@ def ocio_apply(
     result = pixels.copy()
     result[..., :3] = np.asarray(out.get_pixels(oiio.FLOAT)).reshape(pixels.shape[:2] + (-1,))[..., :3]
     return result
+
+
+@functools.lru_cache(maxsize=8)
+def ocio_view_processor(name: str, source: str, display: str, view: str,
+                        looks: str = "") -> Callable[[np.ndarray], np.ndarray]:
+    """A reusable display/view transform: ``(n, 3)`` float32 pixels → ``(n, 3)`` float32.
+
+    Built once per (config, source, display, view, looks) with OpenColorIO's CPU
+    processor (the same optimisation level OpenImageIO uses, so the same values);
+    OpenImageIO's ``ociodisplay`` when the ``PyOpenColorIO`` package is absent.
+    ``looks`` overrides the view's own looks when given.
+
+    Raises
+    ------
+    ColourSpaceError
+        If OCIO cannot build the transform.
+    """
+    try:
+        import PyOpenColorIO as OCIO
+    except ImportError:  # pragma: no cover - the package is a declared dependency
+        return functools.partial(_oiio_view, name=name, source=source, display=display,
+                                 view=view, looks=looks)
+    try:
+        config = OCIO.Config.CreateFromFile(name)
+        pipeline = OCIO.LegacyViewingPipeline()
+        pipeline.setDisplayViewTransform(
+            OCIO.DisplayViewTransform(src=source, display=display, view=view))
+        if looks:
+            pipeline.setLooksOverrideEnabled(True)
+            pipeline.setLooksOverride(looks)
+        processor = pipeline.getProcessor(config).getDefaultCPUProcessor()
+    except Exception as exc:  # OCIO's own exception types
+        raise ColourSpaceError(f"OCIO cannot build {display!r} / {view!r} from {source!r}: "
+                               f"{exc}") from exc
+
+    def apply(pixels: np.ndarray) -> np.ndarray:
+        rgb = np.array(pixels, np.float32, order="C", copy=True).reshape(-1, 3)
+        if len(rgb):
+            processor.applyRGB(rgb)
+        return rgb
+
+    return apply
+
+
+def _oiio_view(pixels: np.ndarray, *, name: str, source: str, display: str, view: str,
+               looks: str) -> np.ndarray:
+    rgb = np.asarray(pixels, np.float32).reshape(1, -1, 3)
+    return ocio_apply(rgb, name, source, display=display, view=view, looks=looks).reshape(-1, 3)
