@@ -62,7 +62,7 @@ def info_cmd(path: str, as_json: bool) -> None:
         ("size", f"{info.width}×{info.height}"),
         ("channels", ",".join(info.channels)),
         ("pixel_type", info.pixel_type),
-        ("colorspace", info.colorspace or "(not stated)"),
+        ("colorspace", fields["colorspace"] or "(not stated)"),
         ("layout", fields["layout"]),
     ]
     panorama = fields["panorama"]

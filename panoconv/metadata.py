@@ -2,13 +2,14 @@
 
 Every output states its format, stereo packing and (for the Gear VR cube
 family) convention as ``panoconv:format``, ``panoconv:stereo`` and
-``panoconv:convention``. EXR and PNG keep such attributes as they are; JPEG and
-TIFF keep only standard tags, so there the same keys travel in the IPTC
-"Instructions" field as one line, ``panoconv: format=strip stereo=bt
-convention=gearvr`` (the first thing in it; other instructions follow after a
-``;``). :func:`read_panorama` reads either form, and the keys earlier versions
-wrote (``panoconv:layout`` = ``strip`` / ``equirect-tb`` …, ``panoconv:stereo`` =
-``right-first``).
+``panoconv:convention`` — with ``panoconv:colorspace`` (the colour layer's) and,
+for one file of a stereo pair, ``panoconv:eye``. EXR and PNG keep such
+attributes as they are; JPEG and TIFF keep only standard tags, so there the same
+keys travel in the IPTC "Instructions" field as one line, ``panoconv:
+format=strip; stereo=bt; convention=gearvr; colorspace=sRGB - Display``
+(:func:`with_iptc`). :func:`read_panorama` reads either form, and the keys
+earlier versions wrote (``panoconv:layout`` = ``strip`` / ``equirect-tb`` …,
+``panoconv:stereo`` = ``right-first``).
 """
 
 from __future__ import annotations
@@ -16,9 +17,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["KEYS", "panorama_attributes", "read_panorama"]
+__all__ = ["KEYS", "panorama_attributes", "read_panorama", "with_iptc"]
 
-KEYS = ("format", "stereo", "convention")
+KEYS = ("format", "stereo", "convention", "colorspace", "eye")
 _IPTC = "IPTC:Instructions"
 _PREFIX = "panoconv:"
 
@@ -53,9 +54,20 @@ def panorama_attributes(format: str, packing: str | None, convention: str = "",
     layout = f"equirect-{packing or 'mono'}" if format == "equirect" else format
     attrs[f"{_PREFIX}layout"] = layout  # what earlier versions read
     attrs.update({f"{_PREFIX}{k}": v for k, v in extra.items()})
+    return with_iptc(attrs, file_format)
+
+
+def with_iptc(attributes: Mapping[str, Any], file_format: str) -> dict[str, Any]:
+    """``attributes`` plus, for JPEG and TIFF, the IPTC line carrying panoconv's keys.
+
+    Call it on the final attributes of an output, so that keys added late (the
+    colour space) travel too.
+    """
+    out = dict(attributes)
     if file_format in ("jpeg", "tiff"):
-        attrs[_IPTC] = "panoconv: " + " ".join(f"{k}={v}" for k, v in values.items())
-    return attrs
+        pairs = [f"{k}={out[_PREFIX + k]}" for k in KEYS if out.get(_PREFIX + k)]
+        out[_IPTC] = "panoconv: " + "; ".join(pairs)
+    return out
 
 
 def read_panorama(attributes: Mapping[str, Any]) -> dict[str, str]:
@@ -70,8 +82,8 @@ def read_panorama(attributes: Mapping[str, Any]) -> dict[str, str]:
     found: dict[str, str] = {}
     instructions = str(attributes.get(_IPTC, ""))
     if instructions.startswith("panoconv:"):
-        for item in instructions[len("panoconv:"):].split(";")[0].split():
-            key, _, value = item.partition("=")
+        for item in instructions[len("panoconv:"):].split(";"):
+            key, _, value = item.strip().partition("=")
             if key in KEYS and value:
                 found[key] = value
     for key in KEYS:

@@ -10,6 +10,7 @@ from .. import __version__
 from ..colourplan import ColourPlan
 from ..io import ImageInfo
 from ..layouts import face_paths
+from ..metadata import with_iptc
 
 __all__ = ["ConvertResult", "gpano_attributes", "out_paths", "write_attributes"]
 
@@ -78,7 +79,7 @@ def gpano_attributes(width: int, height: int, full_width: int | None = None) -> 
 
 
 def write_attributes(info: ImageInfo | None, plan: ColourPlan,
-                     panorama: Mapping[str, str]) -> dict[str, Any]:
+                     panorama: Mapping[str, str], file_format: str = "") -> dict[str, Any]:
     """The metadata of an output: what still applies of the input's, panoconv's
     panorama keys (:func:`panoconv.metadata.panorama_attributes`) and the colour
     plan's."""
@@ -89,4 +90,4 @@ def write_attributes(info: ImageInfo | None, plan: ColourPlan,
     attributes.update(plan.attributes)
     if plan.alpha is not None and plan.encoder.to_integer:
         attributes["oiio:UnassociatedAlpha"] = 1  # the encoder wrote straight alpha
-    return attributes
+    return with_iptc(attributes, file_format)

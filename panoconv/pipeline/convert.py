@@ -426,7 +426,8 @@ def _stream_from(reader: ImageReader, in_path: str, out_path: str, job: _Job) ->
     plan = plan_colour(info, channels, out_format, out_path, job.colour)
     _check_memory(job, found.side, target, channels, plan.working_dtype,
                   reader.pixels.nbytes, whole=False)
-    attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to))
+    attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to),
+                                  out_format)
     compression = _compression(job, info, out_format)
     names = info.channels[: plan.keep]
     out = np.empty(target.shape + (channels,), plan.working_dtype)
@@ -491,12 +492,13 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
                           f"{_layout_words(found.side, found.format, (h, w))}")
     outputs = _outputs(out_path, job.to, target.packing is not None)
     out_format = output_format(outputs[0])
-    plan = plan_colour(info, channels, out_format, outputs[0], job.colour)
+    plan = plan_colour(info, channels, out_format, outputs[0], job.colour, frame_pixels=h * w)
     _check_memory(job, found.side, target, channels, plan.working_dtype, pixels.nbytes,
                   whole=True)
     # A file per eye holds one eye: it says so (mono), and which eye in panoconv:eye.
     described = replace_side(target, None) if per_eye else target
-    attributes = write_attributes(info, plan, _panorama(described, plan, out_format, job.to))
+    attributes = write_attributes(info, plan, _panorama(described, plan, out_format, job.to),
+                                  out_format)
     compression = _compression(job, info, out_format)
     out = np.empty(target.shape + (channels,), plan.working_dtype)
     for _ in reproject_bands(pixels, out, found.side, target, interp=job.interp,

@@ -51,7 +51,9 @@ class FileDescription:
         return describe_side(self.panorama.side, fmt)
 
     def as_dict(self) -> dict[str, Any]:
-        """JSON-ready fields; sizes are numbers."""
+        """JSON-ready fields; sizes are numbers; the colour space by its canonical name."""
+        from ..colour import stated_colorspace
+
         info = self.info
         out: dict[str, Any] = {
             "file": self.path,
@@ -61,7 +63,7 @@ class FileDescription:
             "height": info.height,
             "channels": list(info.channels),
             "pixel_type": info.pixel_type,
-            "colorspace": info.colorspace or None,
+            "colorspace": stated_colorspace(info) or None,
             "layout": self.layout_words(),
         }
         p = self.panorama
