@@ -3,7 +3,8 @@
 :mod:`.base` defines the model (:class:`~.base.Projection`: pixels of one eye
 image ↔ world directions, and how the image is sampled across its seams);
 :mod:`.equirect` holds the full and half (VR180) equirect, :mod:`.cube` every
-cube packing, :mod:`.eac` YouTube's equi-angular cubemap. :data:`FORMATS`
+cube packing, :mod:`.eac` YouTube's equi-angular cubemap; :mod:`.perspective`
+is the pinhole view a picture is cut with (a target, not a format). :data:`FORMATS`
 describes each format for detection, the command line and ``panoconv formats``;
 :func:`make_projection` builds one eye's projection at a size.
 """
@@ -17,6 +18,7 @@ from ..options import FORMATS as _FORMAT_NAMES
 from .base import Block, Coverage, PolePatch, Projection, Sampler
 from .cube import CubeMap, cube_packing
 from .equirect import VR180, Equirect
+from .perspective import Perspective
 
 __all__ = [
     "FORMATS",
@@ -25,6 +27,7 @@ __all__ = [
     "CubeMap",
     "Equirect",
     "FormatInfo",
+    "Perspective",
     "PolePatch",
     "Projection",
     "Sampler",
@@ -159,6 +162,9 @@ def from_description(description: dict[str, object]) -> Projection:
             return Equirect(int(description["width"]), int(description["height"]))  # type: ignore[call-overload]
         if fmt == "vr180":
             return VR180(int(description["width"]), int(description["height"]))  # type: ignore[call-overload]
+        if fmt == "perspective":
+            return Perspective(int(description["width"]), int(description["height"]),  # type: ignore[call-overload]
+                               float(description["fov"]))  # type: ignore[arg-type]
         return make_projection(fmt, int(description["face_size"]),  # type: ignore[call-overload]
                                str(description.get("convention") or "gearvr"))
     except (KeyError, TypeError, ValueError) as exc:
