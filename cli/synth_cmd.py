@@ -6,16 +6,22 @@ import click
 
 import panoconv
 
-from .common import CONVENTIONS, common, print_result, report
+from .common import CONVENTIONS, common, print_result, report, rotation_of, rotation_options
 
 
 @click.command("synth")
 @click.argument("out_path", metavar="OUT", type=click.Path(dir_okay=False))
 @click.option("--layout", type=click.Choice(("tb", "bt", "lr", "rl", "mono", "strip", "hstrip",
-                                             "faces")), default="tb", show_default=True,
-              help="Layout to render (mono = mono equirect).")
+                                             "faces", "persp")), default="tb", show_default=True,
+              help="Layout to render (mono = mono equirect; persp = a flat pinhole view, "
+                   "the ground truth of 'panoconv persp').")
 @click.option("--width", type=click.IntRange(min=2), default=None,
-              help="Equirect width of one eye [default: 2048].")
+              help="Equirect width of one eye [default: 2048]; persp: the view's width "
+                   "[default: 1920].")
+@click.option("--height", type=click.IntRange(min=1), default=None,
+              help="persp: the view's height [default: 1080].")
+@click.option("--fov", type=click.FloatRange(0.1, 179), default=None,
+              help="persp: horizontal field of view, degrees [default: 90].")
 @click.option("--face-size", type=click.IntRange(min=1), default=None,
               help="Cube face size [default: 512].")
 @click.option("--mono", "mono", is_flag=True, help="Cube layouts: six faces, not twelve.")
@@ -34,16 +40,20 @@ from .common import CONVENTIONS, common, print_result, report
               show_default=True, help="Cube face convention.")
 @click.option("--quality", type=click.IntRange(1, 100), default=95, show_default=True,
               help="JPEG quality.")
+@rotation_options
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
 @common
 @report
-def synth_cmd(out_path: str, layout: str, width: int | None, face_size: int | None, mono: bool,
-              eye: str, ipd: float, pole_merge: str, convergence: float | None, samples: int,
-              probe: bool, convention: str, quality: int, quiet: bool) -> None:
+def synth_cmd(out_path: str, layout: str, width: int | None, height: int | None,
+              fov: float | None,
+              face_size: int | None, mono: bool, eye: str, ipd: float, pole_merge: str,
+              convergence: float | None, samples: int, probe: bool, convention: str,
+              quality: int, quiet: bool, **turn: float) -> None:
     """Render the reference ODS room (or --probe) with known ground truth to OUT."""
     result = panoconv.synthesize(
         out_path, layout=layout, width=width, face_size=face_size, stereo=not mono, eye=eye,
         convention=convention, ipd=ipd, pole_merge=pole_merge, convergence=convergence,
-        samples=samples, probe=probe, quality=quality,
+        samples=samples, probe=probe, quality=quality, height=height, fov=fov,
+        rotation=rotation_of(turn),
     )
     print_result(result, quiet)
