@@ -4,18 +4,26 @@ A plain PSNR over an equirect overweights the poles (every row has as many
 pixels as the equator); WS-PSNR weights each pixel by the solid angle it covers
 (Sun et al., "Weighted-to-Spherically-Uniform Quality Evaluation for
 Omnidirectional Video", 2017): cos φ per equirect row, and
-(1 + u² + v²)^(−3/2) per cube texel.
+(1 + u² + v²)^(−3/2) per cube texel. :func:`solid_angle_weights` gives the
+same weights for the eye image of *any* projection, from its pixels' directions
+alone (so EAC, VR180, every cube packing and a perspective view need no code
+of their own), and :func:`pixel_faces` the cube face each pixel looks into;
+:mod:`panoconv.compare` builds per-eye and per-face scores on them.
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
 from . import geometry
 from ._typing import FloatArray
 from .errors import ShapeError
+from .projections import Projection
 
-__all__ = ["psnr", "ws_psnr_cube", "ws_psnr_equirect"]
+__all__ = ["pixel_faces", "psnr", "solid_angle_weights", "ws_psnr", "ws_psnr_cube",
+           "ws_psnr_equirect"]
 
 
 def _weighted_psnr(a: FloatArray, b: FloatArray, weight: np.ndarray, peak: float) -> float:
@@ -67,3 +75,95 @@ def ws_psnr_cube(a: FloatArray, b: FloatArray, peak: float = 1.0) -> float:
     c = 2 * (np.arange(n) + 0.5) / n - 1
     face = (1 + c[None, :] ** 2 + c[:, None] ** 2) ** -1.5
     return _weighted_psnr(a, b, np.tile(face, (h // n, 1)), peak)
+
+
+@functools.lru_cache(maxsize=4)
+def _weights_and_faces(projection: Projection) -> tuple[np.ndarray, np.ndarray]:
+    h, w = projection.shape
+    weights = np.zeros((h, w), np.float64)
+    faces = np.full((h, w), -1, np.int8)
+    for block in projection.blocks():
+        shape = block.shape
+        xyz = np.stack(np.broadcast_arrays(*(np.asarray(c, np.float64) for c in
+                                             (block.x, block.y, block.z))), axis=-1)
+        xyz = np.broadcast_to(xyz, shape + (3,))
+        unit = xyz / np.linalg.norm(xyz, axis=-1, keepdims=True)
+        # Solid angle of a pixel ≈ |∂n/∂col × ∂n/∂row| (unit pixel steps).
+        area = np.linalg.norm(np.cross(_derivative(unit, 1), _derivative(unit, 0)), axis=-1)
+        major = np.argmax(np.abs(xyz), axis=-1)
+        negative = np.take_along_axis(xyz, major[..., None], axis=-1)[..., 0] < 0
+        slot = (2 * major + negative).astype(np.int8)
+        if block.valid is not None:
+            area = np.where(block.valid, area, 0.0)
+            slot = np.where(block.valid, slot, np.int8(-1))
+        weights[block.rows, block.cols] = area
+        faces[block.rows, block.cols] = slot
+    weights.setflags(write=False)
+    faces.setflags(write=False)
+    return weights, faces
+
+
+def _derivative(unit: np.ndarray, axis: int) -> np.ndarray:
+    """∂n/∂(pixel) along ``axis``: central differences where the field is smooth,
+    the gentler one-sided difference where a block spans two faces (EAC rows)."""
+    n = unit.shape[axis]
+    if n < 2:
+        return np.zeros_like(unit)
+    step = np.diff(unit, axis=axis)
+    pad = [(0, 0)] * unit.ndim
+    pad[axis] = (1, 0)
+    back = np.pad(step, pad, mode="edge")
+    pad[axis] = (0, 1)
+    ahead = np.pad(step, pad, mode="edge")
+    nb, na = np.linalg.norm(back, axis=-1), np.linalg.norm(ahead, axis=-1)
+    smooth = (nb <= 2 * na) & (na <= 2 * nb)
+    gentle = np.where((nb < na)[..., None], back, ahead)
+    return np.where(smooth[..., None], (back + ahead) / 2, gentle)
+
+
+def solid_angle_weights(projection: Projection) -> np.ndarray:
+    """The solid angle each pixel of one eye image covers, steradians.
+
+    Parameters
+    ----------
+    projection
+        Any :class:`~panoconv.projections.Projection` (a format's eye, a view).
+
+    Returns
+    -------
+    ndarray
+        ``projection.shape`` float64, read-only; 0 for pixels with no direction
+        (a cross's unused cells). Computed from the directions of the pixel
+        centres (finite differences within each block), so it is ∝ cos φ for
+        an equirect and ∝ (1 + u² + v²)^(−3/2) for a cube face; a full
+        panorama's weights sum to about 4π.
+    """
+    return _weights_and_faces(projection)[0]
+
+
+def pixel_faces(projection: Projection) -> np.ndarray:
+    """The cube face each pixel of one eye image looks into.
+
+    Returns
+    -------
+    ndarray
+        ``projection.shape`` int8, read-only: the canonical slot 0..5 (+X −X +Y
+        −Y +Z −Z, i.e. right, left, up, down, back, front) of the direction's
+        major axis, −1 for pixels with no direction.
+    """
+    return _weights_and_faces(projection)[1]
+
+
+def ws_psnr(a: FloatArray, b: FloatArray, projection: Projection, peak: float = 1.0) -> float:
+    """Solid-angle-weighted PSNR of two eye images of any projection, dB.
+
+    Parameters
+    ----------
+    a, b
+        ``projection.shape`` (+ channels) images.
+    projection
+        Their projection (:func:`solid_angle_weights` weighs the pixels).
+    peak
+        Peak value (1.0 for normalised float, 255 for 8-bit).
+    """
+    return _weighted_psnr(a, b, solid_angle_weights(projection), peak)
