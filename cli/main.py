@@ -22,6 +22,7 @@ from .cache_cmd import cache_cmd
 from .common import Failure
 from .convert_cmds import convert_cmd, cube2equi_cmd, equi2cube_cmd, formats_cmd
 from .info_cmds import colorspaces_cmd, info_cmd
+from .pictures_cmds import PICTURE_COMMANDS
 from .stmap_cmd import stmap_cmd
 from .synth_cmd import synth_cmd
 
@@ -38,7 +39,7 @@ def cli(ctx: click.Context) -> None:
 
 
 for _command in (equi2cube_cmd, cube2equi_cmd, convert_cmd, formats_cmd, synth_cmd, stmap_cmd,
-                 colorspaces_cmd, info_cmd, cache_cmd):
+                 colorspaces_cmd, info_cmd, cache_cmd) + PICTURE_COMMANDS:
     cli.add_command(_command)
 
 

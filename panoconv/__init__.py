@@ -17,6 +17,10 @@ RemapTable, remap_table, equirect_to_cube_table, cube_to_equirect_table
     Cached, reusable coordinate tables (``make_projection`` builds a side).
 describe_input
     What an image is: format, stereo packing, convention, and why.
+persp, contact_sheet, compare
+    Pictures to look at: a flat perspective view, a labelled contact sheet, and
+    PSNR / WS-PSNR / max error per eye and face (``panoconv persp``, ``view``,
+    ``sheet``, ``compare``).
 synthesize
     Render the reference ODS room or orientation probe (``panoconv.ods``,
     ``panoconv.synth``) into a file with known ground truth.
@@ -69,6 +73,9 @@ _LAZY = {
     "remap_table": "remap",
     "make_projection": "projections",
     "describe_input": "detect",
+    "persp": "views",
+    "contact_sheet": "sheet",
+    "compare": "compare",
 }
 
 if TYPE_CHECKING:
@@ -93,6 +100,7 @@ if TYPE_CHECKING:
         write_stmap,
     )
     from .projections import make_projection
+    from .compare import compare
     from .remap import (
         RemapTable,
         cube_to_equirect_table,
@@ -100,6 +108,8 @@ if TYPE_CHECKING:
         remap_table,
     )
     from .reprojection import cube2equi, equi2cube, reproject
+    from .sheet import contact_sheet
+    from .views import persp
 
 
 def __getattr__(name: str) -> Any:
@@ -130,6 +140,8 @@ __all__ = [
     "SequenceResult",
     "ShapeError",
     "__version__",
+    "compare",
+    "contact_sheet",
     "convert",
     "convert_frame",
     "convert_sequence",
@@ -143,6 +155,7 @@ __all__ = [
     "plan_sequence",
     "read_image",
     "make_projection",
+    "persp",
     "read_image_info",
     "remap_table",
     "reproject",

@@ -423,14 +423,16 @@ def _paint_crosses(sheet: np.ndarray, layout: SheetLayout, labels: tuple[str, ..
                anchor="centre", max_width=n - 2 * m)
         for slot in range(6):
             r0, _, c0, _ = layout.face_box(eye, slot)
-            draw_label(sheet, WORLD_FACES[slot], c0 + m, r0 + m, max(3, n // 14), white,
-                   backing=0.0)
-            draw_label(sheet, labels[slot], c0 + m, r0 + 3 * m + n // 14, max(3, n // 22), white,
-                   backing=0.0)
+            big, small = max(8, n // 14), max(7, n // 22)  # legible on small sheets too
+            draw_label(sheet, WORLD_FACES[slot], c0 + m, r0 + m, big, white, backing=0.0,
+                       max_width=n - 2 * m)
+            draw_label(sheet, labels[slot], c0 + m, r0 + 4 * m + big, small, white,
+                       backing=0.0, max_width=n - 2 * m)
         if index == 0:
             for k, line in enumerate(x for x in lines if x):
-                draw_label(sheet, line, c + 2 * n + n // 8, r + n // 6 + k * n // 5,
-                       max(3, n // (11 if k == 0 else 16)), white, max_width=2 * n - n // 4)
+                draw_label(sheet, line, c + 2 * n + n // 8, r + n // 6 + k * max(n // 5, 14),
+                           max(8 if k == 0 else 7, n // (11 if k == 0 else 16)), white,
+                           max_width=2 * n - n // 4)
 
 
 def _grid(sheet: np.ndarray, origin: tuple[int, int], layout: SheetLayout, white: float) -> None:

@@ -1,0 +1,362 @@
+// panoconv viewer: a WebGL2 cube-map viewer for one panorama (see panoconv/viewer/__init__.py).
+//
+// The page's data (a JSON script element) holds the panorama as Gear VR
+// canonical cube faces (slot 0..5 = +X -X +Y -Y +Z -Z, CONVENTIONS.md §3), one
+// or two eyes, cut from embedded JPEG/PNG images. A WebGL cube map is sampled
+// with the world direction itself, which is exactly the Gear VR convention, so
+// the page needs no face table. The view follows CONVENTIONS.md §11: yaw right,
+// pitch up, roll clockwise, applied as a head turns (R = Ry(-yaw) Rx(pitch)
+// Rz(-roll)), and a pinhole with the horizontal field of view `fov`, pixel
+// centres as in panoconv.projections.perspective; tests compare screenshots with
+// `panoconv persp`.
+//
+// Hook for scripts and tests: window.panoconv (ready, setView, view, setEye,
+// setOverlay, setHud, info, timing). The URL hash (#yaw=30&pitch=-10&fov=70&eye=right)
+// sets the first view and follows the view, so a link shows the same view.
+(() => {
+  "use strict";
+  const DATA = JSON.parse(document.getElementById("panoconv-data").textContent);
+  const $ = (id) => document.getElementById(id);
+  const canvas = $("view");
+  const labels = $("labels");
+  const hud = $("hud");
+  const status = $("status");
+  const stereo = DATA.eyes.length === 2;
+  const MODES = stereo ? ["left", "right", "anaglyph"] : ["mono"];
+  const state = { yaw: 0, pitch: 0, roll: 0, fov: 90, eye: MODES[0], overlay: false, hud: true,
+                  ...(DATA.view || {}) };
+  const FOV_MIN = 5, FOV_MAX = 150;
+  let resolveReady, rejectReady;
+  const ready = new Promise((res, rej) => { resolveReady = res; rejectReady = rej; });
+  const timing = { start: performance.now(), decoded: null, faces: null, uploaded: null,
+                   firstFrame: null };
+
+  function fail(message) {
+    status.textContent = message;
+    status.hidden = false;
+    console.error("panoconv viewer: " + message);
+    rejectReady(new Error(message));
+  }
+
+  // ---- view state ----
+  const clamp = (v, lo, hi) => Math.min(hi, Math.max(lo, v));
+  const wrap = (deg) => ((((deg + 180) % 360) + 360) % 360) - 180;
+  function normalise() {
+    state.yaw = wrap(Number(state.yaw) || 0);
+    state.pitch = clamp(Number(state.pitch) || 0, -90, 90);
+    state.roll = wrap(Number(state.roll) || 0);
+    state.fov = clamp(Number(state.fov) || 90, FOV_MIN, FOV_MAX);
+    if (!MODES.includes(state.eye)) state.eye = MODES[0];
+    state.overlay = Boolean(state.overlay);
+  }
+  function fromHash() {
+    const params = new URLSearchParams(location.hash.slice(1));
+    for (const key of ["yaw", "pitch", "roll", "fov"]) {
+      if (params.has(key)) state[key] = parseFloat(params.get(key));
+    }
+    if (params.has("eye")) state.eye = params.get("eye");
+    if (params.has("overlay")) state.overlay = params.get("overlay") === "1";
+    if (params.has("hud")) state.hud = params.get("hud") !== "0";
+    normalise();
+  }
+  function toHash() {
+    const r = (v) => Math.round(v * 100) / 100;
+    const hash = `#yaw=${r(state.yaw)}&pitch=${r(state.pitch)}&roll=${r(state.roll)}` +
+      `&fov=${r(state.fov)}&eye=${state.eye}${state.overlay ? "&overlay=1" : ""}`;
+    try { history.replaceState(null, "", hash); } catch (e) { /* file:// in some browsers */ }
+  }
+
+  // Camera rotation of CONVENTIONS.md §11, as a column-major mat3 (world = R · camera).
+  function rotation() {
+    const rad = Math.PI / 180;
+    const about = (axis, angle) => {
+      const c = Math.cos(angle), s = Math.sin(angle);
+      const m = [[1, 0, 0], [0, 1, 0], [0, 0, 1]];
+      const [i, j] = [[1, 2], [2, 0], [0, 1]][axis];
+      m[i][i] = c; m[j][j] = c; m[j][i] = s; m[i][j] = -s;
+      return m;
+    };
+    const mul = (a, b) => a.map((row) => [0, 1, 2].map((k) => row[0] * b[0][k] + row[1] * b[1][k] + row[2] * b[2][k]));
+    const m = mul(mul(about(1, -state.yaw * rad), about(0, state.pitch * rad)), about(2, -state.roll * rad));
+    return m;
+  }
+
+  // ---- WebGL ----
+  const gl = canvas.getContext("webgl2", { antialias: false, alpha: false, depth: false,
+                                           premultipliedAlpha: false, preserveDrawingBuffer: false });
+  if (!gl) { fail("this browser has no WebGL2: open the page in a current Chromium or Firefox"); return; }
+  const VERTEX = `#version 300 es
+in vec2 position;
+void main() { gl_Position = vec4(position, 0.0, 1.0); }`;
+  const FRAGMENT = `#version 300 es
+precision highp float;
+uniform samplerCube eye0;
+uniform samplerCube eye1;
+uniform mat3 turn;
+uniform vec2 size;
+uniform float halfWidth;   // tan(fov / 2)
+uniform int mode;          // 0 first eye, 1 second eye, 2 anaglyph (red: left, cyan: right)
+uniform bool edges;
+out vec4 colour;
+void main() {
+  vec2 p = gl_FragCoord.xy;  // pixel centres at +0.5, rows from the bottom
+  vec3 camera = vec3((2.0 * p.x / size.x - 1.0) * halfWidth,
+                     (2.0 * p.y / size.y - 1.0) * halfWidth * size.y / size.x, -1.0);
+  vec3 d = turn * camera;
+  vec3 c;
+  if (mode == 2) {
+    vec3 l = texture(eye0, d).rgb;
+    vec3 r = texture(eye1, d).rgb;
+    c = vec3(l.r, r.g, r.b);
+  } else {
+    c = mode == 1 ? texture(eye1, d).rgb : texture(eye0, d).rgb;
+  }
+  if (edges) {  // cube edges: where the two largest components are equal
+    vec3 a = abs(d);
+    float major = max(a.x, max(a.y, a.z));
+    float second = a.x + a.y + a.z - major - min(a.x, min(a.y, a.z));
+    float t = 1.0 - second / major;
+    float w = fwidth(t);
+    c = mix(c, vec3(1.0, 0.82, 0.1), 1.0 - smoothstep(0.5 * w, 1.5 * w, t));
+  }
+  colour = vec4(c, 1.0);
+}`;
+  function compile(type, source) {
+    const shader = gl.createShader(type);
+    gl.shaderSource(shader, source);
+    gl.compileShader(shader);
+    if (!gl.getShaderParameter(shader, gl.COMPILE_STATUS)) throw new Error(gl.getShaderInfoLog(shader));
+    return shader;
+  }
+  const program = gl.createProgram();
+  gl.attachShader(program, compile(gl.VERTEX_SHADER, VERTEX));
+  gl.attachShader(program, compile(gl.FRAGMENT_SHADER, FRAGMENT));
+  gl.linkProgram(program);
+  if (!gl.getProgramParameter(program, gl.LINK_STATUS)) { fail(gl.getProgramInfoLog(program)); return; }
+  gl.useProgram(program);
+  const where = (name) => gl.getUniformLocation(program, name);
+  const U = { eye0: where("eye0"), eye1: where("eye1"), turn: where("turn"), size: where("size"),
+              halfWidth: where("halfWidth"), mode: where("mode"), edges: where("edges") };
+  const quad = gl.createBuffer();
+  gl.bindBuffer(gl.ARRAY_BUFFER, quad);
+  gl.bufferData(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 3, -1, -1, 3]), gl.STATIC_DRAW);
+  const position = gl.getAttribLocation(program, "position");
+  gl.enableVertexAttribArray(position);
+  gl.vertexAttribPointer(position, 2, gl.FLOAT, false, 0, 0);
+
+  const N = DATA.face_size;
+  if (N > gl.getParameter(gl.MAX_CUBE_MAP_TEXTURE_SIZE)) {
+    fail(`faces of ${N} pixels exceed this GPU's cube maps (${gl.getParameter(gl.MAX_CUBE_MAP_TEXTURE_SIZE)}); ` +
+         "rebuild the page with a smaller --max-face-size");
+    return;
+  }
+  const levels = Math.floor(Math.log2(N)) + 1;
+  const textures = DATA.eyes.map(() => {
+    const t = gl.createTexture();
+    gl.bindTexture(gl.TEXTURE_CUBE_MAP, t);
+    gl.texStorage2D(gl.TEXTURE_CUBE_MAP, levels, gl.RGBA8, N, N);
+    gl.texParameteri(gl.TEXTURE_CUBE_MAP, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_LINEAR);
+    gl.texParameteri(gl.TEXTURE_CUBE_MAP, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+    for (const p of [gl.TEXTURE_WRAP_S, gl.TEXTURE_WRAP_T, gl.TEXTURE_WRAP_R]) {
+      gl.texParameteri(gl.TEXTURE_CUBE_MAP, p, gl.CLAMP_TO_EDGE);
+    }
+    return t;
+  });
+  const eyeIndex = Object.fromEntries(DATA.eyes.map((e, i) => [e, i]));
+
+  // Base64 text → bytes: the native decoder where there is one (Chromium ≥ 140,
+  // Firefox ≥ 133), else atob.
+  function bytesOf(text) {
+    if (Uint8Array.fromBase64) return Uint8Array.fromBase64(text);
+    const binary = atob(text);
+    const out = new Uint8Array(binary.length);
+    for (let i = 0; i < binary.length; i++) out[i] = binary.charCodeAt(i);
+    return out;
+  }
+
+  async function upload() {
+    const options = { premultiplyAlpha: "none", colorSpaceConversion: "none" };
+    // Decode every image at once (the browser spreads them over its cores).
+    const decoded = await Promise.all(DATA.images.map((image, k) => {
+      const text = document.getElementById(`panoconv-image-${k}`).textContent;
+      return createImageBitmap(new Blob([bytesOf(text)], { type: image.mime }), options);
+    }));
+    timing.decoded = performance.now();
+    gl.pixelStorei(gl.UNPACK_FLIP_Y_WEBGL, false);
+    gl.pixelStorei(gl.UNPACK_PREMULTIPLY_ALPHA_WEBGL, false);
+    gl.pixelStorei(gl.UNPACK_COLORSPACE_CONVERSION_WEBGL, gl.NONE);
+    for (let k = 0; k < DATA.images.length; k++) {
+      const bitmap = decoded[k];
+      for (const face of DATA.images[k].faces) {
+        gl.bindTexture(gl.TEXTURE_CUBE_MAP, textures[eyeIndex[face.eye]]);
+        // WebGL 2 cuts the face out of the whole image (no copy of it first).
+        gl.pixelStorei(gl.UNPACK_SKIP_PIXELS, face.x);
+        gl.pixelStorei(gl.UNPACK_SKIP_ROWS, face.y);
+        // Row 0 of a face is t = 0: the Gear VR table's v (CONVENTIONS.md §3).
+        gl.texSubImage2D(gl.TEXTURE_CUBE_MAP_POSITIVE_X + face.slot, 0, 0, 0, N, N, gl.RGBA,
+                         gl.UNSIGNED_BYTE, bitmap);
+      }
+      bitmap.close();
+    }
+    gl.pixelStorei(gl.UNPACK_SKIP_PIXELS, 0);
+    gl.pixelStorei(gl.UNPACK_SKIP_ROWS, 0);
+    timing.faces = performance.now();
+    for (const t of textures) {
+      gl.bindTexture(gl.TEXTURE_CUBE_MAP, t);
+      gl.generateMipmap(gl.TEXTURE_CUBE_MAP);
+    }
+    timing.uploaded = performance.now();
+  }
+
+  // ---- drawing ----
+  function resize() {
+    const ratio = window.devicePixelRatio || 1;
+    const w = Math.max(1, Math.round(canvas.clientWidth * ratio));
+    const h = Math.max(1, Math.round(canvas.clientHeight * ratio));
+    if (canvas.width !== w || canvas.height !== h) { canvas.width = w; canvas.height = h; }
+    if (labels.width !== w || labels.height !== h) { labels.width = w; labels.height = h; }
+  }
+  const tanHalf = () => Math.tan(state.fov * Math.PI / 360);
+
+  function draw() {
+    resize();
+    const m = rotation();
+    gl.viewport(0, 0, canvas.width, canvas.height);
+    gl.activeTexture(gl.TEXTURE0);
+    gl.bindTexture(gl.TEXTURE_CUBE_MAP, textures[0]);
+    gl.activeTexture(gl.TEXTURE1);
+    gl.bindTexture(gl.TEXTURE_CUBE_MAP, textures[textures.length - 1]);
+    gl.uniform1i(U.eye0, 0);
+    gl.uniform1i(U.eye1, 1);
+    gl.uniformMatrix3fv(U.turn, false, [m[0][0], m[1][0], m[2][0], m[0][1], m[1][1], m[2][1],
+                                        m[0][2], m[1][2], m[2][2]]);
+    gl.uniform2f(U.size, canvas.width, canvas.height);
+    gl.uniform1f(U.halfWidth, tanHalf());
+    gl.uniform1i(U.mode, { left: 0, mono: 0, right: 1, anaglyph: 2 }[state.eye]);
+    gl.uniform1i(U.edges, state.overlay ? 1 : 0);
+    gl.drawArrays(gl.TRIANGLES, 0, 3);
+    drawLabels(m);
+    updateHud();
+    api.frames += 1;
+  }
+  let pending = false;
+  function redraw() {
+    if (pending) return;
+    pending = true;
+    requestAnimationFrame(() => { pending = false; draw(); toHash(); });
+  }
+
+  const SLOT_AXES = [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]];
+  function drawLabels(m) {
+    const ctx = labels.getContext("2d");
+    ctx.clearRect(0, 0, labels.width, labels.height);
+    if (!state.overlay) return;
+    const t = tanHalf();
+    const w = labels.width, h = labels.height;
+    const big = Math.max(12, Math.round(h / 18));
+    ctx.textAlign = "center";
+    ctx.textBaseline = "middle";
+    ctx.lineWidth = Math.max(2, big / 8);
+    ctx.strokeStyle = "rgba(0, 0, 0, 0.75)";
+    ctx.fillStyle = "rgb(255, 209, 26)";
+    DATA.labels.forEach((label, slot) => {
+      const d = SLOT_AXES[slot];
+      // camera = Rᵀ · world
+      const cx = m[0][0] * d[0] + m[1][0] * d[1] + m[2][0] * d[2];
+      const cy = m[0][1] * d[0] + m[1][1] * d[1] + m[2][1] * d[2];
+      const cz = m[0][2] * d[0] + m[1][2] * d[1] + m[2][2] * d[2];
+      if (cz > -0.2) return;  // behind, or too close to the edge of the view
+      const x = (cx / -cz / t + 1) / 2 * w;
+      const y = (1 - (cy / -cz / t) * w / h) / 2 * h;
+      for (const [text, size, dy] of [[label.world, big, -0.6], [label.file, Math.round(big * 0.55), 0.6]]) {
+        if (!text) continue;
+        ctx.font = `600 ${size}px system-ui, sans-serif`;
+        ctx.strokeText(text, x, y + dy * big);
+        ctx.fillText(text, x, y + dy * big);
+      }
+    });
+  }
+
+  const compass = (yaw) => {
+    const names = ["FRONT", "FRONT-RIGHT", "RIGHT", "BACK-RIGHT", "BACK", "BACK-LEFT", "LEFT", "FRONT-LEFT"];
+    return names[((Math.round(yaw / 45) % 8) + 8) % 8];
+  };
+  function updateHud() {
+    hud.hidden = !state.hud;
+    $("toolbar").hidden = !state.hud;
+    const f = (v) => (v >= 0 ? "+" : "−") + Math.abs(v).toFixed(1) + "°";
+    $("heading").textContent = `yaw ${f(state.yaw)} (${compass(state.yaw)})   pitch ${f(state.pitch)}` +
+      (state.roll ? `   roll ${f(state.roll)}` : "") + `   fov ${state.fov.toFixed(0)}°`;
+    for (const b of document.querySelectorAll("[data-eye]")) {
+      b.setAttribute("aria-pressed", String(b.dataset.eye === state.eye));
+    }
+    $("faces").setAttribute("aria-pressed", String(state.overlay));
+  }
+
+  // ---- controls ----
+  function turnBy(dyaw, dpitch) { state.yaw += dyaw; state.pitch += dpitch; normalise(); redraw(); }
+  function zoomBy(factor) { state.fov *= factor; normalise(); redraw(); }
+  let drag = null;
+  canvas.addEventListener("pointerdown", (e) => {
+    drag = { x: e.clientX, y: e.clientY };
+    canvas.setPointerCapture(e.pointerId);
+  });
+  canvas.addEventListener("pointermove", (e) => {
+    if (!drag) return;
+    // The scene follows the pointer: degrees per CSS pixel at the centre of the view.
+    const perPixel = 2 * Math.atan(tanHalf() / (canvas.clientWidth / 2)) * 180 / Math.PI / 2;
+    turnBy(-(e.clientX - drag.x) * perPixel, (e.clientY - drag.y) * perPixel);
+    drag = { x: e.clientX, y: e.clientY };
+  });
+  const endDrag = () => { drag = null; };
+  canvas.addEventListener("pointerup", endDrag);
+  canvas.addEventListener("pointercancel", endDrag);
+  canvas.addEventListener("wheel", (e) => { e.preventDefault(); zoomBy(Math.exp(e.deltaY * 0.001)); },
+                          { passive: false });
+  window.addEventListener("keydown", (e) => {
+    if (e.altKey || e.ctrlKey || e.metaKey) return;
+    const step = e.shiftKey ? 1 : 5;
+    const keys = {
+      ArrowLeft: () => turnBy(-step, 0), ArrowRight: () => turnBy(step, 0),
+      ArrowUp: () => turnBy(0, step), ArrowDown: () => turnBy(0, -step),
+      "+": () => zoomBy(1 / 1.1), "=": () => zoomBy(1 / 1.1), "-": () => zoomBy(1.1),
+      l: () => api.setEye("left"), r: () => api.setEye("right"), a: () => api.setEye("anaglyph"),
+      f: () => api.setOverlay(!state.overlay), h: () => api.setHud(!state.hud),
+      0: () => api.setView({ yaw: 0, pitch: 0, roll: 0, fov: 90 }),
+    };
+    const act = keys[e.key];
+    if (act) { e.preventDefault(); act(); }
+  });
+  for (const b of document.querySelectorAll("[data-eye]")) {
+    b.hidden = !MODES.includes(b.dataset.eye);
+    b.addEventListener("click", () => api.setEye(b.dataset.eye));
+  }
+  $("faces").addEventListener("click", () => api.setOverlay(!state.overlay));
+  $("reset").addEventListener("click", () => api.setView({ yaw: 0, pitch: 0, roll: 0, fov: 90 }));
+  window.addEventListener("resize", redraw);
+  window.addEventListener("hashchange", () => { fromHash(); redraw(); });
+
+  const api = {
+    ready, timing, frames: 0, info: DATA.source,
+    /** The current view: {yaw, pitch, roll, fov, eye, overlay} (degrees). */
+    view: () => ({ ...state }),
+    /** Set any of yaw, pitch, roll, fov (degrees), eye, overlay; draws at once. */
+    setView(view) { Object.assign(state, view); normalise(); draw(); toHash(); return api.view(); },
+    setEye(eye) { return api.setView({ eye }); },
+    setOverlay(on) { return api.setView({ overlay: Boolean(on) }); },
+    setHud(on) { state.hud = Boolean(on); updateHud(); return api.view(); },
+  };
+  window.panoconv = api;
+
+  $("source").textContent = DATA.source.summary;
+  $("detail").textContent = DATA.source.detail;
+  fromHash();
+  upload().then(() => {
+    draw();
+    requestAnimationFrame(() => {
+      timing.firstFrame = performance.now();
+      document.documentElement.dataset.ready = "1";
+      resolveReady(api.view());
+    });
+  }).catch((e) => fail(`cannot show the panorama: ${e.message || e}`));
+})();

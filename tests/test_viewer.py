@@ -1,0 +1,313 @@
+"""Tests of the browser viewer (panoconv.viewer, ``panoconv view``) in a real headless Chromium.
+
+Debian's ``chromium`` is driven through Playwright's Python API (Playwright cannot
+download its own browsers here; ``.ci/run`` installs the package when it is
+missing). Every page is opened from disk (``file://``) with its Content Security
+Policy in force, one browser for the whole module. Screenshots are compared with
+``panoconv persp`` of the same file and with the probe rendered straight through
+the pinhole (:class:`panoconv.views.PinholeLayout`).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import urllib.request
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+import panoconv
+from conftest import psnr
+from panoconv.colour import convert_pixels
+from panoconv.ods import RayLayout
+from panoconv.pipeline.pictures import write_persp, write_view
+from panoconv.synth import render_probe
+from panoconv.viewer import PageServer
+from panoconv.views import PinholeLayout, persp
+from test_views import face_shown
+
+FIXTURES = Path(__file__).resolve().parent.parent / "fixtures"
+CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+W, H = 480, 270  # the viewport: small, and the probe's faces are magnified, not minified
+
+
+@dataclass
+class Browser:
+    """One Chromium for the module (per test worker), and what each page said and fetched."""
+
+    context: Any
+    folder: Path
+    problems: dict[Any, list[str]] = field(default_factory=dict)
+    requests: dict[Any, list[str]] = field(default_factory=dict)
+
+    def open(self, url: str, size: tuple[int, int] = (W, H)) -> Any:
+        page = self.context.new_page()
+        page.set_viewport_size({"width": size[0], "height": size[1]})
+        problems, requests = self.problems.setdefault(page, []), self.requests.setdefault(page, [])
+        page.on("console", lambda m: problems.append(f"{m.type}: {m.text}")
+                if m.type == "error" else None)
+        page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+        page.on("request", lambda r: requests.append(r.url))
+        page.goto(url)
+        page.evaluate("() => window.panoconv.ready")
+        page.evaluate("() => window.panoconv.setHud(false)")
+        return page
+
+    def close(self, page: Any) -> None:
+        """Close a page; it must have logged no error and fetched nothing but itself."""
+        page.close()
+        assert self.problems.pop(page) == []  # no console errors
+        fetched = self.requests.pop(page)
+        assert len(fetched) == 1 and fetched[0].split("#")[0].startswith(
+            ("file://", "http://127.0.0.1")), fetched  # the page itself, nothing more
+
+    def shot(self, page: Any, **view: Any) -> np.ndarray:
+        """Set the view through the page's hook and take a screenshot (uint8 RGB)."""
+        if view:
+            page.evaluate("(v) => window.panoconv.setView(v)", view)
+        path = self.folder / "shot.png"
+        page.screenshot(path=str(path))
+        return panoconv.read_image(path)[..., :3]
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Browser]:
+    if not os.path.exists(CHROMIUM):
+        pytest.fail(f"Chromium not found at {CHROMIUM}: install Debian's chromium "
+                    "(apt-get install -y chromium; .ci/run does)")
+    from playwright.sync_api import sync_playwright
+
+    with tempfile.TemporaryDirectory() as profile, tempfile.TemporaryDirectory() as shots, \
+            sync_playwright() as playwright:
+        context = playwright.chromium.launch_persistent_context(
+            profile, executable_path=CHROMIUM, args=FLAGS, headless=True,
+            viewport={"width": W, "height": H}, device_scale_factor=1)
+        try:
+            yield Browser(context, Path(shots))
+        finally:
+            context.close()
+
+
+@pytest.fixture(scope="module")
+def pages(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Pages of the shipped probe strip, the shipped over/under render, and probe strips
+    in the other two Gear VR conventions (a mono one among them)."""
+    folder = tmp_path_factory.mktemp("pages")
+    out = {}
+    write_view(FIXTURES / "probe_strip.jpg", folder / "probe.html")
+    out["gearvr"] = folder / "probe.html"
+    write_view(FIXTURES / "room_TB.exr", folder / "room.html")
+    out["room"] = folder / "room.html"
+    for convention, stereo in (("lefthanded", True), ("kartavr", False)):
+        strip = render_probe(RayLayout("strip", 64, stereo=stereo, convention=convention),
+                             samples=1)
+        image = folder / f"probe_{convention}.png"
+        panoconv.write_image(image, convert_pixels(strip, np.uint8))
+        write_view(image, folder / f"{convention}.html", convention=convention)
+        out[convention] = folder / f"{convention}.html"
+    return out
+
+
+def truth(yaw: float, pitch: float, fov: float, eye: str, size: tuple[int, int] = (W, H)
+          ) -> np.ndarray:
+    """The probe rendered straight through the pinhole, sRGB 8-bit."""
+    layout = PinholeLayout(size[0], size[1], fov, (yaw, pitch, 0.0), eye)
+    return convert_pixels(render_probe(layout, samples=2), np.uint8)
+
+
+def db(a: np.ndarray, b: np.ndarray) -> float:
+    return psnr(a.astype(float), b.astype(float), peak=255)
+
+
+class TestPage:
+    def test_matches_persp_and_the_pinhole(self, browser: Browser,
+                                           pages: dict[str, Path]) -> None:
+        probe = panoconv.read_image(FIXTURES / "probe_strip.jpg")
+        page = browser.open(pages["gearvr"].as_uri())
+        for yaw, pitch, fov, eye in ((0, 0, 90, "left"), (30, -20, 75, "right"),
+                                     (-120, 45, 100, "left"), (180, -80, 60, "right")):
+            shot = browser.shot(page, yaw=yaw, pitch=pitch, fov=fov, eye=eye)
+            view = persp(probe, source="strip", yaw=yaw, pitch=pitch, fov=fov, width=W,
+                         height=H, eye=eye)
+            assert db(shot, view) >= 30, (yaw, pitch)  # measured 36.5–62.7 dB
+            if yaw in (30, -120):  # the straight render costs a second a view
+                assert db(shot, truth(yaw, pitch, fov, eye)) >= 30  # measured 33.1–35.9 dB
+        browser.close(page)
+
+    def test_over_under_render_matches_panoconv_persp(self, browser: Browser,
+                                                      pages: dict[str, Path],
+                                                      tmp_path: Path) -> None:
+        page = browser.open(pages["room"].as_uri())
+        for yaw, pitch, fov, eye in ((0, 0, 90, "left"), (75, 10, 60, "right"),
+                                     (-150, -60, 110, "left")):
+            shot = browser.shot(page, yaw=yaw, pitch=pitch, fov=fov, eye=eye)
+            out = tmp_path / "persp.png"
+            write_persp(FIXTURES / "room_TB.exr", out, yaw=yaw, pitch=pitch, fov=fov, width=W,
+                        height=H, eye=eye)
+            assert db(shot, panoconv.read_image(out)) >= 30, (yaw, pitch)  # measured 41.3–44.4
+        browser.close(page)
+
+    @pytest.mark.parametrize("convention", ["gearvr", "lefthanded", "kartavr"])
+    def test_front_right_up_in_each_convention(self, browser: Browser, pages: dict[str, Path],
+                                               convention: str) -> None:
+        # The probe was rendered straight into a strip of that convention by synth; the
+        # page must show FRONT ahead, RIGHT to the right, UP above, and each eye its own
+        # L or R mark (checked against persp of that eye and of the other one).
+        page = browser.open(pages[convention].as_uri(), size=(192, 108))
+        strip = panoconv.read_image(pages[convention].with_name(f"probe_{convention}.png")
+                                    if convention != "gearvr" else FIXTURES / "probe_strip.jpg")
+        eyes = ("left", "right") if convention != "kartavr" else ("mono",)
+        for eye in eyes:
+            for (yaw, pitch), face in {(0, -10): "FRONT", (90, -10): "RIGHT",
+                                       (0, 80): "UP"}.items():
+                shot = browser.shot(page, yaw=yaw, pitch=pitch, fov=70, eye=eye)
+                assert face_shown(shot) == face, (convention, eye, yaw, pitch)
+                if eye == "mono":
+                    continue
+
+                def seen_by(e: str) -> np.ndarray:
+                    return persp(strip, source="strip", convention=convention, yaw=yaw,
+                                 pitch=pitch, fov=70, width=192, height=108, eye=e)
+
+                other = "right" if eye == "left" else "left"
+                own = db(shot, seen_by(eye))
+                assert own >= 30 and own > db(shot, seen_by(other)) + 3, (convention, eye)
+        browser.close(page)
+
+    def test_eye_switch_shows_the_disparity(self, browser: Browser,
+                                            pages: dict[str, Path]) -> None:
+        # The orange sphere 1.5 m ahead of the ODS room: the eyes see it
+        # 2·asin(0.032 / 1.5) = 2.44° apart, the left eye further right.
+        page = browser.open(pages["room"].as_uri())
+        shots = {eye: browser.shot(page, yaw=0, pitch=0, fov=60, eye=eye)
+                 for eye in ("left", "right", "anaglyph")}
+        focal = (W / 2) / np.tan(np.radians(30))
+        expected = 2 * focal * np.tan(np.arcsin(0.032 / 1.5))  # 17.7 px
+
+        def sphere_x(image: np.ndarray) -> float:
+            rgb = image.astype(float)
+            orange = (rgb[..., 1] > 0.45 * rgb[..., 0]) & (rgb[..., 2] < 0.25 * rgb[..., 0]) \
+                & (rgb[..., 0] > 120)
+            ys, xs = np.nonzero(orange[H // 4:3 * H // 4, W // 4:3 * W // 4])
+            assert xs.size > 200
+            return float(xs.mean())
+
+        disparity = sphere_x(shots["left"]) - sphere_x(shots["right"])
+        assert disparity == pytest.approx(expected, abs=3)  # measured 18.5 px
+        anaglyph = shots["anaglyph"]
+        assert np.array_equal(anaglyph[..., 0], shots["left"][..., 0])  # red: left eye
+        assert np.array_equal(anaglyph[..., 1:], shots["right"][..., 1:])  # cyan: right eye
+        browser.close(page)
+
+    def test_controls(self, browser: Browser, pages: dict[str, Path]) -> None:
+        page = browser.open(pages["gearvr"].as_uri())
+        page.evaluate("() => window.panoconv.setView({yaw: 0, pitch: 0, fov: 90})")
+        page.focus("#view")
+        for _ in range(18):  # 18 × 5° = 90°: the right face
+            page.keyboard.press("ArrowRight")
+        page.keyboard.press("Shift+ArrowUp")
+        view = page.evaluate("() => window.panoconv.view()")
+        assert view["yaw"] == 90 and view["pitch"] == 1
+        assert face_shown(browser.shot(page)) == "RIGHT"
+        page.keyboard.press("r")
+        assert page.evaluate("() => window.panoconv.view().eye") == "right"
+        page.mouse.move(W / 2, H / 2)
+        page.mouse.down()
+        page.mouse.move(W / 2 + 50, H / 2, steps=5)  # the scene follows: look left
+        page.mouse.up()
+        assert page.evaluate("() => window.panoconv.view().yaw") < 90
+        page.mouse.wheel(0, 300)  # zoom out
+        assert page.evaluate("() => window.panoconv.view().fov") > 90
+        plain = browser.shot(page)
+        page.keyboard.press("f")
+        edges = browser.shot(page)
+        assert page.evaluate("() => window.panoconv.view().overlay")
+        assert (np.abs(plain.astype(int) - edges.astype(int)).max(axis=2) > 60).sum() > 100
+        page.evaluate("() => window.panoconv.setHud(true)")
+        page.click("[data-eye=anaglyph]")
+        assert page.evaluate("() => window.panoconv.view().eye") == "anaglyph"
+        assert "pitch" in page.inner_text("#heading") and page.is_visible("#toolbar")
+        assert page.url.endswith("eye=anaglyph&overlay=1")  # the link keeps the view
+        browser.close(page)
+
+    def test_link_opens_the_same_view(self, browser: Browser, pages: dict[str, Path]) -> None:
+        page = browser.open(pages["gearvr"].as_uri() + "#yaw=-90&pitch=0&fov=60&eye=right")
+        assert page.evaluate("() => window.panoconv.view()")["yaw"] == -90
+        assert face_shown(browser.shot(page)) == "LEFT"
+        browser.close(page)
+
+    def test_mono_has_no_eye_switch(self, browser: Browser, pages: dict[str, Path]) -> None:
+        page = browser.open(pages["kartavr"].as_uri())
+        assert page.evaluate("() => window.panoconv.setEye('right').eye") == "mono"
+        page.evaluate("() => window.panoconv.setHud(true)")
+        assert not page.is_visible("[data-eye=left]")
+        browser.close(page)
+
+    def test_served_on_localhost(self, browser: Browser, pages: dict[str, Path]) -> None:
+        with PageServer(pages["gearvr"]).start() as server:
+            assert server.url.startswith("http://127.0.0.1:")
+            with urllib.request.urlopen(server.url) as response:
+                assert b"panoconv-data" in response.read()
+            page = browser.open(server.url)
+            assert face_shown(browser.shot(page, yaw=180, pitch=0, fov=60)) == "BACK"
+            browser.close(page)
+
+    def test_a_broken_page_reports_its_error(self, browser: Browser, pages: dict[str, Path],
+                                             tmp_path: Path) -> None:
+        # The console check above can fail: a page whose image is damaged says so.
+        broken = tmp_path / "broken.html"
+        text = pages["gearvr"].read_text(encoding="utf-8")
+        start = text.index('id="panoconv-image-0">') + len('id="panoconv-image-0">')
+        broken.write_text(text[:start] + "AAAA" + text[start + 4000:], encoding="utf-8")
+        page = browser.context.new_page()
+        errors: list[str] = []
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.goto(broken.as_uri())
+        with pytest.raises(Exception, match="cannot show the panorama"):
+            page.evaluate("() => window.panoconv.ready")
+        assert any("cannot show the panorama" in e for e in errors)
+        assert page.is_visible("#status")
+        page.close()
+
+
+class TestViewCommand:
+    def test_writes_a_page(self, run_cli, tmp_path: Path) -> None:
+        page = tmp_path / "probe.html"
+        code, stdout, _ = run_cli("view", FIXTURES / "probe_strip.jpg", "-o", page, "--yaw",
+                                  "30", "--faces")
+        assert code == 0 and "faces 512" in stdout
+        text = page.read_text(encoding="utf-8")
+        assert "default-src 'none'" in text and '"yaw": 30.0' in text
+        assert "<script src" not in text and "http" not in text.split("</style>")[1].split(
+            "<script")[0]
+
+    def test_hdr_preview_beside_the_page(self, run_cli, tmp_path: Path) -> None:
+        page = tmp_path / "room.html"
+        code, stdout, _ = run_cli("view", FIXTURES / "room_TB.exr", "-o", page, "--exposure",
+                                  "1")
+        preview = tmp_path / "room.preview.jpg"
+        assert code == 0 and str(preview) in stdout
+        info = panoconv.read_image_info(preview)
+        assert (info.width, info.height, info.pixel_type) == (256, 3072, "uint8")
+        assert panoconv.describe_file(preview).panorama.format == "strip"
+
+    def test_default_name_in_the_current_folder(self, run_cli, tmp_path: Path,
+                                                monkeypatch: pytest.MonkeyPatch) -> None:
+        monkeypatch.chdir(tmp_path)
+        code, _, _ = run_cli("view", FIXTURES / "probe_strip.jpg", "-q")
+        assert code == 0 and (tmp_path / "probe_strip.html").exists()
+
+    def test_refusals(self, run_cli, tmp_path: Path) -> None:
+        code, _, stderr = run_cli("view", FIXTURES / "probe_strip.jpg", "-o", tmp_path / "x.png")
+        assert code == 2 and "--output" in stderr
+        code, _, stderr = run_cli("view", tmp_path / "missing.exr", "-o", tmp_path / "x.html")
+        assert code == 1 and "missing.exr" in stderr
+        assert not (tmp_path / "x.html").exists()
