@@ -16,6 +16,7 @@ straight through the pinhole's rays (``panoconv synth --layout persp``).
 from __future__ import annotations
 
 import functools
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +26,7 @@ from ._typing import FloatArray, Image
 from .errors import OptionError, ShapeError, check_finite, validate_choice
 from .options import CONVENTIONS, EYES, FORMATS, INTERPOLATIONS
 from .projections import CubeMap, Perspective, Projection
-from .projections.cube import atlas_origin, atlas_padding, atlas_shape
+from .projections.cube import atlas_origin, atlas_padding, atlas_shape, symmetry_point
 from .projections.equirect import PAD
 from .remap import RemapTable, remap_table
 from .sampling import apply_remap, sampling_image, working_dtype
@@ -156,16 +157,16 @@ def persp(
 
 
 @functools.lru_cache(maxsize=16)
-def _atlas_plan(table: RemapTable) -> tuple[tuple[int, ...], tuple[tuple[int, np.ndarray,
-                                                                          np.ndarray,
-                                                                          np.ndarray], ...]]:
+def _atlas_plan(table: RemapTable) -> tuple[tuple[int, ...], np.ndarray, np.ndarray, np.ndarray]:
     """The faces a cube-source view samples, and where their padding comes from.
 
-    Returns the canonical slots the table's coordinates fall in, and per
-    neighbouring slot ``(slot, rows, cols, atlas_index)``: the face texels that
-    fill those faces' padding (:func:`~panoconv.projections.cube.atlas_padding`).
+    Returns the canonical slots the table's coordinates fall in, and for every
+    padding texel of those faces (:func:`~panoconv.projections.cube.atlas_padding`)
+    the eye-image row and column it copies and its flat index in the atlas.
     """
-    n = table.source.face_size  # type: ignore[attr-defined]
+    source = table.source
+    assert isinstance(source, CubeMap)
+    n = source.face_size
     cell = n + 2 * PAD
     gx = np.floor_divide(table.map_x, cell).astype(np.intp)
     gy = np.floor_divide(table.map_y, cell).astype(np.intp)
@@ -177,13 +178,34 @@ def _atlas_plan(table: RemapTable) -> tuple[tuple[int, ...], tuple[tuple[int, np
     src, dst = pad_src[keep], pad_dst[keep]
     src_row, src_col = src // cols, src % cols
     src_slot = src_row // cell * 3 + src_col // cell
-    parts = []
-    for slot in range(6):
+    eye_y = np.empty(src.shape, np.intp)
+    eye_x = np.empty(src.shape, np.intp)
+    for slot in range(6):  # canonical face texel → its cell of the packing → the eye image
         sel = src_slot == slot
-        if sel.any():
-            orow, ocol = atlas_origin(slot, n)
-            parts.append((slot, src_row[sel] - orow, src_col[sel] - ocol, dst[sel]))
-    return used, tuple(parts)
+        orow, ocol = atlas_origin(slot, n)
+        where = source.packing.cell_of_slot(slot)
+        x, y = symmetry_point(src_col[sel] - ocol, src_row[sel] - orow, n, where.turns,
+                              where.flip)
+        eye_y[sel] = where.row * n + np.asarray(y, np.intp)
+        eye_x[sel] = where.col * n + np.asarray(x, np.intp)
+    return used, eye_y, eye_x, dst
+
+
+_BUFFERS = threading.local()
+
+
+def _buffer(shape: tuple[int, ...], dtype: np.dtype) -> np.ndarray:
+    """This thread's atlas buffer of that shape, reused from view to view.
+
+    A fresh 40 MB array costs its page faults on every call (as much as the
+    remap itself); a view is consumed before the next one is cut in the same
+    thread, so one buffer per thread is enough.
+    """
+    buffer = getattr(_BUFFERS, "atlas", None)
+    if buffer is None or buffer.shape != shape or buffer.dtype != dtype:
+        buffer = np.empty(shape, dtype)
+        _BUFFERS.atlas = buffer
+    return buffer
 
 
 def _partial_atlas(eye: np.ndarray, table: RemapTable) -> np.ndarray:
@@ -200,16 +222,19 @@ def _partial_atlas(eye: np.ndarray, table: RemapTable) -> np.ndarray:
         raise ShapeError(f"source eye of shape {source.shape} expected, got {eye.shape[:2]}",
                          expected=str(source.shape), actual=eye.shape)
     dtype = working_dtype(eye.dtype)
-    used, padding = _atlas_plan(table)
+    used, eye_y, eye_x, dst = _atlas_plan(table)
     faces = source.faces(eye)
     n = source.face_size
-    atlas = np.empty(atlas_shape(n) + eye.shape[2:], dtype)
+    atlas = _buffer(atlas_shape(n) + eye.shape[2:], dtype)
     for slot in used:
         row, col = atlas_origin(slot, n)
         atlas[row : row + n, col : col + n] = faces[slot]
     flat = atlas.reshape(atlas.shape[0] * atlas.shape[1], -1)
-    for slot, rows, cols, dst in padding:
-        flat[dst] = faces[slot][rows, cols].reshape(len(dst), -1)
+    if eye.flags.c_contiguous:  # one flat gather: several times faster than 2-D indexing
+        pixels = eye.reshape(eye.shape[0] * eye.shape[1], -1)
+        flat[dst] = np.take(pixels, eye_y * eye.shape[1] + eye_x, axis=0)
+    else:
+        flat[dst] = eye[eye_y, eye_x].reshape(len(dst), -1)
     return atlas
 
 

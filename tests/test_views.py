@@ -185,6 +185,25 @@ class TestPersp:
         assert np.array_equal(persp(faces, source="faces", eye="right", width=48, height=27),
                               right)
 
+    @pytest.mark.parametrize("layout, shape", [("strip", (768, 64)), ("hstrip", (64, 768)),
+                                               ("cross", (192, 512)), ("cbmp", (256, 192))])
+    def test_sees_the_same_as_a_whole_atlas(self, layout: str, shape: tuple[int, int]) -> None:
+        # A view lays out only the faces it sees (and their padding): bit for bit
+        # what sampling the whole padded atlas gives, in every packing and eye.
+        from panoconv.reprojection import source_side
+        from panoconv.sampling import apply_remap, sampling_image
+        from panoconv.views import _partial_atlas, persp_table
+
+        image = np.random.default_rng(5).random(shape + (3,)).astype(np.float32)
+        side = source_side(*shape, layout)
+        for yaw, pitch in ((0, 0), (45, 30), (170, -80), (-100, 10), (90, 89)):
+            table = persp_table(side.projection, yaw=yaw, pitch=pitch, fov=100, width=64,
+                                height=48)
+            for region in side.regions().values():
+                whole = apply_remap(sampling_image(image[region], table), table)
+                assert np.array_equal(apply_remap(_partial_atlas(image[region], table), table),
+                                      whole), (yaw, pitch)
+
     def test_dtypes_and_channels(self) -> None:
         equi = np.full((16, 32, 4), 1000, np.uint16)
         out = persp(equi, source="equirect", width=8, height=6)
