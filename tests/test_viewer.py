@@ -299,6 +299,22 @@ class TestViewCommand:
         assert (info.width, info.height, info.pixel_type) == (256, 3072, "uint8")
         assert panoconv.describe_file(preview).panorama.format == "strip"
 
+    def test_face_sets_and_strips_embedded_as_they_are(self, run_cli, tmp_path: Path) -> None:
+        for to, name, images in (("faces", "set.jpg", 12), ("hstrip", "h.jpg", 1)):
+            code, _, _ = run_cli("convert", FIXTURES / "probe_strip.jpg", tmp_path / name,
+                                 "--to", to, "-q")
+            assert code == 0
+            page = tmp_path / f"{to}.html"
+            result = write_view(tmp_path / name, page)
+            assert result.face_size == 512 and "no re-encoding" in result.colour
+            assert page.read_text(encoding="utf-8").count('id="panoconv-image-') == images
+        # Another convention is turned into Gear VR faces: one re-encoded image.
+        lefty = tmp_path / "lefty.jpg"
+        run_cli("convert", FIXTURES / "probe_strip.jpg", lefty, "--to", "strip",
+                "--out-convention", "lefthanded", "-q")
+        result = write_view(lefty, tmp_path / "lefty.html")
+        assert "no re-encoding" not in result.colour
+
     def test_default_name_in_the_current_folder(self, run_cli, tmp_path: Path,
                                                 monkeypatch: pytest.MonkeyPatch) -> None:
         monkeypatch.chdir(tmp_path)
