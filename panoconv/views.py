@@ -301,8 +301,8 @@ class PinholeLayout:
             ``(direction (..., 3) float64, eye_sign (...))``; directions unnormalised.
         """
         view = Perspective(self.width, self.height, self.fov)
-        x, y, z = view.pixel_to_xyz(np.asarray(cols, np.float64), np.asarray(rows, np.float64))
+        at = view.directions_at(np.asarray(cols, np.float64), np.asarray(rows, np.float64))
         turn = geometry.camera_rotation(*self.rotation)
-        camera = np.stack([x, y, z], axis=-1)
+        camera = np.stack([at.x, at.y, at.z], axis=-1)
         direction = camera @ turn.T  # d_world = R · d_camera
         return direction, np.full(direction.shape[:-1], _EYE_SIGN[self.eye])

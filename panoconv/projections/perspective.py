@@ -115,6 +115,10 @@ class Perspective(Projection):
         x, y = np.broadcast_arrays(x, y)
         return x, y, np.full(x.shape, -1, dtype)
 
+    def directions_at(self, col: FloatArray, row: FloatArray) -> Block:
+        x, y, z = self.pixel_to_xyz(col, row)  # the image plane goes on past its edges
+        return Block(slice(0), slice(0), x, y, z)
+
     def blocks(self) -> Iterator[Block]:
         cols = np.arange(self.width, dtype=np.float32)[None, :]
         band = max(1, _BAND_PIXELS // self.width)
