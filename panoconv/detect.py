@@ -158,7 +158,8 @@ def describe_input(
 
     if source is not None:
         fmt, evidence["format"] = source, "option"
-        if meta.get("format") not in (None, source):
+        said = "strip" if meta.get("format") == "faces" else meta.get("format")  # a face
+        if said not in (None, source):  # set is read as the strip its faces make
             notes.append(f"the file says it is {meta['format']}; converting it as {source} "
                          "as asked")
     elif meta.get("format") in pool:

@@ -253,3 +253,10 @@ class TestCompression:
         with pytest.raises(OptionError, match="compression"):
             panoconv.convert(tb_exr, tmp_path / "s.exr", face_size=16, compression="lzw")
         assert not (tmp_path / "s.jpg").exists() and not (tmp_path / "s.exr").exists()
+
+
+def test_face_set_written_by_panoconv_reads_back_without_notes(tmp_path) -> None:
+    panoconv.write_image(tmp_path / "e.exr", field_equirect(64))
+    panoconv.convert(tmp_path / "e.exr", tmp_path / "f.exr", to="faces", face_size=8)
+    result = panoconv.convert(tmp_path / "f.exr", tmp_path / "back.exr", to="equirect")
+    assert result.notes == () and len(result.inputs) == 6
