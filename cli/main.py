@@ -8,10 +8,12 @@ them and maps outcomes to exit codes.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import click
@@ -37,9 +39,87 @@ for _command in (equi2cube_cmd, cube2equi_cmd, synth_cmd, stmap_cmd, colorspaces
     cli.add_command(_command)
 
 
-def _on_sigterm(signum: int, frame: Any) -> None:
-    # Unwind normally so atomic writes remove their temporary files.
-    raise SystemExit(128 + signum)
+# click >= 8.2 raises this for a bare `panoconv` (older versions print the help and exit 0).
+_NO_ARGS: Any = getattr(click.exceptions, "NoArgsIsHelpError", ())
+
+
+class Terminated(BaseException):
+    """Raised in the main thread on SIGTERM; unwinds like KeyboardInterrupt does."""
+
+
+def _install_signal_handlers() -> Callable[[], None]:
+    """Make SIGINT/SIGTERM unwind the main thread once; return what restores the old ones.
+
+    Unwinding (not dying) lets every ``finally`` run: the decode thread is
+    cancelled and joined, temporary outputs are removed. A repeated signal while
+    that cleanup runs is ignored, so it cannot cut the cleanup short. Signals a
+    parent set to be ignored (``nohup``, ``&`` in a script) stay ignored.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    caught: list[int] = []
+
+    def on_signal(signum: int, frame: Any) -> None:
+        if caught:
+            return
+        caught.append(signum)
+        raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
+
+    wanted = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+    for sig, handler in previous.items():
+        if handler is wanted[sig]:
+            signal.signal(sig, on_signal)
+
+    def restore() -> None:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+    return restore
+
+
+def _say(message: str) -> None:
+    with contextlib.suppress(OSError, ValueError):  # stderr may be gone too
+        click.echo(message, err=True)
+
+
+def _silence_stdout() -> None:
+    # A reader closed our stdout (`panoconv … | head`): point the descriptor at
+    # /dev/null so the interpreter's final flush has nowhere to fail.
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+
+
+def _run(args: list[str] | None) -> int:
+    try:
+        with cli.make_context("panoconv", list(sys.argv[1:] if args is None else args)) as ctx:
+            cli.invoke(ctx)
+    except Failure as failure:
+        return failure.code
+    except click.exceptions.Exit as exc:  # --help, --version
+        return int(exc.exit_code)
+    except _NO_ARGS as exc:  # bare `panoconv`: the help, and success
+        click.echo(exc.ctx.get_help() if exc.ctx is not None else "")
+        return 0
+    except click.UsageError as exc:  # usage errors: one line, exit 2
+        command = exc.ctx.command_path if exc.ctx is not None else "panoconv"
+        _say(f"{command}: error: {exc.format_message()} (see --help)")
+        return 2
+    except click.ClickException as exc:
+        _say(f"panoconv: error: {exc.format_message()}")
+        return exc.exit_code
+    except (click.exceptions.Abort, KeyboardInterrupt):
+        _say("panoconv: interrupted")
+        return 128 + signal.SIGINT
+    except Terminated:
+        _say("panoconv: terminated")
+        return 128 + signal.SIGTERM
+    except BrokenPipeError:  # the output was written; only its report had no reader
+        _silence_stdout()
+        return 0
+    return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -49,33 +129,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     ----------
     argv
         Arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        0 success (also when stdout's reader went away, as in ``| head``), 1
+        failure, 2 usage error, 130 after SIGINT, 143 after SIGTERM.
     """
-    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
-        signal.signal(signal.SIGTERM, _on_sigterm)
+    restore = _install_signal_handlers()
     try:
-        cli.main(args=list(argv) if argv is not None else None, prog_name="panoconv",
-                 standalone_mode=False)
-    except Failure as failure:
-        return failure.code
-    except click.exceptions.Exit as exc:
-        return int(exc.exit_code)
-    except click.UsageError as exc:  # usage errors: one line, exit 2
-        command = exc.ctx.command_path if exc.ctx is not None else "panoconv"
-        click.echo(f"{command}: error: {exc.format_message()} (see --help)", err=True)
-        return 2
-    except click.ClickException as exc:
-        click.echo(f"panoconv: error: {exc.format_message()}", err=True)
-        return exc.exit_code
-    except click.exceptions.Abort:
-        click.echo("panoconv: interrupted", err=True)
-        return 130
-    except KeyboardInterrupt:
-        click.echo("panoconv: interrupted", err=True)
-        return 130
-    except BrokenPipeError:  # e.g. `panoconv colorspaces | head`: not an error
-        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
-        return 0
-    return 0
+        return _run(list(argv) if argv is not None else None)
+    except (KeyboardInterrupt, Terminated) as exc:  # a signal between the handlers above
+        _say("panoconv: interrupted" if isinstance(exc, KeyboardInterrupt)
+             else "panoconv: terminated")
+        return 128 + (signal.SIGINT if isinstance(exc, KeyboardInterrupt) else signal.SIGTERM)
+    finally:
+        restore()
 
 
 if __name__ == "__main__":

@@ -5,16 +5,20 @@ whatever else OpenImageIO reads; writes JPEG, PNG, TIFF, EXR and more. Writes
 are atomic: a temporary file in the target folder, renamed over the target
 only once complete, so a killed process never leaves a half-written output.
 
-Modules: :mod:`.info` (what a file holds), :mod:`.reader` (decoding),
-:mod:`.writer` (encoding), :mod:`.paths` (atomic replacement, output checks),
-:mod:`.commit` (all-or-nothing sets, repair after a kill), :mod:`.tempfiles`
-(temporaries that name their owner).
+Reading takes one part of a file (or one eye of a multi-view EXR), only the
+channels asked for, placed in the file's display window; a file its decoder
+reports as damaged is refused unless ``allow_damaged=True`` (CONVENTIONS.md §12).
+
+Modules: :mod:`.info` (what a file holds: windows, parts), :mod:`.views` (the
+eyes of a multi-view EXR), :mod:`.reader` (decoding), :mod:`.writer` (encoding),
+:mod:`.paths` (atomic replacement, output checks), :mod:`.commit` (all-or-nothing
+sets, repair after a kill), :mod:`.tempfiles` (temporaries that name their owner).
 """
 
 from __future__ import annotations
 
 from .commit import RecoveryReport, recover_folder
-from .info import ImageInfo, read_image_info
+from .info import EyeSource, ImageInfo, PartInfo, Window, read_image_info
 from .paths import atomic_path, check_output_path
 from .reader import ImageReader, read_image, read_pixels
 from .writer import (
@@ -29,10 +33,13 @@ from .writer import (
 
 __all__ = [
     "EXR_COMPRESSIONS",
+    "EyeSource",
     "ImageInfo",
     "ImageReader",
     "ImageWriter",
+    "PartInfo",
     "RecoveryReport",
+    "Window",
     "atomic_path",
     "check_exr_compression",
     "check_output_path",

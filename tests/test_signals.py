@@ -1,0 +1,142 @@
+"""The CLI as a real process: refusals, signals, closed pipes and FIFOs end cleanly.
+
+Each test runs ``python -m panoconv`` in its own session (process group) and checks
+what a render farm sees: the exit code, exactly one line on stderr, no abort or
+nanobind leak report from a background thread still inside OpenImageIO at exit,
+and no temporary file left behind. The inputs are big enough that the decode is
+still running when the refusal or the signal comes: that is the case that used
+to abort ("terminate called without an active exception", exit 134).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import pytest
+
+import panoconv
+
+PANOCONV = [sys.executable, "-m", "panoconv"]
+CRASH_MARKS = ("terminate called", "FATAL", "leaked", "Traceback", "Exception ignored")
+
+
+def _noise(rows: int, cols: int, seed: int = 3) -> np.ndarray:
+    # Random pixels compress badly, so decoding them takes a while.
+    return np.random.default_rng(seed).random((rows, cols, 3), dtype=np.float32).astype(
+        np.float16)
+
+
+@pytest.fixture(scope="module")
+def slow_inputs(tmp_path_factory):
+    """Frames whose decode lasts ~1 s or more: a 4:3 one, a 2:1 one with a NaN, a tb one.
+
+    Long enough that a refusal (raised once the remap code is imported, ~0.3 s
+    in) or a signal comes while the decode thread is still inside OpenImageIO,
+    even on a fast idle machine; cheap once fixed, since the decode then stops
+    at the next band.
+    """
+    folder = tmp_path_factory.mktemp("slow")
+    panoconv.write_image(folder / "four_three.exr", _noise(2304, 3072))
+    nan = _noise(2048, 4096)
+    nan[0, :64] = np.nan  # in the first band: refused while the rest still decodes
+    panoconv.write_image(folder / "nan.exr", nan)
+    panoconv.write_image(folder / "big_tb.exr", _noise(3072, 3072))
+    return folder
+
+
+def _run(args: list[str], cwd) -> tuple[int, str]:
+    proc = subprocess.run(PANOCONV + [str(a) for a in args], cwd=cwd, capture_output=True,
+                          text=True, start_new_session=True, timeout=120)
+    return proc.returncode, proc.stderr
+
+
+class TestRefusalsWhileDecoding:
+    """Refusals raised while the background decode runs: one line, the right code, 50/50."""
+
+    def test_fifty_refusals(self, slow_inputs, tmp_path) -> None:
+        src = slow_inputs
+        cases = [
+            (["equi2cube", src / "four_three.exr", "o.jpg", "--face-size", 8], 1,
+             "must be 2:1"),
+            (["equi2cube", src / "nan.exr", "o.jpg", "--face-size", 8, "--fixnan", "error"], 1,
+             "NaN"),
+            (["equi2cube", src / "nan.exr", "o.jpg", "--face-size", 8, "--out-colorspace",
+              "no such space"], 2, "no such space"),
+            (["equi2cube", src / "nan.exr", "o.jpg", "--face-size", 8, "--view", "Raw"], 2,
+             "--display"),
+        ]
+        runs = [cases[i % len(cases)] for i in range(50)]
+        with ThreadPoolExecutor(2) as pool:
+            results = list(pool.map(lambda case: _run(case[0], tmp_path), runs))
+        bad = []
+        for (args, code, message), (rc, err) in zip(runs, results):
+            ok = rc == code and (
+                err.count("\n") == 1 and err.startswith("panoconv: error:") and message in err
+                and not any(mark in err for mark in CRASH_MARKS))
+            if not ok:
+                bad.append((args[1].name, rc, err[:200]))
+        assert bad == [], f"{len(bad)} of 50 runs ended wrongly, e.g. {bad[:3]}"
+        assert sorted(os.listdir(tmp_path)) == []  # nothing written, no temporary left
+
+
+class TestSignalsWhileDecoding:
+    """SIGINT → 130, SIGTERM → 143, sent to the process group mid-decode."""
+
+    @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+    def test_signal(self, slow_inputs, tmp_path, signum: int) -> None:
+        bad = []
+        for attempt in range(5):
+            out = tmp_path / f"o{attempt}.jpg"
+            proc = subprocess.Popen(
+                PANOCONV + ["equi2cube", str(slow_inputs / "big_tb.exr"), str(out),
+                            "--face-size", "64"],
+                cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                start_new_session=True)
+            # The output's temporary file appears once decoding has started and
+            # the writer opens; signal a little later (past that open), well
+            # before the ~1 s decode of this frame can end.
+            deadline = time.monotonic() + 60
+            while not any(n.startswith(f".o{attempt}.") for n in os.listdir(tmp_path)):
+                assert time.monotonic() < deadline and proc.poll() is None, "no temporary"
+                time.sleep(0.005)
+            time.sleep(0.3 + 0.04 * attempt)
+            os.killpg(proc.pid, signum)
+            _, err = proc.communicate(timeout=60)
+            expected = "interrupted" if signum == signal.SIGINT else "terminated"
+            left = sorted(os.listdir(tmp_path))
+            if (proc.returncode != 128 + signum or err != f"panoconv: {expected}\n"
+                    or left != []):
+                bad.append((proc.returncode, err[:200], left))
+            for name in left:
+                os.remove(tmp_path / name)
+        assert bad == [], f"{len(bad)} of 5 runs ended wrongly: {bad}"
+
+
+class TestPipesAndFifos:
+    def test_closed_stdout_is_success(self, tmp_path) -> None:
+        # `panoconv … | true`: the frame is written; only the report has no reader.
+        panoconv.write_image(tmp_path / "in.png", np.zeros((32, 64, 3), np.uint8))
+        for _ in range(3):
+            proc = subprocess.Popen(PANOCONV + ["equi2cube", "in.png", "o.jpg", "--face-size",
+                                                "8"], cwd=tmp_path, stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE, text=True)
+            proc.stdout.close()  # the reader is gone before panoconv prints
+            _, err = proc.communicate(timeout=60)
+            assert proc.returncode == 0 and err == ""
+            assert panoconv.read_image(tmp_path / "o.jpg").shape == (48, 8, 3)
+
+    def test_fifo_input_is_refused_at_once(self, tmp_path) -> None:
+        fifo = tmp_path / "f.exr"
+        os.mkfifo(fifo)
+        for command in (["info", fifo], ["equi2cube", fifo, tmp_path / "o.jpg"]):
+            start = time.monotonic()
+            code, err = _run(command, tmp_path)  # used to block in open() forever
+            assert time.monotonic() - start < 30
+            assert code == 1 and err == f"panoconv: error: not a regular file (a FIFO): {fifo}\n"
+        assert sorted(os.listdir(tmp_path)) == ["f.exr"]
