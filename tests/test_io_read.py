@@ -347,6 +347,43 @@ class TestEyes:
         got, info = read_pixels(path, eye="left", channels=["Z", "R"])
         assert info.channels == ("Z", "R") and got[0, 0].tolist() == [8.0, 5.0]
 
+    def test_both_eyes_over_under(self, tmp_path) -> None:
+        # eye="both" gives a tb frame (left on top) that the equirect path reads as such.
+        one = tmp_path / "one_part.exr"
+        pixels = np.concatenate([np.full((8, 16, 3), self.RIGHT), np.full((8, 16, 3),
+                                                                          self.LEFT)], axis=2)
+        _write(one, pixels.astype(np.float16),
+               _spec(16, 8, ("R", "G", "B", "left.R", "left.G", "left.B"),
+                     multiView=("right", "left")))
+        parts = tmp_path / "parts.exr"
+        _write_parts(parts, [
+            (_spec(16, 8, 3, name="right", view="right"), np.full((8, 16, 3), self.RIGHT,
+                                                                  np.float16)),
+            (_spec(16, 8, 3, name="left", view="left"), np.full((8, 16, 3), self.LEFT,
+                                                                np.float16)),
+        ])
+        for path in (one, parts):
+            with ImageReader(path, eye="both", chunk_rows=2) as reader:
+                reader.start().wait_rows(8)  # the left eye first, as a tb frame streams
+                assert np.all(reader.pixels[:8] == self.LEFT)
+                got = reader.result()
+            assert got.shape == (16, 16, 3) and np.all(got[8:] == self.RIGHT)
+            assert (reader.info.width, reader.info.height) == (16, 16)
+            assert reader.info.channels == ("R", "G", "B")
+            assert "over/under (left on top" in reader.notes[-1]
+
+    def test_both_eyes_must_match(self, tmp_path) -> None:
+        # (OpenEXR itself makes the parts share one display window.)
+        path = tmp_path / "odd.exr"
+        _write_parts(path, [(_spec(16, 8, 3, view="left"), np.zeros((8, 16, 3), np.float16)),
+                            (_spec(16, 8, 4, view="right"), np.zeros((8, 16, 4), np.float16))])
+        with pytest.raises(LayoutError, match="different channels: R,G,B / R,G,B,A"):
+            read_image(path, eye="both")
+        assert read_image(path, eye="both", channels=["R", "G", "B"]).shape == (16, 16, 3)
+        with pytest.raises(OptionError, match="channel 'A' is not in"):
+            read_image(path, eye="both", channels=["A"])  # only the right eye has it
+        assert read_image(path, eye="right").shape == (8, 16, 4)
+
     def test_mono_file_has_no_eyes(self, tmp_path) -> None:
         _write(tmp_path / "m.exr", np.zeros((4, 8, 3), np.float16), _spec(8, 4, 3))
         assert read_image_info(tmp_path / "m.exr").eyes == {}

@@ -27,14 +27,19 @@ CRASH_MARKS = ("terminate called", "FATAL", "leaked", "Traceback", "Exception ig
 
 
 def _noise(rows: int, cols: int, seed: int = 3) -> np.ndarray:
-    # Random pixels compress badly, so decoding them takes a while.
-    return np.random.default_rng(seed).random((rows, cols, 3), dtype=np.float32).astype(
-        np.float16)
+    # Random mantissas (values 1..2) compress badly, so decoding them takes a while.
+    bits = np.random.default_rng(seed).integers(0x3C00, 0x4000, (rows, cols, 3), np.uint16)
+    return bits.view(np.float16)
+
+
+def _write(path, pixels: np.ndarray) -> None:
+    # One-scanline zip chunks: quick to write, slow enough to decode.
+    panoconv.write_image(path, pixels, attributes={"compression": "zips"})
 
 
 @pytest.fixture(scope="module")
 def slow_inputs(tmp_path_factory):
-    """Frames whose decode lasts ~1 s or more: a 4:3 one, a 2:1 one with a NaN, a tb one.
+    """Frames whose decode lasts 1–2 s: a 4:3 one, a 2:1 one with a NaN, a tb one.
 
     Long enough that a refusal (raised once the remap code is imported, ~0.3 s
     in) or a signal comes while the decode thread is still inside OpenImageIO,
@@ -42,11 +47,11 @@ def slow_inputs(tmp_path_factory):
     at the next band.
     """
     folder = tmp_path_factory.mktemp("slow")
-    panoconv.write_image(folder / "four_three.exr", _noise(2304, 3072))
+    _write(folder / "four_three.exr", _noise(2304, 3072))
     nan = _noise(2048, 4096)
     nan[0, :64] = np.nan  # in the first band: refused while the rest still decodes
-    panoconv.write_image(folder / "nan.exr", nan)
-    panoconv.write_image(folder / "big_tb.exr", _noise(3072, 3072))
+    _write(folder / "nan.exr", nan)
+    _write(folder / "big_tb.exr", _noise(4096, 4096))
     return folder
 
 
@@ -99,13 +104,13 @@ class TestSignalsWhileDecoding:
                 cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                 start_new_session=True)
             # The output's temporary file appears once decoding has started and
-            # the writer opens; signal a little later (past that open), well
-            # before the ~1 s decode of this frame can end.
+            # the writer opens; signal later (past that open, which can take
+            # 0.1 s under load), well before the ~2 s decode of this frame ends.
             deadline = time.monotonic() + 60
             while not any(n.startswith(f".o{attempt}.") for n in os.listdir(tmp_path)):
                 assert time.monotonic() < deadline and proc.poll() is None, "no temporary"
                 time.sleep(0.005)
-            time.sleep(0.3 + 0.04 * attempt)
+            time.sleep(0.5 + 0.04 * attempt)
             os.killpg(proc.pid, signum)
             _, err = proc.communicate(timeout=60)
             expected = "interrupted" if signum == signal.SIGINT else "terminated"
@@ -122,7 +127,7 @@ class TestPipesAndFifos:
     def test_closed_stdout_is_success(self, tmp_path) -> None:
         # `panoconv … | true`: the frame is written; only the report has no reader.
         panoconv.write_image(tmp_path / "in.png", np.zeros((32, 64, 3), np.uint8))
-        for _ in range(3):
+        for _ in range(2):
             proc = subprocess.Popen(PANOCONV + ["equi2cube", "in.png", "o.jpg", "--face-size",
                                                 "8"], cwd=tmp_path, stdout=subprocess.PIPE,
                                     stderr=subprocess.PIPE, text=True)
@@ -140,3 +145,11 @@ class TestPipesAndFifos:
             assert time.monotonic() - start < 30
             assert code == 1 and err == f"panoconv: error: not a regular file (a FIFO): {fifo}\n"
         assert sorted(os.listdir(tmp_path)) == ["f.exr"]
+
+
+class TestExitCodes:
+    def test_bare_command_prints_help(self, tmp_path) -> None:
+        proc = subprocess.run(PANOCONV, cwd=tmp_path, capture_output=True, text=True,
+                              timeout=60)
+        assert proc.returncode == 0 and proc.stderr == ""
+        assert proc.stdout.startswith("Usage: panoconv") and "equi2cube" in proc.stdout

@@ -22,14 +22,15 @@ import re
 import threading
 import zlib
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from .._typing import Eye
 from ..errors import ImageIOError, LayoutError, OptionError, validate_choice
 from .info import (
     ImageInfo,
+    Window,
     clear_oiio_error,
     display_path,
     info_of,
@@ -78,6 +79,48 @@ def png_damage(path: str | bytes) -> str:
                 return ""
 
 
+@dataclass
+class _Block:
+    """Where decoded channels go: channel positions within the decoded range, first row."""
+
+    take: list[int]
+    row0: int
+
+
+@dataclass
+class _Part:
+    """What one part of the file contributes, and how it is decoded."""
+
+    index: int
+    display: Window
+    data: Window
+    tiled: bool
+    z: tuple[int, int]
+    step: int  # rows per band (whole tiles)
+    fine: int  # the format's own block of rows (EXR chunk, TIFF strip, tile row)
+    channels: tuple[int, int]  # the range decoded
+    blocks: list[_Block]
+    rows: tuple[int, int]  # file rows inside the display window
+    cols: tuple[int, int]  # file columns inside the display window
+
+
+def _part_plan(spec: Any, info: ImageInfo, chunk_rows: int) -> _Part:
+    display, data = info.display_window, info.data_window
+    assert display is not None and data is not None
+    tiled = bool(spec.tile_width)
+    grid = int(spec.tile_height) if tiled else 1
+    fine = grid if tiled else max(1, int(spec.getattribute("oiio:RowsPerChunk")
+                                         or spec.getattribute("tiff:RowsPerStrip") or 1))
+    rows = (max(display.y, data.y), min(display.y + display.height, data.y + data.height))
+    cols = (max(display.x, data.x), min(display.x + display.width, data.x + data.width))
+    if rows[1] <= rows[0] or cols[1] <= cols[0]:
+        rows = (display.y, display.y)  # nothing to read: all black
+    return _Part(index=info.part, display=display, data=data, tiled=tiled,
+                 z=(int(spec.z), int(spec.z) + max(1, int(spec.depth))),
+                 step=-(-max(1, int(chunk_rows)) // grid) * grid, fine=fine, channels=(0, 0),
+                 blocks=[], rows=rows, cols=cols)
+
+
 class ImageReader:
     """Read an image's pixels into one array, optionally in a background thread.
 
@@ -97,6 +140,8 @@ class ImageReader:
     eye
         ``"left"`` or ``"right"``: read that eye of a multi-view (stereo) EXR —
         its part and its channels, named without the view (``left.R`` → ``R``).
+        ``"both"``: read the two eyes into one over/under array, left on top
+        (a ``tb`` frame, CONVENTIONS.md §6), ``(2H, W, C)``.
         :attr:`ImageInfo.eyes` says whether a file has them.
     channels
         Channel names or indices to read, in the order wanted (of the part, or
@@ -123,83 +168,108 @@ class ImageReader:
     OptionError
         For a ``part``, ``eye`` or ``channels`` the file does not have.
     LayoutError
-        For ``eye`` on a file without left and right views.
+        For ``eye`` on a file without left and right views (or, for
+        ``"both"``, eyes of different sizes or channels).
     """
 
     def __init__(self, path: str | bytes | os.PathLike[Any], *, part: int | str | None = None,
-                 eye: Eye | None = None, channels: Sequence[str | int] | None = None,
+                 eye: str | None = None, channels: Sequence[str | int] | None = None,
                  allow_damaged: bool = False, chunk_rows: int = 256) -> None:
         self._path = display_path(path)
         self._raw_path = os.fspath(path)
+        self._allow_damaged = bool(allow_damaged)
         self._file = open_input(path)
         try:
-            self._setup(part, eye, channels, bool(allow_damaged), chunk_rows)
+            self._setup(part, eye, channels, chunk_rows)
         except BaseException:
             self._file.close()
             raise
-        self._done = self._first_row
+        first = self._parts[0]
+        self._done = first.blocks[0].row0 + first.rows[0] - first.display.y
         self._error: BaseException | None = None
         self._cancelled = False
         self._cond = threading.Condition()
         self._started = False
         self._thread: threading.Thread | None = None  # only one this reader started
-        self._damage: list[str] = []
+        self._problems: dict[str, None] = {}  # the decoder's complaints, in order, once each
+        self._lost, self._first_lost = 0, -1
+        self._stream_lost = False
+        self._damage: tuple[str, ...] = ()
 
     # -- set-up: what to read -------------------------------------------------
 
+    def _sources(self, info: ImageInfo, part: int | str | None, eye: str | None
+                 ) -> list[tuple[int, tuple[str, ...], tuple[str, ...]]]:
+        """(part, channel names as read, channel names in the file) of each block."""
+        if eye is None:
+            return [(info.part, info.channels, info.channels)]
+        validate_choice("eye", eye, ("left", "right", "both"), parameter="eye")
+        if not info.eyes:
+            views = ", ".join(info.views) or "none"
+            raise LayoutError(f"{self._path} holds no left and right views "
+                              f"(views: {views}); read it without eye")
+        eyes = [info.eyes[e] for e in (("left", "right") if eye == "both" else (eye,))]
+        if part is not None and any(info.part != source.part for source in eyes):
+            where = ", ".join(f"the {e.eye} eye is in part {e.part}" for e in eyes)
+            raise OptionError(f"{where} of {self._path}, not part {part!r}", parameter="part")
+        return [(source.part, source.names, source.channels) for source in eyes]
+
     def _setup(self, part: int | str | None, eye: str | None,
-               channels: Sequence[str | int] | None, allow_damaged: bool,
-               chunk_rows: int) -> None:
+               channels: Sequence[str | int] | None, chunk_rows: int) -> None:
         inp = self._file.inp
         info = info_of(self._path, inp, part)
-        names, file_channels = info.channels, info.channels
-        if eye is not None:
-            validate_choice("eye", eye, ("left", "right"), parameter="eye")
-            if not info.eyes:
-                views = ", ".join(info.views) or "none"
-                raise LayoutError(f"{self._path} holds no left and right views "
-                                  f"(views: {views}); read it without eye")
-            source = info.eyes[eye]
-            if part is not None and info.part != source.part:
-                raise OptionError(f"the {eye} eye of {self._path} is in part {source.part}, "
-                                  f"not part {part!r}", parameter="part")
-            if info.part != source.part:
-                info = info_of(self._path, inp, source.part)
-            names, file_channels = source.names, source.channels
-        picked = self._pick(names, channels)
-        self._index = [info.channels.index(file_channels[i]) for i in picked]
-        spec = inp.spec()
-        stored = info.pixel_type
+        sources = self._sources(info, part, eye)
+        picked = self._pick(sources[0][1], channels)
+        names = tuple(sources[0][1][i] for i in picked)
+        for _, other, _ in sources[1:]:
+            if (channels is None and other != sources[0][1]) or not set(names) <= set(other):
+                raise LayoutError(f"the eyes of {self._path} have different channels: "
+                                  f"{','.join(sources[0][1])} / {','.join(other)}")
+        infos = {info.part: info}
+        self._parts: list[_Part] = []
+        for k, (index, _, file_channels) in enumerate(sources):
+            if index not in infos:
+                infos[index] = info_of(self._path, inp, index)
+            elif inp.current_subimage() != index:
+                inp.seek_subimage(index, 0)
+            part_info = infos[index]
+            if self._parts and self._parts[-1].index == index:
+                plan = self._parts[-1]  # another eye in the same part: decoded together
+            else:
+                plan = _part_plan(inp.spec(), part_info, chunk_rows)
+                self._parts.append(plan)
+            size = (part_info.width, part_info.height)
+            if size != (info.width, info.height):
+                raise LayoutError(f"the eyes of {self._path} differ in size: "
+                                  f"{info.width}×{info.height} and {size[0]}×{size[1]}")
+            names_here = sources[k][1]
+            plan.blocks.append(_Block([part_info.channels.index(
+                file_channels[names_here.index(name)]) for name in names], k * info.height))
+        for plan in self._parts:  # decode the range every block of the part needs
+            wanted = [i for block in plan.blocks for i in block.take]
+            plan.channels = (min(wanted), max(wanted) + 1)
+            for block in plan.blocks:
+                block.take = [i - plan.channels[0] for i in block.take]
+        stored = {infos[p.index].pixel_type for p in self._parts}
         # Integers stay integers; every float type is read as float32 (the type
         # OpenCV resamples); anything else is converted to float32.
-        self._fmt = stored if stored in ("uint8", "uint16") else "float"
+        self._fmt = stored.pop() if stored in ({"uint8"}, {"uint16"}) else "float"
         dtype = {"uint8": np.uint8, "uint16": np.uint16}.get(self._fmt, np.float32)
-        self._allow_damaged = allow_damaged
-        self._tiled = bool(spec.tile_width)
-        self._z = (int(spec.z), int(spec.z) + max(1, int(spec.depth)))
-        grid = int(spec.tile_height) if self._tiled else 1
-        self._step = -(-max(1, int(chunk_rows)) // grid) * grid
-        self._fine = grid if self._tiled else max(
-            1, int(spec.getattribute("oiio:RowsPerChunk") or spec.getattribute(
-                "tiff:RowsPerStrip") or 1))
-        display, data = info.display_window, info.data_window
-        assert display is not None and data is not None
-        self._display, self._data = display, data
-        self._rows = (max(display.y, data.y), min(display.y + display.height,
-                                                    data.y + data.height))
-        self._cols = (max(display.x, data.x), min(display.x + display.width,
-                                                    data.x + data.width))
-        if self._rows[1] <= self._rows[0] or self._cols[1] <= self._cols[0]:
-            self._rows = (display.y, display.y)  # nothing to read: all black
-        self._first_row = self._rows[0] - display.y
-        whole = display == data
-        shape = (display.height, display.width, len(self._index))
+        shape = (info.height * len(sources), info.width, len(picked))
+        whole = all(p.display == p.data for p in self._parts)
         self.pixels = np.empty(shape, dtype) if whole else np.zeros(shape, dtype)
-        self.info = dataclasses.replace(info, channels=tuple(names[i] for i in picked))
+        notes = tuple(n for p in self._parts for n in infos[p.index].notes)
+        self.info = dataclasses.replace(info, channels=names, notes=notes)
+        if eye is not None:
+            first = infos[self._parts[0].index]
+            self.info = dataclasses.replace(first, channels=names, notes=notes)
+        if len(sources) == 2:
+            packed = Window(0, 0, info.width, 2 * info.height)
+            self.info = dataclasses.replace(
+                self.info, height=packed.height, display_window=packed, data_window=packed,
+                notes=notes + (f"left and right views of {self._path} read over/under "
+                               "(left on top, a tb frame)",))
         self._png = info.file_format == "png"
-        self._stream_lost = False
-        self._problems: dict[str, None] = {}  # the decoder's complaints, in order, once each
-        self._lost, self._first_lost = 0, 1 << 62
 
     def _pick(self, names: tuple[str, ...], channels: Sequence[str | int] | None) -> list[int]:
         if channels is None:
@@ -232,36 +302,37 @@ class ImageReader:
 
     @property
     def notes(self) -> tuple[str, ...]:
-        """How the pixels were read (windows, damage); complete once every row is read."""
-        return self.info.notes + tuple(self._damage)
+        """How the pixels were read (windows, eyes, damage); complete once all rows are read."""
+        return self.info.notes + self._damage
 
-    def _bands(self) -> Iterator[tuple[int, int]]:
+    @staticmethod
+    def _bands(part: _Part) -> Iterator[tuple[int, int]]:
         """File rows to decode, in steps on the data window's grid (of tiles, of chunks).
 
         Tiled files are read in whole tile rows; scanline files only within the
         display window.
         """
-        top, bottom = self._rows
-        data_top, data_bottom = self._data.y, self._data.y + self._data.height
-        first = data_top + (top - data_top) // self._step * self._step
-        for y0 in range(first, bottom, self._step):
-            y1 = min(y0 + self._step, data_bottom)
-            yield (y0, y1) if self._tiled else (max(y0, top), min(y1, bottom))
+        top, bottom = part.rows
+        data_top, data_bottom = part.data.y, part.data.y + part.data.height
+        first = data_top + (top - data_top) // part.step * part.step
+        for y0 in range(first, bottom, part.step):
+            y1 = min(y0 + part.step, data_bottom)
+            yield (y0, y1) if part.tiled else (max(y0, top), min(y1, bottom))
 
-    def _decode(self, y0: int, y1: int, chans: tuple[int, int]) -> Any:
+    def _decode(self, part: _Part, y0: int, y1: int) -> Any:
         inp = self._file.inp
-        c0, c1 = chans
-        if self._tiled:
-            x0 = self._data.x
-            return inp.read_tiles(x0, x0 + self._data.width, y0, y1, *self._z, c0, c1, self._fmt)
-        return inp.read_scanlines(y0, y1, self._z[0], c0, c1, self._fmt)
+        c0, c1 = part.channels
+        if part.tiled:
+            x0 = part.data.x
+            return inp.read_tiles(x0, x0 + part.data.width, y0, y1, *part.z, c0, c1, self._fmt)
+        return inp.read_scanlines(y0, y1, part.z[0], c0, c1, self._fmt)
 
-    def _try(self, y0: int, y1: int, chans: tuple[int, int]) -> tuple[np.ndarray | None, str]:
+    def _try(self, part: _Part, y0: int, y1: int) -> tuple[np.ndarray | None, str]:
         """Decode file rows ``[y0, y1)``: the rows (None if lost) and the decoder's complaint."""
         if self._stream_lost:
             return None, ""
         inp = self._file.inp
-        rows = self._decode(y0, y1, chans)
+        rows = self._decode(part, y0, y1)
         problem = inp.geterror() if (rows is None or inp.has_error) else ""
         problem = problem or clear_oiio_error()
         if rows is None:
@@ -269,11 +340,12 @@ class ImageReader:
         reason = _first_line(problem, self._file.name, self._path) if problem else ""
         if rows is None:
             return None, reason
-        return np.asarray(rows).reshape(y1 - y0, self._data.width, chans[1] - chans[0]), reason
+        nch = part.channels[1] - part.channels[0]
+        return np.asarray(rows).reshape(y1 - y0, part.data.width, nch), reason
 
-    def _read_band(self, y0: int, y1: int, chans: tuple[int, int]) -> np.ndarray:
+    def _read_band(self, part: _Part, y0: int, y1: int) -> np.ndarray:
         """Decode file rows ``[y0, y1)``; refuse damage, or (allowed) black out what fails."""
-        rows, problem = self._try(y0, y1, chans)
+        rows, problem = self._try(part, y0, y1)
         if problem and not self._allow_damaged:
             raise _damaged(self._path, problem)
         if problem:
@@ -283,14 +355,16 @@ class ImageReader:
         # Retry in the format's own blocks; what still fails stays black. A PNG
         # decoder is a stream: after one failure the rest is lost (and each retry
         # would make libpng print another line).
-        out = np.zeros((y1 - y0, self._data.width, chans[1] - chans[0]), self.pixels.dtype)
-        for a in range(y0, y1, self._fine):
-            b = min(a + self._fine, y1)
-            piece, _ = self._try(a, b, chans)
+        nch = part.channels[1] - part.channels[0]
+        out = np.zeros((y1 - y0, part.data.width, nch), self.pixels.dtype)
+        for a in range(y0, y1, part.fine):
+            b = min(a + part.fine, y1)
+            piece, _ = self._try(part, a, b)
             if piece is None:
                 self._stream_lost = self._png
                 self._lost += b - a
-                self._first_lost = min(self._first_lost, a - self._data.y)
+                if self._first_lost < 0:
+                    self._first_lost = a - part.data.y
             else:
                 out[a - y0:b - y0] = piece
         return out
@@ -300,40 +374,54 @@ class ImageReader:
         if not self._lost:
             return (f"{self._path} is damaged ({what}); read anyway: parts of it may be "
                     "wrong (grey, black or garbled)")
-        return (f"{self._path} is damaged ({what}); read anyway: {self._lost} of "
-                f"{self._data.height} rows unreadable from row {self._first_lost} on, "
-                "left black")
+        total = sum(part.data.height for part in self._parts)
+        return (f"{self._path} is damaged ({what}); read anyway: {self._lost} of {total} rows "
+                f"unreadable from row {self._first_lost} on, left black")
+
+    def _publish(self, done: int) -> None:
+        with self._cond:
+            self._done = max(self._done, done)
+            self._cond.notify_all()
+
+    def _read_part(self, part: _Part) -> None:
+        inp = self._file.inp
+        if inp.current_subimage() != part.index and not inp.seek_subimage(part.index, 0):
+            reason = inp.geterror() or clear_oiio_error() or "seek failed"
+            raise ImageIOError(f"cannot read part {part.index} of {self._path}: "
+                               f"{reason.splitlines()[0]}")
+        self._stream_lost = False
+        top, bottom = part.rows
+        first_row0 = part.blocks[0].row0
+        self._publish(first_row0 + top - part.display.y)  # black rows above the data
+        dx0, dx1 = part.cols[0] - part.data.x, part.cols[1] - part.data.x
+        ox0, ox1 = part.cols[0] - part.display.x, part.cols[1] - part.display.x
+        every = list(range(part.channels[1] - part.channels[0]))
+        for y0, y1 in self._bands(part):
+            if self._cancelled:
+                raise ImageIOError(f"reading {self._path} was cancelled")
+            rows = self._read_band(part, y0, y1)
+            a, b = max(y0, top), min(y1, bottom)  # the rows inside the display window
+            rows = rows[a - y0:b - y0, dx0:dx1]
+            for block in part.blocks:
+                r0 = block.row0 - part.display.y
+                out = self.pixels[r0 + a:r0 + b, ox0:ox1]
+                out[...] = rows if block.take == every else rows[..., block.take]
+            self._publish(first_row0 + b - part.display.y)
+        self._publish(part.blocks[-1].row0 + part.display.height)
 
     def _run(self) -> None:
-        top, bottom = self._rows
-        c0, c1 = min(self._index), max(self._index) + 1
-        take = [i - c0 for i in self._index]
-        contiguous = take == list(range(c1 - c0))
-        dx0, dx1 = self._cols[0] - self._data.x, self._cols[1] - self._data.x
-        ox0, ox1 = self._cols[0] - self._display.x, self._cols[1] - self._display.x
         try:
-            if self._png and top < bottom:
+            if self._png and self._parts[0].rows[0] < self._parts[0].rows[1]:
                 problem = png_damage(self._raw_path)
                 if problem and not self._allow_damaged:
                     raise _damaged(self._path, problem)
                 if problem:
                     self._problems[problem] = None
-            for y0, y1 in self._bands():
-                if self._cancelled:
-                    raise ImageIOError(f"reading {self._path} was cancelled")
-                rows = self._read_band(y0, y1, (c0, c1))
-                a, b = max(y0, top), min(y1, bottom)  # the rows inside the display window
-                rows = rows[a - y0:b - y0, dx0:dx1]
-                out = self.pixels[a - self._display.y:b - self._display.y, ox0:ox1]
-                out[...] = rows if contiguous else rows[..., take]
-                with self._cond:
-                    self._done = b - self._display.y
-                    self._cond.notify_all()
+            for part in self._parts:
+                self._read_part(part)
             if self._problems:
-                self._damage.append(self._damage_note())
-            with self._cond:
-                self._done = self.pixels.shape[0]
-                self._cond.notify_all()
+                self._damage = (self._damage_note(),)
+            self._publish(self.pixels.shape[0])
         except Exception as exc:  # handed to the waiting caller (never lost in a thread)
             with self._cond:
                 self._error = exc
@@ -396,7 +484,7 @@ class ImageReader:
 
 
 def read_pixels(path: str | bytes | os.PathLike[Any], *, part: int | str | None = None,
-                eye: Eye | None = None, channels: Sequence[str | int] | None = None,
+                eye: str | None = None, channels: Sequence[str | int] | None = None,
                 allow_damaged: bool = False) -> tuple[np.ndarray, ImageInfo]:
     """Read an image and describe what was read (see :class:`ImageReader`).
 
@@ -413,7 +501,7 @@ def read_pixels(path: str | bytes | os.PathLike[Any], *, part: int | str | None 
 
 
 def read_image(path: str | bytes | os.PathLike[Any], *, part: int | str | None = None,
-               eye: Eye | None = None, channels: Sequence[str | int] | None = None,
+               eye: str | None = None, channels: Sequence[str | int] | None = None,
                allow_damaged: bool = False) -> np.ndarray:
     """Read an image file into an array.
 
@@ -424,8 +512,8 @@ def read_image(path: str | bytes | os.PathLike[Any], *, part: int | str | None =
         or path-like (non-UTF-8 names work on Linux).
     part, eye, channels, allow_damaged
         What to read, as for :class:`ImageReader`: a part (index or name), an
-        eye of a multi-view EXR, a channel subset; whether to accept a file the
-        decoder reports as damaged.
+        eye of a multi-view EXR (``"left"``, ``"right"``, or ``"both"`` over/under),
+        a channel subset; whether to accept a file the decoder reports as damaged.
 
     Returns
     -------
