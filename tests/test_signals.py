@@ -10,6 +10,7 @@ to abort ("terminate called without an active exception", exit 134).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -39,7 +40,7 @@ def _write(path, pixels: np.ndarray) -> None:
 
 @pytest.fixture(scope="module")
 def slow_inputs(tmp_path_factory):
-    """Frames whose decode lasts 1–2 s: a 4:3 one, a 2:1 one with a NaN, a tb one.
+    """Frames whose decode lasts ~1 s or more: a 4:3 one, a 2:1 one with a NaN, a tb one.
 
     Long enough that a refusal (raised once the remap code is imported, ~0.3 s
     in) or a signal comes while the decode thread is still inside OpenImageIO,
@@ -90,34 +91,54 @@ class TestRefusalsWhileDecoding:
         assert sorted(os.listdir(tmp_path)) == []  # nothing written, no temporary left
 
 
+def _bytes_read(pid: int) -> int:
+    """All bytes process ``pid`` has read so far (pread included), from /proc."""
+    with open(f"/proc/{pid}/io") as f:
+        return int(next(line for line in f if line.startswith("rchar:")).split()[1])
+
+
+def _has_open(pid: int, path: str) -> bool:
+    with contextlib.suppress(OSError):
+        for fd in os.listdir(f"/proc/{pid}/fd"):
+            with contextlib.suppress(OSError):
+                if os.readlink(f"/proc/{pid}/fd/{fd}") == path:
+                    return True
+    return False
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/io"), reason="needs Linux /proc/PID/io "
+                    "to see how far the decode has got")
 class TestSignalsWhileDecoding:
     """SIGINT → 130, SIGTERM → 143, sent to the process group mid-decode."""
 
     @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
     def test_signal(self, slow_inputs, tmp_path, signum: int) -> None:
+        src = str(slow_inputs / "big_tb.exr")
+        size = os.path.getsize(src)
         bad = []
-        for attempt in range(5):
-            out = tmp_path / f"o{attempt}.jpg"
+        for share in (0.15, 0.3, 0.45, 0.6, 0.75):
             proc = subprocess.Popen(
-                PANOCONV + ["equi2cube", str(slow_inputs / "big_tb.exr"), str(out),
-                            "--face-size", "64"],
+                PANOCONV + ["equi2cube", src, "o.jpg", "--face-size", "64"],
                 cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                 start_new_session=True)
-            # The output's temporary file appears once decoding has started and
-            # the writer opens; signal later (past that open, which can take
-            # 0.1 s under load), well before the ~2 s decode of this frame ends.
+            # Signal once the given share of the input has been read after it
+            # was opened: mid-decode on any machine, at a different moment each
+            # time (during the remap code's import, while waiting for rows …).
             deadline = time.monotonic() + 60
-            while not any(n.startswith(f".o{attempt}.") for n in os.listdir(tmp_path)):
-                assert time.monotonic() < deadline and proc.poll() is None, "no temporary"
-                time.sleep(0.005)
-            time.sleep(0.5 + 0.04 * attempt)
+            while not _has_open(proc.pid, src):
+                assert time.monotonic() < deadline and proc.poll() is None, "input never opened"
+                time.sleep(0.002)
+            start = _bytes_read(proc.pid)
+            while _bytes_read(proc.pid) - start < share * size:
+                assert time.monotonic() < deadline and proc.poll() is None, "decode stalled"
+                time.sleep(0.002)
             os.killpg(proc.pid, signum)
             _, err = proc.communicate(timeout=60)
             expected = "interrupted" if signum == signal.SIGINT else "terminated"
             left = sorted(os.listdir(tmp_path))
             if (proc.returncode != 128 + signum or err != f"panoconv: {expected}\n"
                     or left != []):
-                bad.append((proc.returncode, err[:200], left))
+                bad.append((share, proc.returncode, err[:200], left))
             for name in left:
                 os.remove(tmp_path / name)
         assert bad == [], f"{len(bad)} of 5 runs ended wrongly: {bad}"

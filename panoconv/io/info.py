@@ -8,7 +8,7 @@ window's size as ``width``/``height`` and both windows apart.
 A multi-part EXR lists its parts in :attr:`ImageInfo.parts`; a multi-view (stereo) EXR —
 views in one part, told apart by channel-name prefixes and the ``multiView``
 attribute, or in parts tagged by their ``view`` attribute or name — lists the eyes it
-holds in :attr:`ImageInfo.eyes` (:mod:`.views`). CONVENTIONS.md §11 states both rules.
+holds in :attr:`ImageInfo.eyes` (:mod:`.views`). CONVENTIONS.md §12 states both rules.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Decode image files into arrays, optionally while the caller works on the top rows.
 
 What is read: one part of the file (or one eye of a multi-view EXR), only the
-channels asked for, placed in the display window (CONVENTIONS.md §11). A file the
+channels asked for, placed in the display window (CONVENTIONS.md §12). A file the
 decoder reports as damaged — an error *or a warning*, such as libjpeg's "Premature
 end of JPEG file" after which it fills the rest grey — is refused unless the caller
 passes ``allow_damaged=True``; then unreadable rows are black and a note says so.

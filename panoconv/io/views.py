@@ -1,4 +1,4 @@
-"""Which eyes a multi-view (stereo) EXR holds, and where (CONVENTIONS.md §11).
+"""Which eyes a multi-view (stereo) EXR holds, and where (CONVENTIONS.md §12).
 
 OpenEXR stores views two ways: in **one part**, with the ``multiView`` attribute
 listing the views (the first is the default view) and each channel belonging to
@@ -51,7 +51,7 @@ class EyeSource:
 
 
 def channel_view(channel: str, views: tuple[str, ...]) -> str:
-    """The view a channel belongs to in a one-part multi-view file (CONVENTIONS.md §11).
+    """The view a channel belongs to in a one-part multi-view file (CONVENTIONS.md §12).
 
     A channel belongs to the view named by one of the components of its name
     before the last (``left.R``, ``diffuse.left.R``); a channel with no view
