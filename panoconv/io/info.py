@@ -396,17 +396,14 @@ def _window_notes(display: Window, data: Window, path: str) -> tuple[str, ...]:
     x1 = min(display.x + display.width, data.x + data.width)
     y1 = min(display.y + display.height, data.y + data.height)
     inside = x1 > x0 and y1 > y0
-    outside = not (data.x <= display.x and data.y <= display.y
-                   and data.x + data.width >= display.x + display.width
-                   and data.y + data.height >= display.y + display.height)
-    overscan = inside and (x0, y0, x1, y1) != (data.x, data.y, data.x + data.width,
-                                               data.y + data.height)
-    what = [f"data window {data} of {path} read into its {display.width}×{display.height} "
-            f"display window {display}"]
+    uncovered = (x0, y0, x1, y1) != (display.x, display.y, display.x + display.width,
+                                     display.y + display.height)
+    overscan = (x0, y0, x1, y1) != (data.x, data.y, data.x + data.width, data.y + data.height)
+    what = [f"data window {data} of {path} placed in its display window {display}"]
     if not inside:
         what.append("they do not overlap: the image is all black (alpha 0)")
     else:
-        if outside:
+        if uncovered:
             what.append("black (alpha 0) where the data window does not cover it")
         if overscan:
             what.append("overscan outside the display window cropped")
