@@ -148,6 +148,14 @@ def shared_options(func: Callable[..., None]) -> Callable[..., None]:
             click.option("--compression", metavar="NAME", default=None,
                          help="EXR compression: zip, dwaa:45, piz … [default: the input "
                               "EXR's, else zip]."),
+            click.option("--channels", metavar="NAMES", default=None,
+                         help="Channels (R,G,B,A) or a layer (diffuse) to convert [default: "
+                              "all the output holds; EXR keeps passes and data]."),
+            click.option("--part", metavar="NAME|INDEX", default=None,
+                         help="One part of a multi-part EXR [default: a stereo multi-view "
+                              "EXR's two eyes, else the first part]."),
+            click.option("--allow-damaged", is_flag=True,
+                         help="Convert a truncated or corrupt input anyway (with a note)."),
             click.option("--max-memory", metavar="SIZE", default=None,
                          help="Refuse jobs needing more memory, e.g. 8G [default: what is "
                               "available]."),

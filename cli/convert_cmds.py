@@ -136,13 +136,19 @@ def convert_cmd(in_path: str, out_path: str, to: str, source: str | None,
         out_convention=out_convention, interp=interp, quality=quality))
 
 
+def _part(text: str | None) -> int | str | None:
+    """``--part 2`` is an index, ``--part beauty`` a name."""
+    return int(text) if text is not None and text.isdigit() else text
+
+
 def _run(command: str, in_path: str, out_path: str, quiet: bool, options: dict[str, Any],
          job: dict[str, Any]) -> None:
     """One conversion, or a batch when IN/OUT are frame patterns or batch options are given."""
     batch = take_batch(options)
     job.update(stereo=resolve_stereo(options), rotation=rotation_of(options),
                colour=make_colour(options), compression=options.pop("compression"),
-               max_memory=options.pop("max_memory"))
+               max_memory=options.pop("max_memory"), channels=options.pop("channels"),
+               part=_part(options.pop("part")), allow_damaged=options.pop("allow_damaged"))
     if wants_batch(in_path, out_path, batch):
         run_batch(command, in_path, out_path, job, quiet=quiet, **batch)
         return

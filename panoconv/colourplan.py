@@ -9,6 +9,7 @@ output's pixels, plus the metadata that describes them.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from . import colour
 from .errors import OptionError, PixelError, check_finite, validate_choice
+from .channels import ChannelPlan
 from .io import ImageInfo
 from .ocio import ocio_display_colorspace
 
@@ -127,6 +129,10 @@ class ColourPlan:
     repaired: int = 0
     frame_pixels: int = 0
     seen: int = 0
+    beauty: int = 0
+    passes: tuple[tuple[int, ...], ...] = ()
+    data: tuple[int, ...] = ()
+    alphas: tuple[int, ...] = ()
 
     def prepare(self, pixels: np.ndarray) -> np.ndarray:
         """Decoded input → working pixels: repair NaN/Inf, decode integers to linear.
@@ -155,11 +161,36 @@ class ColourPlan:
         return pixels
 
     def encode(self, band: np.ndarray, row0: int = 0) -> np.ndarray:
-        """Working pixels (all channels) → the output's pixels (``keep`` channels)."""
+        """Working pixels (all channels) → the output's pixels (``keep`` channels).
+
+        With render passes (float outputs), the picture's channels go through the
+        encoder, every other colour pass through the same transform and exposure
+        (beauty = Σ passes still holds), data channels through untouched, and
+        alpha channels are clipped to 0…1 (a sharp kernel rings past them).
+        """
         band = band[..., : self.keep]
         if band.dtype.kind != "f":  # integers resampled as they are: rescale only
             return colour.convert_pixels(band, self.encoder.out_dtype)
-        return self.encoder(band, row0)
+        if not (self.passes or self.data or self.alphas):
+            return self.encoder(band, row0)
+        dtype = np.dtype(self.encoder.out_dtype)
+        out = np.empty(band.shape, dtype)
+        b = self.beauty or self.keep
+        out[..., :b] = self.encoder(band[..., :b], row0)
+        if self.passes:
+            for group in self.passes:
+                out[..., list(group)] = self._pass_encoder(band[..., list(group)], row0)
+        for k in self.data:
+            out[..., k] = band[..., k]
+        for k in self.alphas:
+            out[..., k] = np.clip(band[..., k], 0, 1)
+        return out
+
+    def _pass_encoder(self, band: np.ndarray, row0: int) -> np.ndarray:
+        """A colour pass's pixels: the picture's transform and exposure, no alpha."""
+        from dataclasses import replace
+
+        return replace(self.encoder, alpha=None)(np.ascontiguousarray(band), row0)
 
     def finish_notes(self) -> list[str]:
         """Notes, with the NaN/Inf count once the job is done.
@@ -205,20 +236,22 @@ def output_dtype(format_name: str, info: ImageInfo, depth: str | None = None) ->
     return np.dtype(np.float32)
 
 
-def _alpha_index(info: ImageInfo, channels: int) -> int | None:
-    names = [c.upper() for c in info.channels[:channels]]
+def _alpha_index(channel_names: Sequence[str], channels: int) -> int | None:
+    names = [c.upper().rpartition(".")[2] for c in channel_names[:channels]]
     if "A" in names:
         return names.index("A")
     return channels - 1 if channels in (2, 4) else None
 
 
 def plan_colour(info: ImageInfo, channels: int, out_format: str, out_path: str,
-                options: ColourOptions | None = None, frame_pixels: int | None = None
-                ) -> ColourPlan:
+                options: ColourOptions | None = None, frame_pixels: int | None = None,
+                layout: ChannelPlan | None = None) -> ColourPlan:
     """Decide the colour steps of converting ``info``'s file into ``out_path``.
 
     ``frame_pixels`` is the whole frame's pixel count when it spans several files
-    (a face set); default ``info.width × info.height``.
+    (a face set); default ``info.width × info.height``. ``layout`` says what each
+    working channel is (:func:`panoconv.channels.plan_channels`); default the
+    file's first ``channels`` channels, read as R G B (A).
 
     Baking a view transform's LUT (the first time a job uses it) happens here,
     so a caller that decodes in the background overlaps the two.
@@ -241,7 +274,9 @@ def plan_colour(info: ImageInfo, channels: int, out_format: str, out_path: str,
     elif out_format == "jpeg" and channels > 3:
         keep = 3
         notes.append(f"JPEG stores 3 channels: {channels - 3} extra channels dropped")
-    alpha = _alpha_index(info, keep) if keep in (2, 4) else None
+    names = layout.names[:keep] if layout is not None else info.channels[:keep]
+    beauty = layout.beauty if layout is not None else keep
+    alpha = _alpha_index(names, min(keep, beauty)) if min(keep, beauty) in (2, 4) else None
     out_dtype = output_dtype(out_format, info, opts.depth)
     in_space = colour.input_colorspace(info, opts.in_colorspace, config)
     display = view = ""
@@ -282,10 +317,22 @@ def plan_colour(info: ImageInfo, channels: int, out_format: str, out_path: str,
     attributes = _colour_attributes(out_space, out_format, config)
     exposure = f", exposure {opts.exposure:+g} stops" if opts.exposure else ""
     summary = f"{in_space} → {described or in_space}{exposure}{how}"
+    extras: dict[str, Any] = {}
+    if alpha is not None and out_dtype.kind == "f":  # a sharp kernel rings past 0…1
+        extras = dict(beauty=min(keep, beauty), alphas=(alpha,))
+    if layout is not None and keep > beauty:
+        kinds = layout.kinds[:keep]
+        extras = dict(
+            beauty=beauty,
+            passes=tuple(g for g in layout.colour_groups() if max(g) < keep),
+            data=tuple(k for k in range(beauty, keep) if kinds[k] == "data"),
+            alphas=tuple(k for k in range(beauty, keep) if kinds[k] == "alpha")
+            + extras.get("alphas", ()),
+        )
     return ColourPlan(keep=keep, alpha=alpha, working_dtype=working, encoder=encoder,
                       decode_from=decode_from, fixnan=opts.fixnan, attributes=attributes,
                       notes=notes, summary=summary,
-                      frame_pixels=frame_pixels or info.width * info.height)
+                      frame_pixels=frame_pixels or info.width * info.height, **extras)
 
 
 def _choose_view_lut(source: str, display: str, view: str, looks: str,

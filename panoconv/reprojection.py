@@ -11,7 +11,7 @@ they finish).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -192,7 +192,7 @@ def reproject_bands(
     source: Side,
     target: Side,
     *,
-    interp: str = "bilinear",
+    interp: str | Sequence[str] = "bilinear",
     rotation: tuple[float, float, float] | None = None,
     ready: Callable[[int], None] | None = None,
     prepare: Callable[[np.ndarray], np.ndarray] | None = None,
@@ -216,7 +216,8 @@ def reproject_bands(
         The two sides (:func:`source_side`, :func:`target_side`). A mono source
         fills every eye of a stereo target.
     interp, rotation
-        As for :func:`reproject`.
+        As for :func:`reproject`; ``interp`` may also give one interpolation per
+        channel (render passes: :func:`panoconv.channels.data_interp`).
     ready
         ``ready(stop)`` blocks until rows ``[0, stop)`` of ``image`` are valid.
     prepare
@@ -233,6 +234,7 @@ def reproject_bands(
         ``(r0, r1)``: rows of ``out`` complete, contiguous and in order.
     """
     table = remap_table(source.projection, target.projection, rotation=rotation)
+    groups = _channel_groups(interp)
     src_regions = source.regions()
     blocks = target.regions()
     needed = np.zeros(out.shape[0], np.int16)  # eyes covering each output row
@@ -276,10 +278,33 @@ def reproject_bands(
         for r0 in range(0, table.shape[0], band_rows):
             band = slice(r0, min(table.shape[0], r0 + band_rows))
             rows = slice(block_rows.start + band.start, block_rows.start + band.stop)
-            apply_remap(sampled, table, interp, out=out[rows, block_cols], rows=band)
+            for chans, how in groups:
+                if chans is None:
+                    apply_remap(sampled, table, how, out=out[rows, block_cols], rows=band)
+                else:
+                    dst = out[rows, block_cols, chans]
+                    dst[...] = apply_remap(np.ascontiguousarray(sampled[..., chans]), table,
+                                           how, rows=band)
             if (done := finished(rows)) is not None:
                 yield done
         del sampled
+
+
+def _channel_groups(interp: str | Sequence[str]) -> list[tuple[slice | None, str]]:
+    """Runs of channels that share an interpolation (one remap each)."""
+    if isinstance(interp, str):
+        return [(None, interp)]
+    names = list(interp)
+    for name in names:
+        validate_choice("interpolation", name, INTERPOLATIONS, "interp")
+    if len(set(names)) == 1:
+        return [(None, names[0])]
+    groups, start = [], 0
+    for k in range(1, len(names) + 1):
+        if k == len(names) or names[k] != names[start]:
+            groups.append((slice(start, k), names[start]))
+            start = k
+    return groups
 
 
 def _default_size(source: Side, target_format: str) -> int:

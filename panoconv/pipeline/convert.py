@@ -25,7 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from ..colourplan import ColourOptions, ColourPlan, plan_colour
+from ..channels import ChannelPlan, plan_channels
+from ..colourplan import ColourOptions, ColourPlan, output_dtype, plan_colour
 from ..detect import InputDescription, describe_input, describe_side
 from ..errors import LayoutError, OptionError, check_positive_int, validate_choice
 from ..io import (
@@ -36,6 +37,7 @@ from ..io import (
     check_output_path,
     check_quality,
     output_format,
+    read_image_info,
     write_images,
 )
 from ..layouts import face_paths, parse_face_path
@@ -134,6 +136,9 @@ def convert(
     colour: ColourOptions | None = None,
     compression: str | None = None,
     max_memory: int | str | None = None,
+    channels: str | Sequence[str] | None = None,
+    part: int | str | None = None,
+    allow_damaged: bool = False,
 ) -> ConvertResult:
     """Convert a panorama file into another format.
 
@@ -184,6 +189,18 @@ def convert(
     max_memory
         Refuse the job if it needs more memory than this (bytes, or ``"4G"`` …);
         default: the memory available now.
+    channels
+        What to convert: channel names (``"R,G,B,A"``) or a layer (``"diffuse"``);
+        default every channel the output can hold (EXR and float TIFF hold render
+        passes and data; 8/16-bit outputs the picture's R G B A). See
+        :mod:`panoconv.channels` for how each kind is treated.
+    part
+        One part of a multi-part EXR, by index or name; default: a stereo
+        multi-view EXR is read as its two eyes, the parts of another multi-part
+        EXR are all converted into an output that holds data (else the first).
+    allow_damaged
+        Convert a damaged (truncated, corrupt) input anyway, with a note; by
+        default it is refused.
 
     Returns
     -------
@@ -202,7 +219,8 @@ def convert(
                            face_size=face_size, width=width, convention=convention,
                            out_convention=out_convention, interp=interp, rotation=rotation,
                            quality=quality, colour=colour, compression=compression,
-                           max_memory=max_memory)
+                           max_memory=max_memory, channels=channels, part=part,
+                           allow_damaged=allow_damaged)
     # Output checks come before reading a single pixel (a cheap, early error):
     # every name the output may take, mono or stereo, against every input.
     names = {p for stereo_set in (False, True) if inputs.stereo in (None, stereo_set)
@@ -222,7 +240,9 @@ def _prepare(in_path: PathLike | EyePaths, *, to: str, source: str | None,
              convention: str | None, out_convention: str | None, interp: str,
              rotation: tuple[float, float, float] | None, quality: int,
              colour: ColourOptions | None, compression: str | None,
-             max_memory: int | str | None) -> tuple[_Inputs, _Job]:
+             max_memory: int | str | None, channels: str | Sequence[str] | None = None,
+             part: int | str | None = None, allow_damaged: bool = False
+             ) -> tuple[_Inputs, _Job]:
     """Check a conversion's options and find its input files (reads no pixels)."""
     validate_choice("format", to, FORMATS, "to")
     limit = None if max_memory is None else parse_size(max_memory)
@@ -245,7 +265,8 @@ def _prepare(in_path: PathLike | EyePaths, *, to: str, source: str | None,
                packing=packing, out_packing=out_packing, face_size=face_size, width=width,
                convention=convention, out_convention=out_convention, interp=interp,
                rotation=rotation, quality=quality, colour=colour or ColourOptions(),
-               compression=compression, max_memory=limit)
+               compression=compression, max_memory=limit, channels=channels, part=part,
+               allow_damaged=bool(allow_damaged))
     return inputs, job
 
 
@@ -268,7 +289,8 @@ def job_table(in_path: PathLike | EyePaths, **options: Any) -> tuple[Any, Any, A
     defaults = dict(to="strip", source=None, candidates=None, stereo=None, packing=None,
                     out_packing=None, face_size=None, width=None, convention=None,
                     out_convention=None, interp="bilinear", rotation=None, quality=95,
-                    colour=None, compression=None, max_memory=None)
+                    colour=None, compression=None, max_memory=None, channels=None,
+                    part=None, allow_damaged=False)
     inputs, job = _prepare(in_path, **{**defaults, **options})
     info = read_image_info(inputs.paths[0])
     height, width = info.height * len(inputs.paths), info.width
@@ -307,6 +329,9 @@ class _Job:
     colour: ColourOptions
     compression: str | None = None
     max_memory: int | None = None
+    channels: str | Sequence[str] | None = None
+    part: int | str | None = None
+    allow_damaged: bool = False
 
     def target(self, found: InputDescription) -> Any:
         """The target side of this job for a detected input."""
@@ -405,34 +430,79 @@ def _layout_words(side: Any, fmt: str, whole: tuple[int, int] | None = None) -> 
     return describe_side(side, fmt)
 
 
+@dataclass(frozen=True)
+class _Reading:
+    """What to read of one input file: which part or eyes, which channels."""
+
+    part: int | str | None
+    eye: str | None
+    layout: ChannelPlan
+    job: _Job
+    notes: tuple[str, ...] = ()
+
+
+def _reading(path: str, out_path: str, job: _Job) -> _Reading:
+    """Decide from the header what a job reads of ``path`` (no pixels read)."""
+    header = read_image_info(path, part=job.part)
+    out_format = output_format(out_path)
+    holds_data = output_dtype(out_format, header, job.colour.depth).kind == "f"
+    notes: list[str] = []
+    eye = None
+    names = header.channels
+    if job.part is None and set(header.eyes) == {"left", "right"}:
+        eye, names = "both", header.eyes["left"].names  # a stereo multi-view EXR
+        if job.packing not in (None, "tb") or job.stereo is False:
+            raise OptionError("a multi-view EXR holds its eyes as views: its packing "
+                              "cannot be chosen", "packing")
+        job = _replace(job, packing="tb", stereo=True)
+        notes.append(f"read the {header.eyes['left'].view!r} and "
+                     f"{header.eyes['right'].view!r} views as the left and right eyes")
+    elif job.part is None and len(header.parts) > 1:
+        notes.append(f"converted part {header.parts[0].name or 0!r} of {len(header.parts)} "
+                     "(choose one with part=, or --part)")
+    layout = plan_channels(names, select=job.channels, holds_data=holds_data)
+    data = [n for n in layout.dropped if job.channels is None]
+    if data:
+        notes.append(f"{out_format} output holds the picture only: dropped "
+                     f"{', '.join(data)} (EXR or float TIFF keep render passes and data)")
+    return _Reading(job.part, eye, layout, job, tuple(notes))
+
+
 def _stream(in_path: str, out_path: str, job: _Job) -> dict[str, Any]:
-    reader = ImageReader(in_path).start()
+    reading = _reading(in_path, out_path, job)
+    reader = ImageReader(in_path, part=reading.part, eye=reading.eye,
+                         channels=list(reading.layout.names),
+                         allow_damaged=job.allow_damaged).start()
     try:
-        return _stream_from(reader, in_path, out_path, job)
+        return _stream_from(reader, in_path, out_path, reading)
     finally:
-        reader.cancel()  # a no-op once decoded; stops the thread after an error
+        reader.cancel()  # stops and joins the decode thread after an error
 
 
-def _stream_from(reader: ImageReader, in_path: str, out_path: str, job: _Job) -> dict[str, Any]:
+def _stream_from(reader: ImageReader, in_path: str, out_path: str,
+                 reading: _Reading) -> dict[str, Any]:
     # Imported once decoding runs: OpenCV's import overlaps the decode.
     from ..reprojection import reproject_bands
 
+    job = reading.job
     info = reader.info
     h, w, channels = reader.shape
     found = _describe(in_path, info, h, w, job)
     target = job.target(found)
     outputs = _outputs(out_path, job.to, target.packing is not None)
     out_format = output_format(out_path)
-    plan = plan_colour(info, channels, out_format, out_path, job.colour)
+    plan = plan_colour(info, channels, out_format, out_path, job.colour,
+                       layout=reading.layout)
     _check_memory(job, found.side, target, channels, plan.working_dtype,
                   reader.pixels.nbytes, whole=False)
     attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to),
                                   out_format)
     compression = _compression(job, info, out_format)
-    names = info.channels[: plan.keep]
+    names = reading.layout.names[: plan.keep]
     out = np.empty(target.shape + (channels,), plan.working_dtype)
     band = getattr(target.projection, "face_size", None) or max(1, (1 << 20) // target.shape[1])
-    bands = reproject_bands(reader.pixels, out, found.side, target, interp=job.interp,
+    bands = reproject_bands(reader.pixels, out, found.side, target,
+                            interp=reading.layout.interps(job.interp),
                             rotation=job.rotation, ready=reader.wait_rows,
                             prepare=plan.prepare, band_rows=band)
     # Resample band by band (the left eye of a tb frame while its bottom half
@@ -452,19 +522,25 @@ def _stream_from(reader: ImageReader, in_path: str, out_path: str, job: _Job) ->
         outputs=tuple(outputs), shape=tuple(shape), dtype=str(np.dtype(dtype)),
         source_layout=_layout_words(found.side, found.format, (h, w)),
         target_layout=_layout_words(target, job.to),
-        notes=tuple(found.notes) + tuple(plan.finish_notes()), colour=plan.summary,
+        notes=reading.notes + tuple(reader.notes) + tuple(found.notes)
+        + tuple(plan.finish_notes()), colour=plan.summary,
     )
 
 
-def _read_inputs(inputs: _Inputs) -> tuple[np.ndarray, ImageInfo]:
-    """The whole input as one image: a face set as its strip, eyes stacked ``tb``."""
-    readers = [ImageReader(p) for p in inputs.paths]
+def _read_inputs(inputs: _Inputs, reading: _Reading
+                 ) -> tuple[np.ndarray, ImageInfo, tuple[str, ...]]:
+    """The whole input as one image: a face set as its strip, eyes stacked ``tb``;
+    and the readers' notes."""
+    readers = [ImageReader(p, part=reading.part, eye=reading.eye,
+                           channels=list(reading.layout.names),
+                           allow_damaged=reading.job.allow_damaged) for p in inputs.paths]
     try:
         images = [r.result() for r in readers]
     finally:
         for r in readers:
             r.cancel()
     info = readers[0].info
+    notes = tuple(note for r in readers for note in r.notes)
     shapes = {im.shape for im in images}
     if len(shapes) != 1:
         what = "faces of a set" if inputs.kind == "faces" else "both eyes' files"
@@ -474,16 +550,18 @@ def _read_inputs(inputs: _Inputs) -> tuple[np.ndarray, ImageInfo]:
         if n != m:
             raise LayoutError(f"cube faces must be square, got {m}×{n} in {inputs.paths[0]}")
     if len(images) > 1:  # faces make their strip, eyes a tb frame
-        return np.concatenate(images, axis=0), info
-    return images[0], info
+        return np.concatenate(images, axis=0), info, notes
+    return images[0], info, notes
 
 
 def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[str, Any]:
     from ..reprojection import reproject_bands
 
-    pixels, info = _read_inputs(inputs)
+    first_out = out_path["left"] if isinstance(out_path, Mapping) else out_path
+    reading = _reading(inputs.paths[0], os.fspath(_outputs(first_out, job.to, False)[0]), job)
+    pixels, info, read_notes = _read_inputs(inputs, reading)
     h, w, channels = pixels.shape
-    job = _for_inputs(job, inputs)
+    job = _for_inputs(reading.job, inputs)
     found = _describe(inputs.paths[0], info, h, w, job)
     target = job.target(found)
     per_eye = isinstance(out_path, Mapping)
@@ -492,7 +570,8 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
                           f"{_layout_words(found.side, found.format, (h, w))}")
     outputs = _outputs(out_path, job.to, target.packing is not None)
     out_format = output_format(outputs[0])
-    plan = plan_colour(info, channels, out_format, outputs[0], job.colour, frame_pixels=h * w)
+    plan = plan_colour(info, channels, out_format, outputs[0], job.colour, frame_pixels=h * w,
+                       layout=reading.layout)
     _check_memory(job, found.side, target, channels, plan.working_dtype, pixels.nbytes,
                   whole=True)
     # A file per eye holds one eye: it says so (mono), and which eye in panoconv:eye.
@@ -501,7 +580,8 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
                                   out_format)
     compression = _compression(job, info, out_format)
     out = np.empty(target.shape + (channels,), plan.working_dtype)
-    for _ in reproject_bands(pixels, out, found.side, target, interp=job.interp,
+    for _ in reproject_bands(pixels, out, found.side, target,
+                             interp=reading.layout.interps(job.interp),
                              rotation=job.rotation, prepare=plan.prepare):
         pass
     del pixels
@@ -516,7 +596,7 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
     encoded = [plan.encode(p) for p in parts]
     eyes = [{"panoconv:eye": eye} for eye in ("left", "right")] if per_eye else None
     write_images(outputs, encoded, quality=job.quality, attributes=attributes,
-                 channel_names=info.channels[: plan.keep], compression=compression,
+                 channel_names=reading.layout.names[: plan.keep], compression=compression,
                  file_attributes=eyes)
     source_words = _layout_words(found.side, "faces" if inputs.kind == "faces" else found.format,
                                  (h, w))
@@ -525,7 +605,8 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
     return dict(
         outputs=tuple(outputs), shape=tuple(encoded[0].shape), dtype=str(encoded[0].dtype),
         source_layout=source_words, target_layout=_layout_words(target, job.to),
-        notes=tuple(found.notes) + tuple(plan.finish_notes()), colour=plan.summary,
+        notes=reading.notes + read_notes + tuple(found.notes) + tuple(plan.finish_notes()),
+        colour=plan.summary,
     )
 
 

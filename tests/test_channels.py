@@ -1,0 +1,199 @@
+"""Tests of panoconv.channels and render passes through real conversions.
+
+A renderer's EXR: the beauty R G B A, two colour passes whose sum is the beauty,
+depth and normals. What each kind must survive is in panoconv/channels.py.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+from conftest import field_equirect
+
+import panoconv
+from panoconv.channels import channel_kind, data_interp, plan_channels
+from panoconv.colourplan import ColourOptions
+from panoconv.errors import OptionError
+
+W = 128
+NAMES = ("R", "G", "B", "A", "diffuse.R", "diffuse.G", "diffuse.B", "specular.R",
+         "specular.G", "specular.B", "Z", "N.x", "N.y", "N.z")
+
+
+def _render(path, width: int = W, nan_z: bool = False):
+    """A 1:1 tb render with passes: beauty = diffuse + specular; Z 1…100 with edges."""
+    rows = []
+    for shift in (0.0, 0.3):
+        diffuse = field_equirect(width) * np.float32(0.7 - shift)
+        specular = field_equirect(width, detail=2.0) * np.float32(0.3)
+        h = width // 2
+        yy, xx = np.mgrid[0:h, 0:width]
+        z = np.where((xx // 8 + yy // 8) % 2 == 0, 1.0, 100.0).astype(np.float32)  # hard edges
+        if nan_z:
+            z[:] = np.nan
+        alpha = np.where(xx % 16 < 8, 1.0, 0.0).astype(np.float32)  # sharp alpha edges
+        normal = np.stack([np.sin(xx / 9.0), np.cos(yy / 7.0), np.ones_like(z) * 0.5], -1)
+        beauty = diffuse + specular
+        rows.append(np.concatenate([beauty, alpha[..., None], diffuse, specular, z[..., None],
+                                    normal.astype(np.float32)], -1))
+    pixels = np.concatenate(rows, 0)
+    panoconv.write_image(path, pixels, channel_names=NAMES)
+    return pixels
+
+
+@pytest.fixture
+def render(tmp_path):
+    path = tmp_path / "render.exr"
+    return path, _render(path)
+
+
+def _channels(path) -> dict[str, np.ndarray]:
+    info = panoconv.read_image_info(path)
+    pixels = panoconv.read_image(path)
+    return {name: pixels[..., k] for k, name in enumerate(info.channels)}
+
+
+class TestChannelKind:
+    @pytest.mark.parametrize(("name", "kind"), [
+        ("R", "colour"), ("diffuse.B", "colour"), ("A", "alpha"), ("spec.A", "alpha"),
+        ("Z", "data"), ("depth", "data"), ("N.x", "data"), ("P.z", "data"),
+        ("motion.x", "data"), ("crypto00.R", "data"), ("objectId", "data"),
+    ])
+    def test_known(self, name, kind) -> None:
+        assert channel_kind(name) == kind
+
+    def test_interpolation_per_kind(self) -> None:
+        assert data_interp("R", "lanczos") == "lanczos"
+        assert data_interp("N.x", "lanczos") == "bilinear"  # smooth data: no overshoot
+        assert data_interp("Z", "bilinear") == "nearest"   # depth never blends an edge
+        assert data_interp("crypto00.R", "bicubic") == "nearest"
+
+
+class TestPlanChannels:
+    def test_data_outputs_keep_everything_beauty_first(self) -> None:
+        plan = plan_channels(("Z", "N.x", "B", "diffuse.R", "diffuse.G", "diffuse.B", "A",
+                              "R", "G"), select=None, holds_data=True)
+        assert plan.names[:4] == ("R", "G", "B", "A") and plan.beauty == 4
+        assert plan.colour_groups() == [(4, 5, 6)] and plan.dropped == ()
+
+    def test_picture_outputs_keep_the_beauty(self) -> None:
+        plan = plan_channels(NAMES, select=None, holds_data=False)
+        assert plan.names == ("R", "G", "B", "A") and "Z" in plan.dropped
+
+    def test_select(self) -> None:
+        plan = plan_channels(NAMES, select="diffuse", holds_data=False)
+        assert plan.names == ("diffuse.R", "diffuse.G", "diffuse.B") and plan.beauty == 3
+        assert plan_channels(NAMES, select="R,G,B", holds_data=True).names == ("R", "G", "B")
+        with pytest.raises(OptionError, match="'emission', no channel or layer"):
+            plan_channels(NAMES, select="emission", holds_data=True)
+        with pytest.raises(OptionError, match="'Q', no channel"):
+            plan_channels(NAMES, select="R,Q", holds_data=True)
+
+
+class TestRenderPasses:
+    def test_exr_keeps_every_pass_and_the_sum(self, render, tmp_path) -> None:
+        src, _ = render
+        out = tmp_path / "s.exr"
+        panoconv.convert(src, out, face_size=32, interp="lanczos",
+                         colour=ColourOptions(exposure=1.0, depth="float"))
+        ch = _channels(out)
+        assert set(ch) == set(NAMES)
+        # The same transform and exposure on every colour pass: the sum holds.
+        for c in "RGB":
+            assert np.allclose(ch[c], ch[f"diffuse.{c}"] + ch[f"specular.{c}"], atol=1e-5)
+        # Data is never exposed, encoded or rung: depth stays 1 or 100, nothing between.
+        assert set(np.unique(ch["Z"])) <= {1.0, 100.0}
+        assert ch["N.z"].min() >= 0.5 - 1e-6 and ch["N.z"].max() <= 0.5 + 1e-6
+        assert ch["N.x"].min() >= -1 - 1e-6 and ch["N.x"].max() <= 1 + 1e-6
+        assert 0 <= ch["A"].min() and ch["A"].max() <= 1  # Lanczos rings; alpha is clipped
+
+    def test_colour_space_change_keeps_the_sum(self, render, tmp_path) -> None:
+        src, _ = render
+        panoconv.convert(src, tmp_path / "c.exr", face_size=32,
+                         colour=ColourOptions(out_colorspace="ACEScg", depth="float"))
+        ch = _channels(tmp_path / "c.exr")
+        for c in "RGB":
+            assert np.allclose(ch[c], ch[f"diffuse.{c}"] + ch[f"specular.{c}"], atol=1e-4)
+        assert set(np.unique(ch["Z"])) <= {1.0, 100.0}  # a matrix for colour, not data
+
+    @pytest.mark.parametrize(("name", "depth"), [("s.jpg", None), ("s.tif", "16"),
+                                                 ("s.png", None)])
+    def test_picture_outputs_drop_data_with_one_note(self, render, tmp_path, name,
+                                                     depth) -> None:
+        src, _ = render
+        result = panoconv.convert(src, tmp_path / name, face_size=16,
+                                  colour=ColourOptions(depth=depth))
+        notes = [n for n in result.notes if "Z" in n]
+        assert len(notes) == 1 and "diffuse.R" in notes[0] and "N.x" in notes[0]
+        info = panoconv.read_image_info(tmp_path / name)
+        expect = 3 if name.endswith(".jpg") else 4
+        assert len(info.channels) == expect
+        if not name.endswith(".jpg"):
+            assert info.channels == ("R", "G", "B", "A")  # not channel4…
+
+    def test_only_needed_channels_are_read(self, tmp_path) -> None:
+        # Depth that is NaN everywhere would be repaired (and reported) if it were
+        # read; a JPEG output never reads it.
+        src = tmp_path / "nan.exr"
+        _render(src, nan_z=True)
+        jpeg = panoconv.convert(src, tmp_path / "s.jpg", face_size=16)
+        assert not any("NaN" in n for n in jpeg.notes)
+        exr = panoconv.convert(src, tmp_path / "s.exr", face_size=16)
+        assert any("NaN" in n for n in exr.notes)
+
+    def test_select_a_layer(self, render, tmp_path) -> None:
+        src, pixels = render
+        panoconv.convert(src, tmp_path / "d.exr", face_size=16, channels="diffuse")
+        assert panoconv.read_image_info(tmp_path / "d.exr").channels == (
+            "diffuse.R", "diffuse.G", "diffuse.B")
+        with pytest.raises(OptionError, match="channels"):
+            panoconv.convert(src, tmp_path / "x.exr", face_size=16, channels="emission")
+
+    def test_cli(self, render, tmp_path, run_cli) -> None:
+        src, _ = render
+        code, _, err = run_cli("equi2cube", src, tmp_path / "r.exr", "--face-size", 16,
+                               "--channels", "R,G,B,Z", "-q")
+        assert code == 0 and err == ""
+        assert panoconv.read_image_info(tmp_path / "r.exr").channels == ("R", "G", "B", "Z")
+        code, _, err = run_cli("equi2cube", src, tmp_path / "x.exr", "--channels", "nope")
+        assert code == 2 and "--channels" in err
+
+
+class TestMultiViewAndParts:
+    def test_multi_view_exr_is_read_as_two_eyes(self, tmp_path) -> None:
+        left, right = field_equirect(W), field_equirect(W, eye_shift=0.4)
+        spec = oiio.ImageSpec(W, W // 2, 6, "float")
+        spec.channelnames = ("R", "G", "B", "right.R", "right.G", "right.B")
+        spec.attribute("multiView", oiio.TypeDesc("string[2]"), ("left", "right"))
+        out = oiio.ImageOutput.create(str(tmp_path / "mv.exr"))
+        out.open(str(tmp_path / "mv.exr"), spec)
+        out.write_image(np.concatenate([left, right], -1))
+        out.close()
+        result = panoconv.convert(tmp_path / "mv.exr", tmp_path / "s.exr", face_size=32)
+        assert result.shape == (12 * 32, 32, 3)  # stereo: twelve faces
+        assert any("views as the left and right eyes" in n for n in result.notes)
+        strip = panoconv.read_image(tmp_path / "s.exr")
+        mono_right = panoconv.equi2cube(right, face_size=32)
+        assert np.abs(strip[: 6 * 32] - mono_right).max() < 1e-2  # right eye first
+
+    def test_multi_part_converts_the_first_with_a_note(self, tmp_path) -> None:
+        path = str(tmp_path / "mp.exr")
+        beauty, other = field_equirect(W), field_equirect(W, eye_shift=0.5)
+        specs = []
+        for name in ("beauty", "extra"):
+            spec = oiio.ImageSpec(W, W // 2, 3, "float")
+            spec.attribute("name", name)
+            specs.append(spec)
+        out = oiio.ImageOutput.create(path)
+        out.open(path, specs)
+        out.write_image(beauty)
+        out.open(path, specs[1], "AppendSubimage")
+        out.write_image(other)
+        out.close()
+        first = panoconv.convert(path, tmp_path / "a.exr", face_size=16)
+        assert any("part 'beauty' of 2" in n for n in first.notes)
+        chosen = panoconv.convert(path, tmp_path / "b.exr", face_size=16, part="extra")
+        assert not any("part" in n for n in chosen.notes)
+        a, b = panoconv.read_image(tmp_path / "a.exr"), panoconv.read_image(tmp_path / "b.exr")
+        assert not np.allclose(a, b)

@@ -1,0 +1,61 @@
+"""The README says what the code does: its Python runs, its flags exist."""
+
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+
+import click
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+
+
+def _readme() -> str:
+    if not README.exists():  # the wheel's test run copies only tests and fixtures
+        pytest.skip("README.md is not beside the tests (wheel test run)")
+    return README.read_text(encoding="utf-8")
+
+
+def _all_flags() -> set[str]:
+    from panoconv_cli.main import cli
+
+    flags: set[str] = set()
+
+    def walk(command: click.Command) -> None:
+        for param in command.params:
+            flags.update(o for o in (*param.opts, *param.secondary_opts) if o.startswith("--"))
+        if isinstance(command, click.Group):
+            for sub in command.commands.values():
+                walk(sub)
+
+    walk(cli)
+    return flags
+
+
+def test_python_snippets_run(tmp_path, monkeypatch) -> None:
+    blocks = re.findall(r"```python\n(.*?)```", _readme(), re.S)
+    assert blocks, "the README shows the library in use"
+    os.symlink(ROOT / "fixtures", tmp_path / "fixtures")
+    monkeypatch.chdir(tmp_path)
+    for k, code in enumerate(blocks):
+        assert "assert" in code  # each snippet checks what it claims
+        exec(compile(code, f"README.md python block {k + 1}", "exec"), {})
+
+
+def test_every_flag_it_names_exists() -> None:
+    named = set(re.findall(r"(?<![\w-])--[a-z][a-z0-9_-]*", _readme()))
+    others = {"--peers", "--repeat", "--st_warp"}  # a benchmark's flags, oiiotool's
+    missing = sorted(named - _all_flags() - {"--help"} - others)
+    assert not missing, f"the README names flags no command has: {missing}"
+    assert len(named) > 20
+
+
+def test_every_command_is_listed() -> None:
+    from panoconv_cli.main import cli
+
+    text = _readme()
+    unlisted = [name for name in cli.commands if f"panoconv {name}" not in text]
+    assert not unlisted, f"commands the README does not mention: {unlisted}"
