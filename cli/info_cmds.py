@@ -70,5 +70,16 @@ def info_cmd(path: str, as_json: bool) -> None:
         rows.append(("convention", panorama["convention"] or "(none: not a Gear VR cube)"))
         rows.append(("from", ", ".join(f"{k}: {v}" for k, v in panorama["evidence"].items()
                                        if k != "convention" or panorama["convention"])))
+    if len(info.parts) > 1:
+        rows.append(("parts", "; ".join(f"{p.index} {p.name or '(unnamed)'}"
+                                        f"{' view ' + p.view if p.view else ''}: "
+                                        f"{','.join(p.channels)}" for p in info.parts)))
+    if info.eyes:
+        rows.append(("eyes", ", ".join(f"{eye}: view {src.view!r}" for eye, src in
+                                       info.eyes.items())))
+    windows = fields["display_window"], fields["data_window"]
+    if windows[0] and windows[1] and windows[0] != windows[1]:
+        rows.append(("windows", "display {width}×{height}+{x}+{y}".format(**windows[0])
+                     + ", data {width}×{height}+{x}+{y}".format(**windows[1])))
     for key, value in rows:
         click.echo(f"{key + ':':12}{value}")

@@ -197,3 +197,25 @@ class TestMultiViewAndParts:
         assert not any("part" in n for n in chosen.notes)
         a, b = panoconv.read_image(tmp_path / "a.exr"), panoconv.read_image(tmp_path / "b.exr")
         assert not np.allclose(a, b)
+
+
+def test_info_lists_parts_and_eyes(tmp_path, run_cli) -> None:
+    import json
+
+    path = str(tmp_path / "mp.exr")
+    specs = []
+    for name in ("beauty", "extra"):
+        spec = oiio.ImageSpec(W, W // 2, 3, "float")
+        spec.attribute("name", name)
+        specs.append(spec)
+    out = oiio.ImageOutput.create(path)
+    out.open(path, specs)
+    out.write_image(field_equirect(W))
+    out.open(path, specs[1], "AppendSubimage")
+    out.write_image(field_equirect(W))
+    out.close()
+    code, text, _ = run_cli("info", path)
+    assert code == 0 and "parts:" in text and "beauty" in text and "extra" in text
+    code, text, _ = run_cli("info", path, "--json")
+    fields = json.loads(text)
+    assert [p["name"] for p in fields["parts"]] == ["beauty", "extra"]

@@ -65,6 +65,15 @@ class FileDescription:
             "pixel_type": info.pixel_type,
             "colorspace": stated_colorspace(info) or None,
             "layout": self.layout_words(),
+            "parts": [{"index": p.index, "name": p.name, "view": p.view,
+                       "channels": list(p.channels), "pixel_type": p.pixel_type,
+                       "compression": p.compression} for p in info.parts],
+            "views": list(info.views),
+            "eyes": {eye: {"view": src.view, "part": src.part, "channels": list(src.channels)}
+                     for eye, src in info.eyes.items()},
+            "display_window": _window(info.display_window),
+            "data_window": _window(info.data_window),
+            "notes": list(info.notes),
         }
         p = self.panorama
         if p is not None:
@@ -84,6 +93,12 @@ class FileDescription:
             out["panorama"] = None
             out["problem"] = self.problem
         return out
+
+
+def _window(window: Any) -> dict[str, int] | None:
+    if window is None:
+        return None
+    return {"x": window.x, "y": window.y, "width": window.width, "height": window.height}
 
 
 def describe_file(path: str | os.PathLike[str], *, source: str | None = None,
