@@ -509,7 +509,7 @@ def _unpremultiply(band: np.ndarray, alpha: int) -> np.ndarray:
 
 def dither_seed(name: str | os.PathLike[str]) -> int:
     """A dither seed from an output file name (its base name), as oiiotool does."""
-    return zlib.crc32(os.path.basename(os.fspath(name)).encode("utf-8"))
+    return zlib.crc32(os.fsencode(os.path.basename(os.fspath(name))))  # any file name
 
 
 @functools.lru_cache(maxsize=4)

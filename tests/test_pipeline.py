@@ -260,3 +260,17 @@ def test_face_set_written_by_panoconv_reads_back_without_notes(tmp_path) -> None
     panoconv.convert(tmp_path / "e.exr", tmp_path / "f.exr", to="faces", face_size=8)
     result = panoconv.convert(tmp_path / "f.exr", tmp_path / "back.exr", to="equirect")
     assert result.notes == () and len(result.inputs) == 6
+
+
+@pytest.mark.parametrize("ext", [".jpg", ".exr", ".png"])
+def test_non_utf8_output_names(tmp_path, ext) -> None:
+    # A file name in another locale's bytes (Latin-1 "café"): written and read back.
+    import os
+
+    panoconv.write_image(tmp_path / "in.exr", field_equirect(64))
+    name = os.path.join(str(tmp_path), os.fsdecode(b"caf\xe9" + ext.encode()))
+    result = panoconv.convert(tmp_path / "in.exr", name, face_size=8)
+    assert os.fsencode(name) in {os.fsencode(os.path.join(str(tmp_path), n))
+                                 for n in os.listdir(str(tmp_path))}
+    assert panoconv.read_image(name).shape[:2] == (48, 8) and result.outputs == (name,)
+    assert not [n for n in os.listdir(str(tmp_path)) if n.startswith(".")]

@@ -11,7 +11,7 @@ import OpenImageIO as oiio
 from ..errors import ImageIOError
 from .commit import check_replaceable, recover_folder, replace_file
 from .info import clear_oiio_error
-from .tempfiles import temp_path
+from .tempfiles import format_probe, temp_path
 
 __all__ = ["atomic_path", "check_output_path"]
 
@@ -67,7 +67,7 @@ def check_output_path(
             same = os.path.samefile(path, other)
         if same:
             raise ImageIOError(f"output would overwrite the input: {path}")
-    out = oiio.ImageOutput.create(path)
+    out = oiio.ImageOutput.create(format_probe(path))
     if out is None:
         clear_oiio_error()
         ext = os.path.splitext(path)[1] or "(none)"

@@ -14,13 +14,15 @@ be alive.
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 import re
 import secrets
 import socket
 from dataclasses import dataclass
 
-__all__ = ["TempOwner", "owner_is_gone", "parse_temp_name", "temp_path", "temp_stem"]
+__all__ = [
+    "format_probe","TempOwner", "owner_is_gone", "parse_temp_name", "temp_path", "temp_stem"]
 
 _MARK = ".panoconv-"
 _NAME_MAX = 255  # bytes in one path component on every filesystem we meet
@@ -107,7 +109,26 @@ def temp_path(path: str | os.PathLike[str], ext: str | None = None) -> str:
     encoded = stem.encode(errors="surrogateescape")
     if len(encoded) > room:
         stem = encoded[:room].decode(errors="ignore")
+    # OpenImageIO takes only UTF-8 names: a stem that is not (bytes from another
+    # locale) stands in as its hex digest; the rename puts the real name in place.
+    if not _is_utf8(stem):
+        stem = "x" + hashlib.sha1(encoded).hexdigest()[:12]
     return os.path.join(folder, f".{stem}{tail}")
+
+
+def _is_utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def format_probe(path: str | os.PathLike[str]) -> str:
+    """A name OpenImageIO accepts that has ``path``'s extension (it picks the writer
+    by extension, and takes only UTF-8 names)."""
+    path = os.fspath(path)
+    return path if _is_utf8(path) else "x" + os.path.splitext(path)[1]
 
 
 def parse_temp_name(name: str) -> TempOwner | None:

@@ -26,8 +26,8 @@ import OpenImageIO as oiio
 from .._typing import Image
 from ..errors import ImageIOError, OptionError, ShapeError
 from .commit import commit_files, os_reason, recover_folder
-from .info import clear_oiio_error
-from .tempfiles import temp_path
+from .info import clear_oiio_error, display_path
+from .tempfiles import format_probe, temp_path
 
 __all__ = ["EXR_COMPRESSIONS", "ImageWriter", "check_exr_compression", "check_quality",
            "output_format", "write_image", "write_images"]
@@ -46,7 +46,7 @@ _TRAILERS = {"jpeg": b"\xff\xd9", "png": b"IEND\xaeB`\x82"}
 
 def output_format(path: str | os.PathLike[str]) -> str:
     """OpenImageIO's format name for writing ``path`` (``"jpeg"``, ``"openexr"`` …), or ``""``."""
-    out = oiio.ImageOutput.create(os.fspath(path))
+    out = oiio.ImageOutput.create(format_probe(path))
     if out is None:
         clear_oiio_error()
         return ""
@@ -275,10 +275,10 @@ class ImageWriter:
         self._closed = False
         self._committed = False
         self._memory: tuple[int, str] | None = None
-        out = oiio.ImageOutput.create(self.path)
+        out = oiio.ImageOutput.create(format_probe(self.path))
         if out is None:
             clear_oiio_error()
-            raise ImageIOError(f"no image writer for {self.path}")
+            raise ImageIOError(f"no image writer for {display_path(self.path)}")
         self._format = str(out.format_name())
         if self._format == "jpeg" and self.dtype != np.uint8:
             raise ImageIOError(f"JPEG stores 8-bit pixels; got {self.dtype} for {self.path}")
