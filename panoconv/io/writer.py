@@ -295,7 +295,12 @@ class ImageWriter:
                 target = self._memory[1]
             else:
                 self._check_free_space(folder)
-        if not out.open(target, spec):
+        try:
+            opened = out.open(target, spec)
+        except BaseException:  # a signal right after the file was created
+            self._release()
+            raise
+        if not opened:
             reason = _one_line(out.geterror() or clear_oiio_error())
             self._release()
             raise ImageIOError(f"cannot write {self.path}: {reason}")
