@@ -10,6 +10,8 @@ from __future__ import annotations
 from typing import Literal, get_args
 
 __all__ = [
+    "ANTIALIAS",
+    "Antialias",
     "CONVENTIONS",
     "CUBE_LAYOUTS",
     "EYES",
@@ -53,6 +55,10 @@ Interp = Literal["nearest", "bilinear", "bicubic", "lanczos"]
 
 Eye = Literal["left", "right"]
 
+Antialias = Literal["auto", "off"]
+"""``auto``: texels whose footprint in the source exceeds about two source pixels
+get its area average (:mod:`panoconv.filtering`); ``off``: plain interpolation."""
+
 PACKINGS: tuple[str, ...] = get_args(Packing)
 CONVENTIONS: tuple[str, ...] = get_args(Convention)
 GEARVR_LAYOUTS: tuple[str, ...] = get_args(GearVRLayout)
@@ -60,3 +66,4 @@ CUBE_LAYOUTS: tuple[str, ...] = get_args(CubeLayoutName)
 FORMATS: tuple[str, ...] = get_args(FormatName)
 INTERPOLATIONS: tuple[str, ...] = get_args(Interp)
 EYES: tuple[str, ...] = get_args(Eye)
+ANTIALIAS: tuple[str, ...] = get_args(Antialias)

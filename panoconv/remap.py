@@ -15,6 +15,10 @@ A table whose every coordinate falls on a source pixel centre (cube → cube
 between packings of one face size, an equirect turned by whole pixels) is
 *exact*: it is applied by copying pixels, bit for bit, whatever the
 interpolation asked for.
+
+Every other table carries its texels' *footprints* (:mod:`panoconv.footprint`):
+where a texel covers more of the source than one interpolation tap reads, the
+taps of its area average. They are built, saved and cached with the maps.
 """
 
 from __future__ import annotations
@@ -33,9 +37,11 @@ from numpy.typing import NDArray
 
 from . import geometry
 from .errors import ImageIOError, OptionError, check_finite, validate_choice
+from .footprint import Footprint, plan_footprint
 from .projections import CubeMap, Equirect, Projection, from_description
 from .projections.base import PolePatch
 from .projections.equirect import CAP, PAD
+from .pyramid import level_geometry
 
 __all__ = [
     "CAP",
@@ -47,7 +53,7 @@ __all__ = [
 ]
 
 _CV_LIMIT = 32767  # OpenCV's remap needs source sides below SHRT_MAX
-_FORMAT_VERSION = 3
+_FORMAT_VERSION = 4  # 4: footprints
 _EXACT_TOLERANCE = 1e-3  # pixels: closer than this to a pixel centre counts as on it
 
 Rotation = tuple[float, float, float]
@@ -77,6 +83,10 @@ class RemapTable:
         black, alpha 0.
     exact
         Every valid coordinate is a source pixel centre: sampled by copying.
+    footprint
+        How the texels whose footprint exceeds a source pixel or two are
+        antialiased (:class:`~panoconv.footprint.Footprint`; empty for exact
+        tables and enlargements).
     """
 
     map_x: NDArray[np.float32]
@@ -87,6 +97,7 @@ class RemapTable:
     patch: PolePatch | None = None
     blank: NDArray[np.int32] = field(default_factory=lambda: np.zeros((0, 4), np.int32))
     exact: bool = False
+    footprint: Footprint = field(default_factory=Footprint)
     _fixed: dict[bool, tuple[np.ndarray, np.ndarray]] = field(
         default_factory=dict, repr=False, compare=False
     )
@@ -101,6 +112,7 @@ class RemapTable:
         if self.patch is not None:
             arrays.update(patch_dst=self.patch.dst, patch_x=self.patch.x,
                           patch_y=self.patch.y, cap_src=self.patch.cap_src)
+        arrays.update(self.footprint.arrays())
         return arrays
 
     @property
@@ -205,6 +217,7 @@ class RemapTable:
             "rotation": list(self.rotation),
             "exact": self.exact,
             "pad": PAD,
+            "footprint": self.footprint.meta(),
         }
 
     def save(self, path: str | os.PathLike[str]) -> None:
@@ -262,7 +275,7 @@ def _from_arrays(source: Projection, target: Projection, meta: dict[str, Any],
         map_y=arrays["map_y"].astype(np.float32, copy=False),
         source=source, target=target, rotation=tuple(meta["rotation"]),  # type: ignore[arg-type]
         patch=patch, blank=arrays["blank"].astype(np.int32, copy=False).reshape(-1, 4),
-        exact=bool(meta["exact"]),
+        exact=bool(meta["exact"]), footprint=Footprint.from_arrays(meta["footprint"], arrays),
     )
     if table.shape != target.shape:
         raise ValueError(f"maps of shape {table.shape} for a {target.shape} target")
@@ -323,9 +336,11 @@ def _build(source: Projection, target: Projection, rotation: Rotation) -> RemapT
         map_x[r0:r1, c0:c1] = mid_col
         map_y[r0:r1, c0:c1] = mid_row
     exact = _is_exact(map_x, map_y)
+    footprint = Footprint() if exact else plan_footprint(
+        map_x, map_y, level_geometry(source), has_source)
     return RemapTable(map_x=map_x, map_y=map_y, source=source, target=target,
                       rotation=rotation, patch=source.pole_patch(map_x, map_y),
-                      blank=blank, exact=exact)
+                      blank=blank, exact=exact, footprint=footprint)
 
 
 def _rectangles(mask: np.ndarray) -> np.ndarray:

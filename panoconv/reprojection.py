@@ -30,11 +30,11 @@ from .layouts import (
     eye_regions,
     packed_shape,
 )
-from .options import CONVENTIONS, FORMATS, GEARVR_LAYOUTS, INTERPOLATIONS, PACKINGS
+from .options import ANTIALIAS, CONVENTIONS, FORMATS, GEARVR_LAYOUTS, INTERPOLATIONS, PACKINGS
 from .projections import FORMATS as FORMAT_INFO
 from .projections import Projection, make_projection, projection_of_eye
 from .remap import remap_table
-from .sampling import apply_remap, sampling_image, working_dtype
+from .sampling import apply_remap, filters, sampling_image, working_dtype
 
 __all__ = [
     "Side",
@@ -194,6 +194,7 @@ def reproject_bands(
     *,
     interp: str | Sequence[str] = "bilinear",
     rotation: tuple[float, float, float] | None = None,
+    antialias: str = "auto",
     ready: Callable[[int], None] | None = None,
     prepare: Callable[[np.ndarray], np.ndarray] | None = None,
     band_rows: int | None = None,
@@ -215,9 +216,10 @@ def reproject_bands(
     source, target
         The two sides (:func:`source_side`, :func:`target_side`). A mono source
         fills every eye of a stereo target.
-    interp, rotation
+    interp, rotation, antialias
         As for :func:`reproject`; ``interp`` may also give one interpolation per
-        channel (render passes: :func:`panoconv.channels.data_interp`).
+        channel (render passes: :func:`panoconv.channels.data_interp`; channels
+        sampled ``nearest`` are never filtered).
     ready
         ``ready(stop)`` blocks until rows ``[0, stop)`` of ``image`` are valid.
     prepare
@@ -275,19 +277,31 @@ def reproject_bands(
             continue
         sampled = sampling_image(eye_pixels, table)
         del eye_pixels
+        # Each run of channels sharing an interpolation: its image and, when it is
+        # filtered, its pyramid — once per eye, not per band.
+        parts = []
+        for chans, how in groups:
+            image_part = sampled if chans is None else np.ascontiguousarray(sampled[..., chans])
+            levels = None
+            if filters(table, how, antialias):
+                from .filtering import source_levels
+
+                levels = source_levels(image_part, table)
+            parts.append((chans, how, image_part, levels))
         for r0 in range(0, table.shape[0], band_rows):
             band = slice(r0, min(table.shape[0], r0 + band_rows))
             rows = slice(block_rows.start + band.start, block_rows.start + band.stop)
-            for chans, how in groups:
+            for chans, how, image_part, levels in parts:
                 if chans is None:
-                    apply_remap(sampled, table, how, out=out[rows, block_cols], rows=band)
+                    apply_remap(image_part, table, how, out=out[rows, block_cols], rows=band,
+                                antialias=antialias, levels=levels)
                 else:
                     dst = out[rows, block_cols, chans]
-                    dst[...] = apply_remap(np.ascontiguousarray(sampled[..., chans]), table,
-                                           how, rows=band)
+                    dst[...] = apply_remap(image_part, table, how, rows=band,
+                                           antialias=antialias, levels=levels)
             if (done := finished(rows)) is not None:
                 yield done
-        del sampled
+        del sampled, parts
 
 
 def _channel_groups(interp: str | Sequence[str]) -> list[tuple[slice | None, str]]:
@@ -337,6 +351,7 @@ def reproject(
     out_convention: str | None = None,
     interp: str = "bilinear",
     rotation: tuple[float, float, float] | None = None,
+    antialias: str = "auto",
 ) -> np.ndarray:
     """Convert a panorama array from one format to another.
 
@@ -367,6 +382,13 @@ def reproject(
         ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
     rotation
         ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
+    antialias
+        ``"auto"`` (default): where an output texel covers more than about two
+        source pixels, it gets the source's area average over it, as a
+        supersampled render at the output size would show (non-negative
+        weights: no ringing around HDR highlights); elsewhere, and always for
+        ``interp="nearest"``, plain interpolation. ``"off"``: plain
+        interpolation everywhere (aliases when shrinking).
 
     Returns
     -------
@@ -387,6 +409,7 @@ def reproject(
     out_convention = convention if out_convention is None else out_convention
     validate_choice("cube convention", out_convention, CONVENTIONS, "out_convention")
     validate_choice("interpolation", interp, INTERPOLATIONS, "interp")
+    validate_choice("antialias", antialias, ANTIALIAS, "antialias")
     stereo = _check_stereo(stereo)
     packing = _check_packing("packing", packing)
     out_packing = _check_packing("out_packing", out_packing)
@@ -402,7 +425,8 @@ def reproject(
     tgt = target_side(target, stereo=src.packing is not None, packing=out_packing, size=size,
                       convention=out_convention)
     out = np.empty(tgt.shape + image.shape[2:], working_dtype(image.dtype))
-    for _ in reproject_bands(image, out, src, tgt, interp=interp, rotation=rotation):
+    for _ in reproject_bands(image, out, src, tgt, interp=interp, rotation=rotation,
+                             antialias=antialias):
         pass
     if target == "faces":
         n = tgt.projection.shape[1]
@@ -436,6 +460,7 @@ def equi2cube(
     convention: str = "gearvr",
     interp: str = "bilinear",
     rotation: tuple[float, float, float] | None = None,
+    antialias: str = "auto",
 ) -> np.ndarray:
     """Convert an equirect panorama (mono or stereo) to a Gear VR cube.
 
@@ -463,6 +488,8 @@ def equi2cube(
         ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
     rotation
         ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
+    antialias
+        ``"auto"`` or ``"off"``, as for :func:`reproject`.
 
     Returns
     -------
@@ -487,7 +514,8 @@ def equi2cube(
     validate_choice("cube layout", layout, GEARVR_LAYOUTS, "layout")
     return reproject(image, source="equirect", target=layout, stereo=stereo, packing=packing,
                      face_size=check_positive_int("face_size", face_size),
-                     convention=convention, interp=interp, rotation=rotation)
+                     convention=convention, interp=interp, rotation=rotation,
+                     antialias=antialias)
 
 
 def cube2equi(
@@ -500,6 +528,7 @@ def cube2equi(
     convention: str = "gearvr",
     interp: str = "bilinear",
     rotation: tuple[float, float, float] | None = None,
+    antialias: str = "auto",
 ) -> np.ndarray:
     """Convert a Gear VR cube (mono or stereo) back to an equirect panorama.
 
@@ -524,6 +553,8 @@ def cube2equi(
         ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
     rotation
         ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
+    antialias
+        ``"auto"`` or ``"off"``, as for :func:`reproject`.
 
     Returns
     -------
@@ -544,5 +575,6 @@ def cube2equi(
         raise OptionError(f"width must be a positive even integer, got {width!r}", "width")
     return reproject(image, source=layout, target="equirect", stereo=stereo,
                      out_packing=out_packing, width=None if width is None else int(width),
-                     convention=convention, interp=interp, rotation=rotation)
+                     convention=convention, interp=interp, rotation=rotation,
+                     antialias=antialias)
 

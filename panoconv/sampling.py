@@ -5,9 +5,10 @@ The table's source projection says how its eye image is sampled
 replicating border, or through a padded image it builds
 (:func:`sampling_image`, e.g. a cube's face atlas). One ``cv2.remap`` with the
 table's cached fixed-point maps does the bulk; output pixels near an equirect's
-poles are then resampled from its pole cap, and pixels without a source are
-zeroed. Exact tables are applied by nearest-pixel copying. All channels are
-remapped together.
+poles are then resampled from its pole cap; texels whose footprint in the
+source is large are replaced by their area average (``antialias="auto"``, see
+:mod:`panoconv.filtering`); pixels without a source are zeroed. Exact tables
+are applied by nearest-pixel copying. All channels are remapped together.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import numpy as np
 
 from ._typing import Image
 from .errors import ShapeError, validate_choice
+from .options import ANTIALIAS
 from .options import INTERPOLATIONS as _INTERP_NAMES
 from .projections import CubeMap
 from .remap import RemapTable
@@ -27,6 +29,7 @@ from .remap import RemapTable
 __all__ = [
     "INTERPOLATIONS",
     "apply_remap",
+    "filters",
     "pad_cube",
     "sampling_image",
     "working_dtype",
@@ -181,6 +184,8 @@ def apply_remap(
     interp: str = "bilinear",
     out: np.ndarray | None = None,
     rows: slice | None = None,
+    antialias: str = "auto",
+    levels: Sequence[np.ndarray] | None = None,
 ) -> np.ndarray:
     """Sample a source at the table's coordinates.
 
@@ -199,6 +204,15 @@ def apply_remap(
         to write into (a view into a larger image is fine).
     rows
         Only compute this band of output rows (a slice with step 1).
+    antialias
+        ``"auto"``: texels whose footprint exceeds what one interpolation tap
+        reads (:mod:`panoconv.footprint`) get the area average of the source
+        over it, from non-negative bilinear taps whatever ``interp`` says; the
+        others are sampled exactly as with ``"off"``. ``"nearest"`` never
+        filters (it must not mix values).
+    levels
+        The source's pyramid (:func:`panoconv.filtering.source_levels`) when
+        the caller samples several bands of one source; built here otherwise.
 
     Returns
     -------
@@ -208,6 +222,7 @@ def apply_remap(
         no source are 0.
     """
     validate_choice("interpolation", interp, tuple(INTERPOLATIONS), "interp")
+    validate_choice("antialias", antialias, ANTIALIAS, "antialias")
     if source.shape[:2] != table.padded_shape:
         raise ShapeError(
             f"source of shape {table.padded_shape} expected, got {source.shape[:2]}",
@@ -233,5 +248,17 @@ def apply_remap(
     border = _BORDERS[table.source.sampler().border]
     _remap(source, m1[rows], m2[rows] if m2.size else m2, flag, out, border)
     _patch_poles(source, table, flag, out, rows)
+    if filters(table, interp, antialias):
+        from .filtering import apply_footprint, source_levels
+
+        if levels is None:
+            levels = source_levels(source, table)
+        apply_footprint(levels, table, out, rows)
     _zero_blank(table, out, rows)
     return out
+
+
+def filters(table: RemapTable, interp: str = "bilinear", antialias: str = "auto") -> bool:
+    """True when sampling with these options antialiases some texels of ``table``."""
+    return (antialias == "auto" and interp != "nearest" and not table.exact
+            and not table.footprint.empty)

@@ -352,10 +352,12 @@ class TestStmapWithOiiotool:
                               capture_output=True, text=True)
         assert done.returncode == 0, done.stderr
         out = panoconv.read_image(tmp_path / "OUT.exr")
+        # An STMap drives point sampling: compare with ours without antialiasing.
         if source == "equirect":
-            ours = panoconv.equi2cube(src, face_size=n)[: 6 * n]
+            ours = panoconv.equi2cube(src, face_size=n, antialias="off")[: 6 * n]
         else:
-            ours = panoconv.reproject(src, source=source, target="equirect", width=w)
+            ours = panoconv.reproject(src, source=source, target="equirect", width=w,
+                                      antialias="off")
         assert out.shape == ours.shape
         # Triangle filter against our bilinear: measured 63.5 dB from an equirect;
         # 37.0 dB from an hstrip, whose face edges an STMap cannot pad. Without the

@@ -239,9 +239,10 @@ class TestRoundTrip:
     @pytest.mark.parametrize(("interp", "bound"), [("nearest", 28), ("bicubic", 45),
                                                    ("lanczos", 52)])
     def test_other_interpolations(self, interp: str, bound: float) -> None:
+        # The kernels themselves: antialiasing would replace them near the poles.
         equi = field_equirect(W, 2.5)
-        cube = panoconv.equi2cube(equi, face_size=N, interp=interp)
-        back = panoconv.cube2equi(cube, interp=interp)
+        cube = panoconv.equi2cube(equi, face_size=N, interp=interp, antialias="off")
+        back = panoconv.cube2equi(cube, interp=interp, antialias="off")
         assert psnr(back, equi) >= bound  # measured 30.3, 47.7, 57.6 dB
 
     def test_stereo_tb_round_trip_keeps_eyes(self) -> None:

@@ -30,7 +30,7 @@ class TestEquirectSampling:
         rng = np.random.default_rng(2)
         eye = rng.random((64, 128), dtype=np.float32)
         t = equirect_to_cube_table(128, 64, 40)
-        ours = apply_remap(eye, t, interp)
+        ours = apply_remap(eye, t, interp, antialias="off")  # the kernels, not the filter
         ref = self._reference(eye, t, interp)
         assert np.abs(ours - ref).max() < 1e-5
         assert t.patch is not None and len(t.patch.dst) > 0  # the pole discs were patched
@@ -38,7 +38,8 @@ class TestEquirectSampling:
     def test_tiny_eye(self) -> None:
         eye = np.arange(8 * 16, dtype=np.float32).reshape(8, 16)
         t = equirect_to_cube_table(16, 8, 4)
-        assert np.abs(apply_remap(eye, t, "bilinear") - self._reference(eye, t, "bilinear")).max() < 1e-4
+        ours = apply_remap(eye, t, "bilinear", antialias="off")
+        assert np.abs(ours - self._reference(eye, t, "bilinear")).max() < 1e-4
 
     def test_wrong_size(self) -> None:
         with pytest.raises(ShapeError):

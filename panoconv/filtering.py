@@ -1,0 +1,134 @@
+"""The antialiased sampler: area averages over texel footprints.
+
+Where a table's :class:`~panoconv.footprint.Footprint` says a texel covers more
+of the source than one interpolation tap reads, the texel becomes the mean of
+its planned taps: bilinear taps on a stratified grid over the footprint, read
+from a level of the source's pyramid (:mod:`panoconv.pyramid`). All weights are
+non-negative and stay inside the footprint (widened by at most a level pixel),
+so an HDR highlight neither rings nor leaks, and no value leaves the range of
+its neighbours; the mean over a face is kept. Every other texel keeps what
+plain interpolation gave it, bit for bit.
+
+Per tap group one ``cv2.remap`` samples a stacked tap map (each segment of
+:data:`~panoconv.footprint.SEGMENT` texels contributes ``Sr`` rows of
+``SEGMENT·Sc`` taps) and one area resize averages each texel's ``Sc × Sr``
+block, so the cost is that of the taps, with no per-texel Python.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+
+from .footprint import SEGMENT, Footprint
+from .pyramid import level_geometry
+from .remap import RemapTable
+
+__all__ = ["apply_footprint", "source_levels"]
+
+_MAX_CHANNELS = 4  # cv2.remap handles up to four channels at a time
+_CHUNK_TAPS = 1 << 20  # taps per remap call: bounds the temporaries
+_CV_ROWS = 32000  # cv2.remap needs maps with fewer than SHRT_MAX rows
+
+
+def source_levels(sampled: np.ndarray, table: RemapTable) -> list[np.ndarray]:
+    """The pyramid a table's footprint reads: ``[level 0, level 1, …]``.
+
+    Parameters
+    ----------
+    sampled
+        The table's sampling image (:func:`panoconv.sampling.sampling_image`),
+        working dtype; it is level 0 (not copied).
+    table
+        The remap table.
+
+    Returns
+    -------
+    list of ndarray
+        Level 0 and as many halved levels as the footprint needs (just
+        ``[sampled]`` when it needs none).
+    """
+    footprint = table.footprint
+    levels = 0 if footprint is None else footprint.levels
+    if levels == 0:
+        return [sampled]
+    return [sampled, *level_geometry(table.source).build(sampled, levels)]
+
+
+def _remap_taps(image: np.ndarray, m1: np.ndarray, m2: np.ndarray, border: int) -> np.ndarray:
+    channels = 1 if image.ndim == 2 else image.shape[2]
+    if channels <= _MAX_CHANNELS:
+        return cv2.remap(image, m1, m2, cv2.INTER_LINEAR, borderMode=border)
+    parts = [cv2.remap(np.ascontiguousarray(image[..., k : k + _MAX_CHANNELS]), m1, m2,
+                       cv2.INTER_LINEAR, borderMode=border).reshape(m2.shape + (-1,))
+             for k in range(0, channels, _MAX_CHANNELS)]
+    return np.concatenate(parts, axis=2)
+
+
+def _average(taps: np.ndarray, segments: int, sc: int, sr: int) -> np.ndarray:
+    """Mean of each texel's ``sc × sr`` tap block: ``(segments, SEGMENT[, C])``."""
+    if sc * sr == 1:
+        return taps
+    channels = 1 if taps.ndim == 2 else taps.shape[2]
+    if channels <= 512:  # OpenCV's area resize: integer factors take its fast path
+        return cv2.resize(taps, (SEGMENT, segments), interpolation=cv2.INTER_AREA)
+    shape = (segments, sr, SEGMENT, sc) + taps.shape[2:]
+    return taps.reshape(shape).mean(axis=(1, 3), dtype=np.float64).astype(taps.dtype)
+
+
+def _windows(out: np.ndarray, seg: int) -> np.ndarray:
+    """A writable view ``[row, first column] → out[row, col : col + seg]`` (channels last)."""
+    rows, cols, channels = out.shape
+    s0, s1, s2 = out.strides
+    return np.lib.stride_tricks.as_strided(out, (rows, cols - seg + 1, seg, channels),
+                                           (s0, s1, s1, s2), writeable=True)
+
+
+def apply_footprint(levels: Sequence[np.ndarray], table: RemapTable, out: np.ndarray,
+                    rows: slice) -> None:
+    """Overwrite the antialiased texels of a band of output rows with their area averages.
+
+    Parameters
+    ----------
+    levels
+        :func:`source_levels` of the source eye.
+    table
+        The remap table (with a footprint).
+    out
+        The band, ``(rows.stop − rows.start, table cols[, C])``, working dtype,
+        already holding plain interpolation (kept where the footprint is small).
+    rows
+        The band's output rows.
+    """
+    footprint: Footprint | None = table.footprint
+    if footprint is None or footprint.empty:
+        return
+    border = level_geometry(table.source).border
+    width = table.shape[1]
+    seg = min(SEGMENT, width)
+    out3 = out if out.ndim == 3 else out[..., None]
+    windows = _windows(out3, seg)
+    for group in footprint.groups:
+        k0, k1 = group.segments_in(rows)
+        if k0 == k1:
+            continue
+        image = levels[group.level]
+        sc, sr = group.taps_col, group.taps_row
+        step = max(1, min(_CV_ROWS // sr, _CHUNK_TAPS // (SEGMENT * sc * sr)))
+        for c0 in range(k0, k1, step):
+            c1 = min(k1, c0 + step)
+            taps = _remap_taps(image, group.m1[c0 * sr : c1 * sr], group.m2[c0 * sr : c1 * sr],
+                               border)
+            values = _average(taps, c1 - c0, sc, sr).reshape(c1 - c0, SEGMENT, -1)[:, :seg]
+            r = group.rows[c0:c1] - rows.start
+            c = group.cols[c0:c1]
+            masks = group.masks[c0:c1]
+            partial = np.flatnonzero(masks >= 0)
+            if partial.size:  # keep plain interpolation where the footprint is small
+                keep = ~footprint.masks[masks[partial], :seg]
+                values = values.copy() if not values.flags.writeable else values
+                current = windows[r[partial], c[partial]]
+                values[partial] = np.where(keep[..., None], current, values[partial])
+            windows[r, c] = values
