@@ -12,7 +12,7 @@ import click
 
 import panoconv
 from panoconv.errors import OptionError, PanoconvError
-from panoconv.options import CONVENTIONS, FORMATS, INTERPOLATIONS, PACKINGS
+from panoconv.options import ANTIALIAS, CONVENTIONS, FORMATS, INTERPOLATIONS, PACKINGS
 
 INTERPS = INTERPOLATIONS
 
@@ -143,6 +143,11 @@ def shared_options(func: Callable[..., None]) -> Callable[..., None]:
         [
             click.option("--interp", type=click.Choice(INTERPS), default="bilinear",
                          show_default=True, help="Interpolation."),
+            click.option("--antialias", type=click.Choice(ANTIALIAS), default="auto",
+                         show_default=True,
+                         help="auto: output pixels covering more than about two input pixels "
+                              "get their area average (no moiré when shrinking); off: plain "
+                              "interpolation."),
             click.option("--quality", type=click.IntRange(1, 100), default=95,
                          show_default=True, help="JPEG quality (4:4:4 chroma)."),
             click.option("--compression", metavar="NAME", default=None,

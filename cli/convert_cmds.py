@@ -148,6 +148,7 @@ def _run(command: str, in_path: str, out_path: str, quiet: bool, options: dict[s
     job.update(stereo=resolve_stereo(options), rotation=rotation_of(options),
                colour=make_colour(options), compression=options.pop("compression"),
                max_memory=options.pop("max_memory"), channels=options.pop("channels"),
+               antialias=options.pop("antialias"),
                part=_part(options.pop("part")), allow_damaged=options.pop("allow_damaged"))
     if wants_batch(in_path, out_path, batch):
         run_batch(command, in_path, out_path, job, quiet=quiet, **batch)

@@ -70,6 +70,13 @@ def info_cmd(path: str, as_json: bool) -> None:
         rows.append(("convention", panorama["convention"] or "(none: not a Gear VR cube)"))
         rows.append(("from", ", ".join(f"{k}: {v}" for k, v in panorama["evidence"].items()
                                        if k != "convention" or panorama["convention"])))
+        keeps = panorama["keeps_resolution"]
+        if "face_size" in keeps:
+            rows.append(("resolution", f"cube faces of {keeps['face_size']} keep it "
+                                       "(--face-size; ≈ eye width / π)"))
+        elif "width" in keeps:
+            rows.append(("resolution", f"an equirect {keeps['width']} wide per eye keeps it "
+                                       "(--width; ≈ π·√2 × face)"))
     if len(info.parts) > 1:
         rows.append(("parts", "; ".join(f"{p.index} {p.name or '(unnamed)'}"
                                         f"{' view ' + p.view if p.view else ''}: "

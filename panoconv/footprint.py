@@ -162,15 +162,19 @@ def texel_jacobian(map_x: np.ndarray, map_y: np.ndarray, *, wrap_width: float = 
 _TILE = 8  # texels per side of the screening grid
 
 
-def _hot_tiles(map_x: np.ndarray, map_y: np.ndarray, wrap_width: float,
-               limit: float) -> np.ndarray:
-    """``(ceil(rows/8), ceil(cols/8))`` bool: tiles where some texel may need filtering.
+def _coarse_grid(map_x: np.ndarray, map_y: np.ndarray, wrap_width: float, limit: float,
+                 has_source: np.ndarray | None) -> tuple[np.ndarray, float]:
+    """Screen a table on a grid every :data:`_TILE` texels.
 
-    The maps are read on a grid every :data:`_TILE` texels; a tile is hot when
-    the coordinates change by more than ``limit`` source pixels per texel along
-    one of its edges (a smooth mapping changes little within a tile; a
-    discontinuity or a pole makes its edges hot anyway), and hot tiles grow by
-    one tile all round.
+    Returns
+    -------
+    tuple
+        ``(hot, area)``: a ``(ceil(rows/8), ceil(cols/8))`` bool array of the
+        tiles where some texel may need filtering — the coordinates change by
+        more than ``limit`` source pixels per texel along one of the tile's
+        edges (a smooth mapping changes little within a tile; a discontinuity
+        or a pole makes its edges hot anyway), grown by one tile all round —
+        and the median source area of a texel (square pixels), from the grid.
     """
     height, width = map_x.shape
     rs = np.unique(np.r_[np.arange(0, height, _TILE), height - 1])
@@ -179,32 +183,42 @@ def _hot_tiles(map_x: np.ndarray, map_y: np.ndarray, wrap_width: float,
     y = np.asarray(map_y[rs][:, cs], np.float32)
     tiles = np.zeros((-(-height // _TILE), -(-width // _TILE)), bool)
 
-    def rate(axis: int, steps: np.ndarray) -> np.ndarray:
+    def steps(axis: int) -> tuple[np.ndarray, np.ndarray]:
+        spacing = np.diff(rs if axis == 0 else cs).astype(np.float32)
+        spacing = spacing[:, None] if axis == 0 else spacing[None, :]
         dx = np.diff(x, axis=axis)
         if wrap_width:
             _unwrap(dx, wrap_width)
-        dy = np.diff(y, axis=axis)
-        return np.sqrt(dx * dx + dy * dy) / steps
+        return dx / spacing, np.diff(y, axis=axis) / spacing
 
+    area = 1.0
     if len(cs) > 1:  # horizontal edges: rows rs, between columns
-        hot = rate(1, np.diff(cs).astype(np.float32)[None, :]) > limit
+        cx, cy = steps(1)
+        hot = cx * cx + cy * cy > limit * limit
         for k, r in enumerate(rs):
             tiles[min(r // _TILE, tiles.shape[0] - 1), : hot.shape[1]] |= hot[k]
             if r // _TILE > 0 and r % _TILE == 0:
                 tiles[r // _TILE - 1, : hot.shape[1]] |= hot[k]
     if len(rs) > 1:  # vertical edges: columns cs, between rows
-        hot = rate(0, np.diff(rs).astype(np.float32)[:, None]) > limit
+        rx, ry = steps(0)
+        hot = rx * rx + ry * ry > limit * limit
         for k, c in enumerate(cs):
             tiles[: hot.shape[0], min(c // _TILE, tiles.shape[1] - 1)] |= hot[:, k]
             if c // _TILE > 0 and c % _TILE == 0:
                 tiles[: hot.shape[0], c // _TILE - 1] |= hot[:, k]
+    if len(cs) > 1 and len(rs) > 1:
+        det = np.abs(cx[:-1] * ry[:, :-1] - cy[:-1] * rx[:, :-1])
+        if has_source is not None:
+            det = det[np.asarray(has_source[rs][:, cs])[:-1, :-1]]
+        if det.size:
+            area = float(np.median(det))
     grown = tiles.copy()
     grown[1:] |= tiles[:-1]
     grown[:-1] |= tiles[1:]
     out = grown.copy()
     out[:, 1:] |= grown[:, :-1]
     out[:, :-1] |= grown[:, 1:]
-    return out
+    return out, area
 
 
 def footprint_axes(dx_dcol: np.ndarray, dy_dcol: np.ndarray, dx_drow: np.ndarray,
@@ -278,12 +292,17 @@ class Footprint:
         Coarsest pyramid level any group reads (0: none beyond the source).
     filtered
         Number of output texels that are antialiased.
+    texel_area
+        Median source area of an output texel, square source pixels: above 1
+        the conversion shrinks (by ``√texel_area`` linearly), below 1 it
+        enlarges.
     """
 
     groups: tuple[TapGroup, ...] = ()
     masks: np.ndarray = field(default_factory=lambda: np.zeros((0, SEGMENT), bool))
     levels: int = 0
     filtered: int = 0
+    texel_area: float = 1.0
     _arrays: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -311,7 +330,8 @@ class Footprint:
 
     def meta(self) -> dict[str, Any]:
         """Scalars saved with the arrays."""
-        return {"levels": self.levels, "filtered": self.filtered, "segment": SEGMENT}
+        return {"levels": self.levels, "filtered": self.filtered, "segment": SEGMENT,
+                "texel_area": self.texel_area}
 
     @classmethod
     def from_arrays(cls, meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> Footprint:
@@ -323,8 +343,11 @@ class Footprint:
             If the arrays do not make a consistent footprint.
         """
         head = np.asarray(arrays["fp_groups"]).reshape(-1, 5)
+        area = float(meta["texel_area"])
+        if not area >= 0:
+            raise ValueError("footprint texel area is not a number")
         if len(head) == 0:
-            return cls()
+            return cls(texel_area=area)
         if int(meta.get("segment", -1)) != SEGMENT:
             raise ValueError("footprint saved with another segment length")
         names = ("fp_groups", "fp_segments", "fp_masks", "fp_m1", "fp_m2")
@@ -352,7 +375,7 @@ class Footprint:
         levels = max(g.level for g in groups)
         if int(meta.get("levels", -1)) != levels:
             raise ValueError("footprint levels do not match its groups")
-        return cls(tuple(groups), masks, levels, int(meta["filtered"]), kept)
+        return cls(tuple(groups), masks, levels, int(meta["filtered"]), area, kept)
 
 
 # ---- planning ----
@@ -428,7 +451,7 @@ def plan_footprint(map_x: np.ndarray, map_y: np.ndarray, geometry: LevelGeometry
     all_masks: list[np.ndarray] = []
     n_masks = filtered = 0
     # Only where the coarse grid says a texel may need more than one tap.
-    hot = _hot_tiles(map_x, map_y, wrap, 0.75 * TAP_SPACING)
+    hot, area = _coarse_grid(map_x, map_y, wrap, 0.9 * TAP_SPACING, has_source)
     for rows, segments in _windows(hot, starts, seg):
         rows = slice(rows.start, min(rows.stop, height))
         cols = slice(int(starts[segments.start]), int(starts[segments.stop - 1]) + seg)
@@ -457,7 +480,7 @@ def plan_footprint(map_x: np.ndarray, map_y: np.ndarray, geometry: LevelGeometry
             got.m1.append(m1)
             got.m2.append(m2)
     if not collected:
-        return Footprint()
+        return Footprint(texel_area=area)
     head, segs, m1s, m2s = [], [], [], []
     for (lvl, sc, sr), got in sorted(collected.items()):
         m2 = np.concatenate(got.m2)
@@ -477,7 +500,8 @@ def plan_footprint(map_x: np.ndarray, map_y: np.ndarray, geometry: LevelGeometry
               "fp_masks": masks, "fp_m1": np.concatenate(m1s), "fp_m2": np.concatenate(m2s)}
     for array in arrays.values():
         array.setflags(write=False)
-    meta = {"levels": max(lvl for lvl, *_ in head), "filtered": filtered, "segment": SEGMENT}
+    meta = {"levels": max(lvl for lvl, *_ in head), "filtered": filtered, "segment": SEGMENT,
+            "texel_area": area}
     return Footprint.from_arrays(meta, arrays)
 
 

@@ -363,3 +363,31 @@ class TestStmapWithOiiotool:
         # 37.0 dB from an hstrip, whose face edges an STMap cannot pad. Without the
         # --crop the map's lower faces come out black (< 25 dB).
         assert psnr(out, ours) > floor
+
+
+class TestAntialiasAndResolution:
+    def test_antialias_option(self, run_cli, tmp_path) -> None:
+        # 512 wide → 32-texel faces shrinks 5×: filtered by default, not with off.
+        panoconv.write_image(tmp_path / "in.exr", field_equirect(512, 4.0))
+        code, _, err = run_cli("equi2cube", tmp_path / "in.exr", tmp_path / "auto.exr",
+                               "--face-size", 32, "-q")
+        assert code == 0 and err == ""
+        code, _, err = run_cli("equi2cube", tmp_path / "in.exr", tmp_path / "off.exr",
+                               "--face-size", 32, "--antialias", "off", "-q")
+        assert code == 0 and err.count("\n") == 1
+        assert "shrinks the input 5.1× without antialiasing" in err  # (512/π) / 32
+        auto, off = (panoconv.read_image(tmp_path / f"{n}.exr") for n in ("auto", "off"))
+        assert psnr(auto, off) < 40  # the filter changed most texels
+        code, _, err = run_cli("equi2cube", tmp_path / "in.exr", tmp_path / "x.exr",
+                               "--antialias", "on")
+        assert code == 2 and "--antialias" in err
+
+    def test_upscale_note_and_info_advice(self, run_cli, tmp_path) -> None:
+        strip = tmp_path / "s.exr"
+        panoconv.write_image(strip, panoconv.equi2cube(field_equirect(128), face_size=16))
+        code, _, err = run_cli("cube2equi", strip, tmp_path / "e.exr", "--width", 512, "-q")
+        assert code == 0 and "enlarges the input 7.1×" in err and "about 72 keeps" in err
+        code, out, _ = run_cli("info", strip)
+        assert "an equirect 72 wide per eye keeps it" in out
+        code, out, _ = run_cli("info", tmp_path / "e.exr", "--json")
+        assert json.loads(out)["panorama"]["keeps_resolution"] == {"face_size": 163}

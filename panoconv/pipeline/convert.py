@@ -42,7 +42,7 @@ from ..io import (
 )
 from ..layouts import face_paths, parse_face_path
 from ..metadata import panorama_attributes
-from ..options import FORMATS, PACKINGS
+from ..options import ANTIALIAS, FORMATS, PACKINGS
 from ..projections import FORMATS as FORMAT_INFO
 from ..resources import check_memory, parse_size
 from .common import ConvertResult, gpano_attributes, out_paths, write_attributes
@@ -132,6 +132,7 @@ def convert(
     out_convention: str | None = None,
     interp: str = "bilinear",
     rotation: tuple[float, float, float] | None = None,
+    antialias: str = "auto",
     quality: int = 95,
     colour: ColourOptions | None = None,
     compression: str | None = None,
@@ -178,6 +179,10 @@ def convert(
         ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
     rotation
         ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
+    antialias
+        ``"auto"`` (default): output texels covering more than about two input
+        pixels get the input's area average over them; ``"off"``: plain
+        interpolation (see :func:`panoconv.reproject`).
     quality
         JPEG quality 1–100.
     colour
@@ -218,7 +223,8 @@ def convert(
                            stereo=stereo, packing=packing, out_packing=out_packing,
                            face_size=face_size, width=width, convention=convention,
                            out_convention=out_convention, interp=interp, rotation=rotation,
-                           quality=quality, colour=colour, compression=compression,
+                           antialias=antialias, quality=quality, colour=colour,
+                           compression=compression,
                            max_memory=max_memory, channels=channels, part=part,
                            allow_damaged=allow_damaged)
     # Output checks come before reading a single pixel (a cheap, early error):
@@ -240,11 +246,13 @@ def _prepare(in_path: PathLike | EyePaths, *, to: str, source: str | None,
              convention: str | None, out_convention: str | None, interp: str,
              rotation: tuple[float, float, float] | None, quality: int,
              colour: ColourOptions | None, compression: str | None,
+             antialias: str = "auto",
              max_memory: int | str | None, channels: str | Sequence[str] | None = None,
              part: int | str | None = None, allow_damaged: bool = False
              ) -> tuple[_Inputs, _Job]:
     """Check a conversion's options and find its input files (reads no pixels)."""
     validate_choice("format", to, FORMATS, "to")
+    validate_choice("antialias", antialias, ANTIALIAS, "antialias")
     limit = None if max_memory is None else parse_size(max_memory)
     for name, value in (("packing", packing), ("out_packing", out_packing)):
         if value is not None:
@@ -264,7 +272,8 @@ def _prepare(in_path: PathLike | EyePaths, *, to: str, source: str | None,
     job = _Job(to=to, source=source, candidates=candidates, stereo=inputs.stereo,
                packing=packing, out_packing=out_packing, face_size=face_size, width=width,
                convention=convention, out_convention=out_convention, interp=interp,
-               rotation=rotation, quality=quality, colour=colour or ColourOptions(),
+               rotation=rotation, antialias=antialias, quality=quality,
+               colour=colour or ColourOptions(),
                compression=compression, max_memory=limit, channels=channels, part=part,
                allow_damaged=bool(allow_damaged))
     return inputs, job
@@ -288,7 +297,8 @@ def job_table(in_path: PathLike | EyePaths, **options: Any) -> tuple[Any, Any, A
 
     defaults = dict(to="strip", source=None, candidates=None, stereo=None, packing=None,
                     out_packing=None, face_size=None, width=None, convention=None,
-                    out_convention=None, interp="bilinear", rotation=None, quality=95,
+                    out_convention=None, interp="bilinear", rotation=None, antialias="auto",
+                    quality=95,
                     colour=None, compression=None, max_memory=None, channels=None,
                     part=None, allow_damaged=False)
     inputs, job = _prepare(in_path, **{**defaults, **options})
@@ -325,6 +335,7 @@ class _Job:
     out_convention: str | None
     interp: str
     rotation: tuple[float, float, float] | None
+    antialias: str
     quality: int
     colour: ColourOptions
     compression: str | None = None
@@ -368,13 +379,21 @@ def _check_memory(job: _Job, source: Any, target: Any, channels: int, working: n
     """Refuse, before allocating, a job that cannot fit (see :mod:`panoconv.resources`)."""
     out_pixels = target.shape[0] * target.shape[1]
     eye_pixels = target.projection.shape[0] * target.projection.shape[1]
+    sampled = int(np.prod(source.projection.sampler().shape))
+    # Per source pixel per output texel: how much the job shrinks (area).
+    shrink = sampled / max(1, eye_pixels)
     needs = {
         "input": input_bytes,
         "output": out_pixels * channels * working.itemsize,
         # maps (2 × float32), fixed-point maps (6 B) and build temporaries (~12 B)
         "remap table": eye_pixels * 26,
-        "sampling copy": int(np.prod(source.projection.sampler().shape)) * channels * 4,
+        "sampling copy": sampled * channels * 4,
     }
+    if job.antialias == "auto" and shrink > 1.5:
+        # Footprint taps (6 B each; measured ≤ ~9 per texel at any shrink, the
+        # pole regions of an equirect source) and the pyramid (≤ ⅓ of the source).
+        needs["antialiasing"] = int(eye_pixels * 6 * min(9.0, 0.6 * shrink)
+                                    + (sampled * channels * 4 / 3 if shrink > 12 else 0))
     if whole:  # encoded copies of every output file exist at once
         needs["encoded output"] = out_pixels * channels * 4
     check_memory(needs, job.max_memory)
@@ -503,8 +522,8 @@ def _stream_from(reader: ImageReader, in_path: str, out_path: str,
     band = getattr(target.projection, "face_size", None) or max(1, (1 << 20) // target.shape[1])
     bands = reproject_bands(reader.pixels, out, found.side, target,
                             interp=reading.layout.interps(job.interp),
-                            rotation=job.rotation, ready=reader.wait_rows,
-                            prepare=plan.prepare, band_rows=band)
+                            rotation=job.rotation, antialias=job.antialias,
+                            ready=reader.wait_rows, prepare=plan.prepare, band_rows=band)
     # Resample band by band (the left eye of a tb frame while its bottom half
     # still decodes) and encode + write each band as it is done.
     shape, dtype = out.shape[:2] + (plan.keep,), plan.encoder.out_dtype
@@ -523,8 +542,17 @@ def _stream_from(reader: ImageReader, in_path: str, out_path: str,
         source_layout=_layout_words(found.side, found.format, (h, w)),
         target_layout=_layout_words(target, job.to),
         notes=reading.notes + tuple(reader.notes) + tuple(found.notes)
-        + tuple(plan.finish_notes()), colour=plan.summary,
+        + tuple(plan.finish_notes()) + tuple(_resolution_notes(found, target, job)),
+        colour=plan.summary,
     )
+
+
+def _resolution_notes(found: InputDescription, target: Any, job: _Job) -> list[str]:
+    """A note when the job invents resolution or aliases it away (:mod:`panoconv.resolution`)."""
+    from ..resolution import resolution_notes
+
+    antialias = "off" if job.interp == "nearest" else job.antialias
+    return resolution_notes(found.side.projection, target.projection, job.to, antialias)
 
 
 def _read_inputs(inputs: _Inputs, reading: _Reading
@@ -582,7 +610,8 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
     out = np.empty(target.shape + (channels,), plan.working_dtype)
     for _ in reproject_bands(pixels, out, found.side, target,
                              interp=reading.layout.interps(job.interp),
-                             rotation=job.rotation, prepare=plan.prepare):
+                             rotation=job.rotation, antialias=job.antialias,
+                             prepare=plan.prepare):
         pass
     del pixels
     if job.to == "faces":
@@ -605,8 +634,8 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
     return dict(
         outputs=tuple(outputs), shape=tuple(encoded[0].shape), dtype=str(encoded[0].dtype),
         source_layout=source_words, target_layout=_layout_words(target, job.to),
-        notes=reading.notes + read_notes + tuple(found.notes) + tuple(plan.finish_notes()),
-        colour=plan.summary,
+        notes=reading.notes + read_notes + tuple(found.notes) + tuple(plan.finish_notes())
+        + tuple(_resolution_notes(found, target, job)), colour=plan.summary,
     )
 
 

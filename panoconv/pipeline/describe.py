@@ -50,6 +50,23 @@ class FileDescription:
         fmt = "faces" if len(self.files) > 1 else self.panorama.format
         return describe_side(self.panorama.side, fmt)
 
+    def keeps_resolution(self) -> dict[str, int]:
+        """The output sizes that keep this panorama's resolution, per eye (empty if unknown).
+
+        For an equirect or VR180 input, ``{"face_size": N}`` of a cube (≈ W/π);
+        for a cube or EAC input, ``{"width": W}`` of an equirect (≈ π·√2·N, EAC
+        4N). See :mod:`panoconv.resolution`.
+        """
+        if self.panorama is None:
+            return {}
+        from ..projections import FORMATS as INFO
+        from ..resolution import matched_size
+
+        projection = self.panorama.side.projection
+        if INFO[self.panorama.format].size == "width":
+            return {"face_size": matched_size(projection, "strip")}
+        return {"width": matched_size(projection, "equirect")}
+
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready fields; sizes are numbers; the colour space by its canonical name."""
         from ..colour import stated_colorspace
@@ -79,6 +96,7 @@ class FileDescription:
         if p is not None:
             projection = p.side.projection
             eye_h, eye_w = projection.shape
+            keeps = self.keeps_resolution()
             out["panorama"] = {
                 "format": "faces" if len(self.files) > 1 else p.format,
                 "stereo": p.packing or "mono",
@@ -88,6 +106,7 @@ class FileDescription:
                 "face_size": getattr(projection, "face_size", None),
                 "evidence": dict(p.evidence),
                 "notes": list(p.notes),
+                "keeps_resolution": keeps,
             }
         else:
             out["panorama"] = None

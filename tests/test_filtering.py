@@ -1,0 +1,139 @@
+"""Tests of panoconv.filtering (through panoconv.sampling.apply_remap): the area-average
+sampler's properties — constants kept, small footprints untouched, no leaks, every
+dtype and channel count, bands."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import field_equirect
+
+import panoconv
+from panoconv.errors import OptionError
+from panoconv.filtering import source_levels
+from panoconv.projections import Equirect, make_projection
+from panoconv.remap import remap_table
+from panoconv.sampling import apply_remap, filters, sampling_image
+
+
+def _filtered_mask(table) -> np.ndarray:
+    """(rows, cols) bool: the texels the footprint antialiases."""
+    mask = np.zeros(table.shape, bool)
+    fp = table.footprint
+    seg = min(32, table.shape[1])
+    for g in fp.groups:
+        for r, c, m in zip(g.rows, g.cols, g.masks):
+            mask[r, c : c + seg] |= True if m < 0 else fp.masks[m, :seg]
+    return mask
+
+
+JOBS = {
+    "e2c 4:1": (Equirect(512, 256), make_projection("strip", 32), None),
+    "c2e 4:1": (make_projection("strip", 64), Equirect(64, 32), None),
+    "e2eac turned": (Equirect(512, 256), make_projection("eac", 24), (20.0, 10.0, 5.0)),
+    "vr180 to cross": (make_projection("vr180", 256), make_projection("cross", 16), None),
+}
+
+
+def _source(projection, channels: int = 3, dtype=np.float32) -> np.ndarray:
+    rng = np.random.default_rng(7)
+    h, w = projection.shape
+    return (rng.random((h, w, channels)) * (200 if dtype == np.uint8 else 1)).astype(dtype)
+
+
+class TestSourceLevels:
+    def test_only_what_the_footprint_reads(self) -> None:
+        table = remap_table(Equirect(1024, 512), make_projection("strip", 16))
+        sampled = sampling_image(_source(table.source), table)
+        levels = source_levels(sampled, table)
+        assert levels[0] is sampled and len(levels) == table.footprint.levels + 1 > 2
+        assert levels[2].shape == (128, 256, 3)
+        small = remap_table(Equirect(64, 32), make_projection("strip", 16))  # 1:1
+        assert source_levels(sampled[:32, :64], small)[0] is not None
+
+
+class TestApplyFootprint:
+    @pytest.mark.parametrize("job", list(JOBS))
+    @pytest.mark.parametrize("dtype", [np.float32, np.uint8])
+    def test_constant_stays_constant(self, job: str, dtype) -> None:
+        src, tgt, turn = JOBS[job]
+        table = remap_table(src, tgt, rotation=turn)
+        assert not table.footprint.empty
+        value = 0.37 if dtype == np.float32 else 93
+        eye = np.full(src.shape + (3,), value, dtype)
+        out = apply_remap(sampling_image(eye, table), table)
+        blank = np.zeros(table.shape, bool)
+        for r0, r1, c0, c1 in table.blank:
+            blank[r0:r1, c0:c1] = True
+        if dtype == np.uint8:
+            assert (out[~blank] == value).all()
+        else:
+            assert np.abs(out[~blank] - value).max() < 1e-6
+        assert (out[blank] == 0).all()
+
+    @pytest.mark.parametrize("dtype", [np.float32, np.uint8])
+    def test_small_footprints_are_untouched(self, dtype) -> None:
+        # At 1:1 only the pole regions are filtered; every other texel is bit for bit
+        # what plain interpolation gives.
+        table = remap_table(Equirect(512, 256), make_projection("strip", 128))
+        eye = _source(table.source, dtype=dtype)
+        auto = apply_remap(eye, table, "bicubic")
+        off = apply_remap(eye, table, "bicubic", antialias="off")
+        mask = _filtered_mask(table)
+        assert 0.02 < mask.mean() < 0.2 and mask.sum() == table.footprint.filtered
+        assert np.array_equal(auto[~mask], off[~mask])
+        assert not np.array_equal(auto[mask], off[mask])
+        assert mask[2 * 128 : 4 * 128].mean() > 0.9 * mask.mean() * 3  # top and bottom faces
+
+    def test_nearest_and_off_never_filter(self) -> None:
+        table = remap_table(Equirect(512, 256), make_projection("strip", 32))
+        eye = _source(table.source)
+        assert filters(table) and not filters(table, "nearest") and not filters(table, "bilinear",
+                                                                                  "off")
+        assert np.array_equal(apply_remap(eye, table, "nearest"),
+                              apply_remap(eye, table, "nearest", antialias="off"))
+        with pytest.raises(OptionError, match="antialias"):
+            apply_remap(eye, table, antialias="on")
+
+    def test_a_bright_pixel_stays_inside_its_footprints(self) -> None:
+        # An HDR point (25 on 0.1) reaches only texels whose footprint, widened by
+        # one source pixel of interpolation, covers it; nothing goes negative.
+        table = remap_table(Equirect(512, 256), make_projection("strip", 32))
+        eye = np.full((256, 512, 1), 0.1, np.float32)
+        eye[100, 300] = 25.0
+        out = apply_remap(eye, table)[..., 0]
+        assert out.min() >= 0.1 - 1e-6 and out.max() <= 25.0
+        lit = np.argwhere(out > 0.1 + 1e-5)
+        assert len(lit) >= 1
+        from panoconv.footprint import texel_jacobian
+
+        xc, yc, xr, yr = texel_jacobian(table.map_x, table.map_y, wrap_width=512)
+        for r, c in lit:
+            reach = (abs(xc[r, c]) + abs(xr[r, c])) / 2 + 1.5, (abs(yc[r, c]) + abs(yr[r, c])) / 2 + 1.5
+            dx = (table.map_x[r, c] - 300 + 256) % 512 - 256
+            assert abs(dx) <= reach[0] and abs(table.map_y[r, c] - 100) <= reach[1]
+
+    @pytest.mark.parametrize("channels", [1, 2, 4, 6])
+    def test_channels_are_independent(self, channels: int) -> None:
+        table = remap_table(Equirect(512, 256), make_projection("strip", 32))
+        eye = _source(table.source, channels)
+        out = apply_remap(eye, table)
+        assert out.shape == table.shape + (channels,)
+        for k in range(channels):
+            alone = apply_remap(np.ascontiguousarray(eye[..., k]), table)
+            assert np.allclose(out[..., k], alone, atol=1e-6)
+
+    def test_bands_equal_the_whole(self) -> None:
+        table = remap_table(Equirect(512, 256), make_projection("strip", 32))
+        eye = _source(table.source)
+        whole = apply_remap(eye, table)
+        levels = source_levels(eye, table)
+        parts = [apply_remap(eye, table, rows=slice(r, r + 37), levels=levels)
+                 for r in range(0, table.shape[0], 37)]
+        assert np.array_equal(np.concatenate(parts), whole)
+
+    def test_into_a_view_of_a_stereo_hstrip(self) -> None:
+        equi = np.concatenate([field_equirect(512), field_equirect(512) * 0.5])
+        both = panoconv.equi2cube(equi, packing="tb", face_size=32, layout="hstrip")
+        right = panoconv.equi2cube(equi[256:], face_size=32, layout="hstrip")
+        assert np.array_equal(both[:, : 6 * 32], right)
