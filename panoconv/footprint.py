@@ -69,6 +69,9 @@ hundreds of pixels long but only the smooth, oversampled top rows)."""
 SEGMENT = 32
 """Texels per segment (one output row)."""
 
+SKIP_ROWS = 16
+"""Rows per block of :attr:`Footprint.skip` (plain interpolation skipped where filtered)."""
+
 
 
 def _unwrap(d: np.ndarray, period: float) -> np.ndarray:
@@ -179,8 +182,16 @@ def _coarse_grid(map_x: np.ndarray, map_y: np.ndarray, wrap_width: float, limit:
     height, width = map_x.shape
     rs = np.unique(np.r_[np.arange(0, height, _TILE), height - 1])
     cs = np.unique(np.r_[np.arange(0, width, _TILE), width - 1])
-    x = np.asarray(map_x[rs][:, cs], np.float32)
-    y = np.asarray(map_y[rs][:, cs], np.float32)
+
+    def grid(m: np.ndarray) -> np.ndarray:  # strided slices: no gather of a huge map
+        g = np.asarray(m[::_TILE, ::_TILE], np.float32)
+        if len(rs) > g.shape[0]:
+            g = np.concatenate([g, np.asarray(m[-1:, ::_TILE], np.float32)])
+        if len(cs) > g.shape[1]:
+            g = np.concatenate([g, np.asarray(m[rs, -1:], np.float32)], axis=1)
+        return g
+
+    x, y = grid(map_x), grid(map_y)
     tiles = np.zeros((-(-height // _TILE), -(-width // _TILE)), bool)
 
     def steps(axis: int) -> tuple[np.ndarray, np.ndarray]:
@@ -209,7 +220,7 @@ def _coarse_grid(map_x: np.ndarray, map_y: np.ndarray, wrap_width: float, limit:
     if len(cs) > 1 and len(rs) > 1:
         det = np.abs(cx[:-1] * ry[:, :-1] - cy[:-1] * rx[:, :-1])
         if has_source is not None:
-            det = det[np.asarray(has_source[rs][:, cs])[:-1, :-1]]
+            det = det[np.asarray(has_source[rs][:, cs][:-1, :-1])]
         if det.size:
             area = float(np.median(det))
     grown = tiles.copy()
@@ -296,6 +307,10 @@ class Footprint:
         Median source area of an output texel, square source pixels: above 1
         the conversion shrinks (by ``√texel_area`` linearly), below 1 it
         enlarges.
+    skip
+        ``(ceil(rows / SKIP_ROWS), 2)`` int32: per block of output rows, the
+        columns ``[c0, c1)`` whose every texel is filtered, so plain
+        interpolation need not sample them (``c0 == c1``: none).
     """
 
     groups: tuple[TapGroup, ...] = ()
@@ -303,6 +318,7 @@ class Footprint:
     levels: int = 0
     filtered: int = 0
     texel_area: float = 1.0
+    skip: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int32))
     _arrays: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -350,13 +366,14 @@ class Footprint:
             return cls(texel_area=area)
         if int(meta.get("segment", -1)) != SEGMENT:
             raise ValueError("footprint saved with another segment length")
-        names = ("fp_groups", "fp_segments", "fp_masks", "fp_m1", "fp_m2")
+        names = ("fp_groups", "fp_segments", "fp_masks", "fp_m1", "fp_m2", "fp_skip")
         kept = {name: arrays[name] for name in names}
-        segs, masks = kept["fp_segments"], kept["fp_masks"]
+        segs, masks, skip = kept["fp_segments"], kept["fp_masks"], kept["fp_skip"]
         m1, m2 = kept["fp_m1"], kept["fp_m2"]
         if (segs.ndim != 2 or segs.shape[1] != 3 or m1.ndim != 2 or m1.shape[1] != 2
                 or m1.dtype != np.int16 or m2.dtype != np.uint16 or len(m1) != len(m2)
-                or masks.ndim != 2 or masks.shape[1] != SEGMENT):
+                or masks.ndim != 2 or masks.shape[1] != SEGMENT
+                or skip.ndim != 2 or skip.shape[1] != 2):
             raise ValueError("footprint arrays of the wrong shape or type")
         groups = []
         s0 = t0 = 0
@@ -375,7 +392,32 @@ class Footprint:
         levels = max(g.level for g in groups)
         if int(meta.get("levels", -1)) != levels:
             raise ValueError("footprint levels do not match its groups")
-        return cls(tuple(groups), masks, levels, int(meta["filtered"]), area, kept)
+        return cls(tuple(groups), masks, levels, int(meta["filtered"]), area,
+                   skip.astype(np.int32, copy=False), kept)
+
+    def plain_rectangles(self, rows: slice, width: int) -> list[tuple[int, int, int, int]]:
+        """``(r0, r1, c0, c1)`` rectangles of output rows ``rows`` that plain
+        interpolation must sample: the rows minus each block's filtered columns."""
+        if len(self.skip) == 0:
+            return [(rows.start, rows.stop, 0, width)]
+        out: list[tuple[int, int, int, int]] = []
+        b0, b1 = rows.start // SKIP_ROWS, -(-rows.stop // SKIP_ROWS)
+        for block in range(b0, min(b1, len(self.skip))):
+            r0 = max(rows.start, block * SKIP_ROWS)
+            r1 = min(rows.stop, (block + 1) * SKIP_ROWS)
+            c0, c1 = (int(c) for c in self.skip[block])
+            runs = [(0, width)] if c0 >= c1 else [(0, c0), (c1, width)]
+            for a, b in runs:
+                if a >= b:
+                    continue
+                last = out[-1] if out else None
+                if last is not None and last[1] == r0 and last[2:] == (a, b):
+                    out[-1] = (last[0], r1, a, b)  # the same columns: one taller rectangle
+                else:
+                    out.append((r0, r1, a, b))
+        if b1 > len(self.skip):
+            out.append((max(rows.start, len(self.skip) * SKIP_ROWS), rows.stop, 0, width))
+        return out
 
 
 # ---- planning ----
@@ -450,6 +492,7 @@ def plan_footprint(map_x: np.ndarray, map_y: np.ndarray, geometry: LevelGeometry
     collected: dict[tuple[int, int, int], _Collected] = {}
     all_masks: list[np.ndarray] = []
     n_masks = filtered = 0
+    full = np.zeros((height, max(1, width // seg)), bool)  # whole grid segments filtered
     # Only where the coarse grid says a texel may need more than one tap.
     hot, area = _coarse_grid(map_x, map_y, wrap, 0.9 * TAP_SPACING, has_source)
     for rows, segments in _windows(hot, starts, seg):
@@ -462,6 +505,8 @@ def plan_footprint(map_x: np.ndarray, map_y: np.ndarray, geometry: LevelGeometry
             continue
         want, seg_rows, seg_cols, keys, texel_axes = plan
         filtered += int(want.sum())  # a row's overlapping last segment may count twice
+        whole = want.all(axis=1) & (seg_cols % seg == 0) & (seg_cols + seg <= width)
+        full[seg_rows[whole], seg_cols[whole] // seg] = True
         mask_index = np.full(len(want), -1, np.int32)
         partial = np.flatnonzero(~want.all(axis=1))
         mask_index[partial] = n_masks + np.arange(len(partial), dtype=np.int32)
@@ -498,11 +543,32 @@ def plan_footprint(map_x: np.ndarray, map_y: np.ndarray, geometry: LevelGeometry
     arrays = {"fp_groups": np.asarray(head, np.int64),
               "fp_segments": np.concatenate(segs).astype(np.int32),
               "fp_masks": masks, "fp_m1": np.concatenate(m1s), "fp_m2": np.concatenate(m2s)}
+    arrays["fp_skip"] = _skip_runs(full, seg, width)
     for array in arrays.values():
         array.setflags(write=False)
     meta = {"levels": max(lvl for lvl, *_ in head), "filtered": filtered, "segment": SEGMENT,
             "texel_area": area}
     return Footprint.from_arrays(meta, arrays)
+
+
+def _skip_runs(full: np.ndarray, seg: int, width: int) -> np.ndarray:
+    """Per block of :data:`SKIP_ROWS` rows, the longest run of segments filtered in every
+    row, as columns ``[c0, c1)``; runs under an eighth of the width are not worth a
+    second remap call and are dropped."""
+    rows = full.shape[0]
+    blocks = -(-rows // SKIP_ROWS)
+    padded = np.ones((blocks * SKIP_ROWS, full.shape[1]), bool)
+    padded[:rows] = full
+    common = padded.reshape(blocks, SKIP_ROWS, -1).all(axis=1)
+    out = np.zeros((blocks, 2), np.int32)
+    edges = np.diff(np.pad(common.astype(np.int8), ((0, 0), (1, 1))), axis=1)
+    for b in np.flatnonzero(common.any(axis=1)):
+        starts, stops = np.flatnonzero(edges[b] == 1), np.flatnonzero(edges[b] == -1)
+        k = int(np.argmax(stops - starts))
+        c0, c1 = int(starts[k]) * seg, min(width, int(stops[k]) * seg)
+        if c1 - c0 >= width / 8:
+            out[b] = (c0, c1)
+    return out
 
 
 def _plan_window(map_x: np.ndarray, map_y: np.ndarray, geometry: LevelGeometry, wrap: float,

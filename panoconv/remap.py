@@ -39,7 +39,7 @@ from . import geometry
 from .errors import ImageIOError, OptionError, check_finite, validate_choice
 from .footprint import Footprint, plan_footprint
 from .projections import CubeMap, Equirect, Projection, from_description
-from .projections.base import PolePatch
+from .projections.base import Coverage, PolePatch
 from .projections.equirect import CAP, PAD
 from .pyramid import level_geometry
 
@@ -311,7 +311,9 @@ def _build(source: Projection, target: Projection, rotation: Rotation) -> RemapT
     map_y = np.zeros(shape, np.float32)
     has_source = np.zeros(shape, bool)
     turn = None if rotation == _NO_ROTATION else geometry.camera_rotation(*rotation)
-    for block in target.blocks():
+    large = map_x.size >= _LARGE
+
+    def fill(block: Any) -> None:
         x, y, z = block.x, block.y, block.z
         if turn is not None:
             x, y, z = np.broadcast_arrays(x, y, z)
@@ -319,7 +321,7 @@ def _build(source: Projection, target: Projection, rotation: Rotation) -> RemapT
             x, y, z = (r[0, 0] * x + r[0, 1] * y + r[0, 2] * z,
                        r[1, 0] * x + r[1, 1] * y + r[1, 2] * z,
                        r[2, 0] * x + r[2, 1] * y + r[2, 2] * z)
-        found = source.source_coordinates(x, y, z)
+        found = _block_coordinates(source, x, y, z, block.shape, large=large)
         map_x[block.rows, block.cols] = found.col
         map_y[block.rows, block.cols] = found.row
         valid = np.ones(block.shape, bool)
@@ -328,6 +330,15 @@ def _build(source: Projection, target: Projection, rotation: Rotation) -> RemapT
         if found.covered is not None:
             valid &= np.broadcast_to(found.covered, block.shape)
         has_source[block.rows, block.cols] = valid
+
+    if large:  # numpy releases the GIL on big arrays: blocks on both cores
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(2) as pool:
+            list(pool.map(fill, target.blocks()))
+    else:
+        for block in target.blocks():
+            fill(block)
     blank = _rectangles(~has_source)
     # Blank pixels are zeroed after sampling; point them at the middle of the
     # source, away from any pole or edge that would need extra work.
@@ -341,6 +352,129 @@ def _build(source: Projection, target: Projection, rotation: Rotation) -> RemapT
     return RemapTable(map_x=map_x, map_y=map_y, source=source, target=target,
                       rotation=rotation, patch=source.pole_patch(map_x, map_y),
                       blank=blank, exact=exact, footprint=footprint)
+
+
+# ---- large tables: coordinates interpolated where the mapping is smooth ----
+
+_LARGE = 1 << 24  # texels of a target whose table is worth interpolating
+_STEP = 8  # texels between exactly computed coordinates
+_TOLERANCE = 2e-3  # pixels: the interpolation error allowed (float32 keeps ~1e-3 at 16K)
+
+
+def _block_coordinates(source: Projection, x: Any, y: Any, z: Any, shape: tuple[int, int],
+                       large: bool) -> Coverage:
+    """Source coordinates of a block of directions, at the block's full shape.
+
+    For a large table, the source is asked only every :data:`_STEP` texels
+    (64 times less work), and the coordinates in between are interpolated
+    linearly wherever that is exact to :data:`_TOLERANCE` — judged from the
+    grid's second differences, which a face edge, a seam or a pole makes large;
+    the cells around those are computed texel by texel. (A huge enlargement,
+    such as a face-256 strip to a 32768-wide equirect, spends most of its time
+    here otherwise.)
+    """
+    h, w = shape
+    if not large or min(h, w) < 4 * _STEP:
+        found = source.source_coordinates(x, y, z)
+        covered = found.covered
+        return Coverage(np.broadcast_to(found.col, shape), np.broadcast_to(found.row, shape),
+                        None if covered is None else np.broadcast_to(covered, shape))
+    rs = np.unique(np.r_[np.arange(0, h, _STEP), h - 1])
+    cs = np.unique(np.r_[np.arange(0, w, _STEP), w - 1])
+
+    def pick(a: Any) -> np.ndarray:
+        a = np.asarray(a)
+        if a.ndim < 2:
+            return a
+        return a[rs if a.shape[0] > 1 else [0]][:, cs if a.shape[1] > 1 else [0]]
+
+    grid = (len(rs), len(cs))
+    coarse = source.source_coordinates(pick(x), pick(y), pick(z))
+    col = np.broadcast_to(np.asarray(coarse.col, np.float32), grid)
+    row = np.broadcast_to(np.asarray(coarse.row, np.float32), grid)
+    cov = None if coarse.covered is None else np.broadcast_to(coarse.covered, grid)
+    rough = np.zeros((grid[0] - 1, grid[1] - 1), bool)  # cells to compute exactly
+    for values in (col, row):
+        for axis, at in ((0, rs), (1, cs)):
+            # Midpoint error of linear interpolation between grid points, f''·h²/8,
+            # from the divided second differences at both ends of each cell (the
+            # nearest at the border; the last interval may be shorter).
+            step = np.diff(at).astype(np.float32)
+            slope = np.diff(values, axis=axis) / (step[:, None] if axis == 0 else step[None, :])
+            pair = (step[:-1] + step[1:]) * np.float32(0.5)
+            pair = pair[:, None] if axis == 0 else pair[None, :]
+            second = np.abs(np.diff(slope, axis=axis)) / pair * np.float32(_STEP * _STEP / 8)
+            err = np.maximum(np.concatenate([second.take([0], axis), second], axis),
+                             np.concatenate([second, second.take([-1], axis)], axis))
+            err = np.maximum(err[:, :-1], err[:, 1:]) if axis == 0 else np.maximum(
+                err[:-1], err[1:])  # both corners of the cell across the other axis
+            rough |= ~(err <= _TOLERANCE)  # NaN counts as rough
+    if cov is not None:
+        corners = cov[:-1, :-1].astype(np.int8) + cov[1:, :-1] + cov[:-1, 1:] + cov[1:, 1:]
+        rough |= (corners > 0) & (corners < 4)
+    grown = rough.copy()
+    grown[1:] |= rough[:-1]
+    grown[:-1] |= rough[1:]
+    rough = grown.copy()
+    rough[:, 1:] |= grown[:, :-1]
+    rough[:, :-1] |= grown[:, 1:]
+    if rough.mean() > 0.5:  # little to gain
+        return _block_coordinates(source, x, y, z, shape, large=False)
+    cell_r = np.clip(np.searchsorted(rs, np.arange(h), side="right") - 1, 0, grid[0] - 2)
+    cell_c = np.clip(np.searchsorted(cs, np.arange(w), side="right") - 1, 0, grid[1] - 2)
+    full_col, full_row = (_interpolate(v, rs, cs, h, w) for v in (col, row))
+    full_cov = None if cov is None else np.ascontiguousarray(cov[cell_r][:, cell_c])
+    parts = [np.broadcast_to(np.asarray(a), shape) for a in (x, y, z)]
+    for i in np.flatnonzero(rough.any(axis=1)):  # each row of cells: its rough columns
+        rows = slice(int(rs[i]), int(rs[i + 1]) + (i == grid[0] - 2))
+        cols = np.flatnonzero(rough[i][cell_c])
+        found = source.source_coordinates(*(p[rows][:, cols] for p in parts))
+        sub = (rows, cols)
+        full_col[rows, cols] = np.broadcast_to(found.col, (rows.stop - rows.start, len(cols)))
+        full_row[rows, cols] = np.broadcast_to(found.row, (rows.stop - rows.start, len(cols)))
+        if full_cov is not None and found.covered is not None:
+            full_cov[sub] = np.broadcast_to(found.covered, (rows.stop - rows.start, len(cols)))
+    return Coverage(full_col, full_row, full_cov)
+
+
+def _lerp(values: np.ndarray, grid: np.ndarray, positions: np.ndarray, axis: int) -> np.ndarray:
+    """Linear interpolation along ``axis`` of ``values`` sampled at texels ``grid``."""
+    cells = np.clip(np.searchsorted(grid, positions, side="right") - 1, 0, len(grid) - 2)
+    t = ((positions - grid[cells]) / np.diff(grid)[cells]).astype(np.float32)
+    t = t.reshape((-1, 1) if axis == 0 else (1, -1))
+    return values.take(cells, axis) * (1 - t) + values.take(cells + 1, axis) * t
+
+
+def _interpolate(values: np.ndarray, rs: np.ndarray, cs: np.ndarray, h: int,
+                 w: int) -> np.ndarray:
+    """Bilinear interpolation of a coarse grid (texel rows ``rs``, columns ``cs``) to
+    every texel of an ``h × w`` block.
+
+    The regular part of the grid (every :data:`_STEP` texels from 0) is one
+    ``cv2.warpAffine`` scaling by ``1/_STEP``: its positions fall on multiples of
+    1/32, where OpenCV's bilinear weights are exact, so the result is exact to
+    float32 rounding; a last, shorter interval (the grid also holds the last
+    texel) is interpolated with numpy.
+    """
+    import cv2
+
+    m = int(np.sum(rs == np.arange(len(rs)) * _STEP)) - 1  # regular intervals
+    n = int(np.sum(cs == np.arange(len(cs)) * _STEP)) - 1
+    out = np.empty((h, w), np.float32)
+    rh, rw = m * _STEP + 1, n * _STEP + 1
+    scale = np.float32([[1 / _STEP, 0, 0], [0, 1 / _STEP, 0]])
+    part = out[:rh, :rw]
+    done = cv2.warpAffine(np.ascontiguousarray(values[: m + 1, : n + 1]), scale, (rw, rh),
+                          dst=part, flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                          borderMode=cv2.BORDER_REPLICATE)
+    if done is not part:  # OpenCV made a new array
+        part[...] = done
+    if rw < w:  # the last columns, every row
+        out[:, rw:] = _lerp(_lerp(values, cs, np.arange(rw, w), 1), rs, np.arange(h), 0)
+    if rh < h:  # the last rows, the regular columns
+        out[rh:, :rw] = _lerp(_lerp(values[:, : n + 1], rs, np.arange(rh, h), 0), cs[: n + 1],
+                              np.arange(rw), 1)
+    return out
 
 
 def _rectangles(mask: np.ndarray) -> np.ndarray:

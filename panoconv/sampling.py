@@ -246,9 +246,15 @@ def apply_remap(
     m1, m2 = table.fixed_point_maps(nearest=nearest)
     flag = cv2.INTER_NEAREST if nearest else INTERPOLATIONS[interp]
     border = _BORDERS[table.source.sampler().border]
-    _remap(source, m1[rows], m2[rows] if m2.size else m2, flag, out, border)
+    filtering = filters(table, interp, antialias)
+    if filtering:  # what the filter overwrites anyway need not be interpolated
+        for r0, r1, c0, c1 in table.footprint.plain_rectangles(rows, table.shape[1]):
+            _remap(source, m1[r0:r1, c0:c1], m2[r0:r1, c0:c1] if m2.size else m2, flag,
+                   out[r0 - rows.start : r1 - rows.start, c0:c1], border)
+    else:
+        _remap(source, m1[rows], m2[rows] if m2.size else m2, flag, out, border)
     _patch_poles(source, table, flag, out, rows)
-    if filters(table, interp, antialias):
+    if filtering:
         from .filtering import apply_footprint, source_levels
 
         if levels is None:

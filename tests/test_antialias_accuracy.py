@@ -169,3 +169,52 @@ class TestCubeToEquirect:
         auto = panoconv.cube2equi(strip_128, width=w)
         plain = panoconv.cube2equi(strip_128, width=w, antialias="off")
         assert psnr(auto, truth) >= psnr(plain, truth) - 0.2  # measured +0.002 dB
+
+
+@pytest.mark.slow
+class TestLargeSides:
+    def test_a_32768_wide_side_by_side_input(self) -> None:
+        # 16384-wide eyes (OpenCV's limit is 32767 a side): a smooth pattern of
+        # longitude per eye, shrunk 40× with antialiasing through a deep pyramid.
+        w, h, n = 16384, 8192, 128
+        lon = (np.arange(w) + 0.5) / w * 2 * np.pi - np.pi
+        row = (128 + 90 * np.sin(lon)).astype(np.float32)
+        frame = np.empty((h, 2 * w), np.uint8)
+        frame[:, :w] = np.rint(row)  # left eye
+        frame[:, w:] = np.rint(row * 0.5 + 20)  # right eye
+        strip = panoconv.equi2cube(frame, packing="lr", face_size=n)
+        assert strip.shape == (12 * n, n) and strip.dtype == np.uint8
+        from panoconv.remap import equirect_to_cube_table
+
+        table = equirect_to_cube_table(w, h, n)
+        assert table.footprint.levels >= 3 and table.footprint.filtered == table.map_x.size
+        x, _ = table.source_coordinates()
+        want = 128 + 90 * np.sin((x + 0.5) / w * 2 * np.pi - np.pi)
+        side = np.r_[0:2 * n, 4 * n:6 * n]  # the side faces (poles average whole rows)
+        assert np.abs(strip[6 * n :][side] - want[side]).mean() < 1.0  # left eye, second
+        assert np.abs(strip[: 6 * n][side] - (want[side] * 0.5 + 20)).mean() < 1.0
+        # The four texels round the pole each average a quarter of the longitudes
+        # (plain bilinear would read a few pixels); together, the whole ring.
+        top = strip[6 * n + 2 * n : 6 * n + 3 * n].astype(np.float64)
+        quad = top[n // 2 - 1 : n // 2 + 1, n // 2 - 1 : n // 2 + 1]
+        assert abs(quad.mean() - 128) < 2 and np.ptp(quad) > 60
+
+    def test_a_32768_wide_side_by_side_output(self, monkeypatch) -> None:
+        # 16384-wide eyes from a face-256 strip: a 64× enlargement (nothing to
+        # filter), where the table is interpolated from every eighth texel.
+        monkeypatch.setenv("PANOCONV_CACHE_DIR", "off")  # a 2 GB table: not worth storing
+        n = 256
+        strip = np.empty((12 * n, n), np.uint8)
+        for k in range(12):  # each face its own value: the output says where it looked
+            strip[k * n : (k + 1) * n] = 10 + 20 * k
+        out = panoconv.cube2equi(strip, width=16384, out_packing="lr")
+        assert out.shape == (8192, 32768) and out.dtype == np.uint8
+        rng = np.random.default_rng(3)
+        rows, cols = rng.integers(0, 8192, 4000), rng.integers(0, 16384, 4000)
+        d = geometry.equirect_pixel_to_direction(cols, rows, 16384, 8192)
+        slot, u, v = geometry.direction_to_cube_uv(d)
+        slot = slot.astype(np.int64)
+        inside = np.maximum(np.abs(u), np.abs(v)) < 1 - 4 / n  # away from face edges
+        left, right = out[rows, cols], out[rows, 16384 + cols]
+        assert np.array_equal(left[inside], 10 + 20 * (6 + slot[inside]))  # left eye: faces 6…11
+        assert np.array_equal(right[inside], 10 + 20 * slot[inside])
