@@ -33,7 +33,8 @@ from .layouts import (
 from .options import ANTIALIAS, CONVENTIONS, FORMATS, GEARVR_LAYOUTS, INTERPOLATIONS, PACKINGS
 from .projections import FORMATS as FORMAT_INFO
 from .projections import Projection, make_projection, projection_of_eye
-from .remap import remap_table
+from .projections.equirect import PAD
+from .remap import RemapTable, remap_table
 from .sampling import apply_remap, filters, sampling_image, working_dtype
 
 __all__ = [
@@ -261,8 +262,30 @@ def reproject_bands(
     def from_eye(eye: str) -> str:
         return eye if eye in src_regions else "mono"
 
+    streaming = ready is not None and _streams(table, interp, antialias)
+    rows_of: dict[str, _EyeRows] = {}  # a mono source feeds both target eyes
     for eye in sorted(blocks, key=lambda e: src_regions[from_eye(e)][0].stop):
         region = src_regions[from_eye(eye)]
+        if streaming and not table.copies_faces:
+            assert ready is not None
+            rows = rows_of.setdefault(from_eye(eye), _EyeRows(image[region], prepare, ready,
+                                                              region[0].start))
+            block_rows, block_cols = blocks[eye]
+            step = min(band_rows, _STREAM_BAND)
+            bands = [slice(r0, min(table.shape[0], r0 + step))
+                     for r0 in range(0, table.shape[0], step)]
+            need = [_rows_needed(table, band, interp, antialias) for band in bands]
+            # In the order the decoder delivers their source rows: an eye's top
+            # face is sampled while the rows of its bottom face still decode.
+            for k in sorted(range(len(bands)), key=need.__getitem__):
+                band = bands[k]
+                rows.prepare_to(need[k])
+                out_rows = slice(block_rows.start + band.start, block_rows.start + band.stop)
+                apply_remap(rows.array, table, interp, out=out[out_rows, block_cols], rows=band,
+                            antialias=antialias, levels=[rows.array])
+                if (done := finished(out_rows)) is not None:
+                    yield done
+            continue
         if ready is not None:
             ready(region[0].stop)
         eye_pixels = image[region]
@@ -319,6 +342,61 @@ def _channel_groups(interp: str | Sequence[str]) -> list[tuple[slice | None, str
             groups.append((slice(start, k), names[start]))
             start = k
     return groups
+
+
+_STREAM_BAND = 256  # output rows sampled at once while the source still decodes
+
+
+def _streams(table: RemapTable, interp: str, antialias: str) -> bool:
+    """Whether a band of output can be sampled as soon as the source rows it reads are
+    decoded: for sources sampled in place, unless the filter reads a pyramid (built
+    from the whole eye)."""
+    if not table.source.sampler().in_place or table.copies_faces:
+        return False
+    return not filters(table, interp, antialias) or table.footprint.levels == 0
+
+
+def _rows_needed(table: RemapTable, band: slice, interp: str, antialias: str) -> int:
+    """How many rows of the source eye (from its top) sampling output rows ``band`` reads."""
+    height = table.source.sampler().shape[0]
+    stop = float(np.max(table.map_y[band])) + PAD + 1  # the widest kernel reaches PAD rows
+    if filters(table, interp, antialias):
+        for group in table.footprint.groups:
+            k0, k1 = group.segments_in(band)
+            if k1 > k0:
+                taps = group.m1[k0 * group.taps_row : k1 * group.taps_row, :, 1]
+                stop = max(stop, float(taps.max()) + 2)
+    return int(min(height, max(1, np.ceil(stop))))
+
+
+class _EyeRows:
+    """One source eye, prepared (NaN repair, decoding to linear) band by band as its
+    rows arrive, into the working image its table samples.
+
+    ``prepare`` is called on consecutive row bands of the eye (so a 3×3 NaN repair
+    sees the neighbours within its band); it works in place when it returns its
+    input's dtype, else into one new working image.
+    """
+
+    def __init__(self, view: np.ndarray, prepare: Callable[[np.ndarray], np.ndarray] | None,
+                 ready: Callable[[int], None], offset: int) -> None:
+        self.view, self.prepare, self.ready, self.offset = view, prepare, ready, offset
+        self.done = 0
+        self.array: np.ndarray = view
+
+    def prepare_to(self, stop: int) -> None:
+        """Make rows ``[0, stop)`` of :attr:`array` ready to sample."""
+        if stop <= self.done:
+            return
+        self.ready(self.offset + stop)
+        rows = self.view[self.done : stop]
+        result = rows if self.prepare is None else self.prepare(rows)
+        dtype = working_dtype(result.dtype)
+        if self.done == 0 and (dtype != self.view.dtype or not np.shares_memory(result, rows)):
+            self.array = np.empty(self.view.shape, dtype)  # decoded to another type
+        if self.array is not self.view or not np.shares_memory(result, rows):
+            self.array[self.done : stop] = result
+        self.done = stop
 
 
 def _default_size(source: Side, target_format: str) -> int:

@@ -250,3 +250,31 @@ class TestRoundTrip:
         back = panoconv.cube2equi(panoconv.equi2cube(equi, packing="tb", face_size=N))
         assert psnr(back[: W // 2], equi[: W // 2]) >= 38
         assert psnr(back[W // 2 :], equi[W // 2 :]) >= 38
+
+
+class TestReprojectBands:
+    @pytest.mark.parametrize("face", [64, 8])  # 1:1 (no pyramid); 10:1 (a pyramid: whole eyes)
+    def test_samples_bands_as_their_rows_arrive(self, face: int) -> None:
+        from panoconv.reprojection import reproject_bands, source_side, target_side
+
+        equi = np.concatenate([field_equirect(256, 3.0), field_equirect(256, 3.0) * 0.5])
+        src = source_side(*equi.shape[:2], "equirect", packing="tb")
+        tgt = target_side("strip", stereo=True, size=face)
+        asked: list[int] = []
+        prepared: list[tuple[int, int]] = []
+
+        def prepare(rows: np.ndarray) -> np.ndarray:
+            prepared.append(rows.shape[:2])
+            return rows * np.float32(2)  # a new array, as decoding to linear returns
+
+        out = np.empty(tgt.shape + (3,), np.float32)
+        done = list(reproject_bands(equi, out, src, tgt, ready=asked.append, prepare=prepare,
+                                    band_rows=face))
+        assert done[-1][1] == out.shape[0] and all(a[1] == b[0] for a, b in zip(done, done[1:]))
+        whole = panoconv.equi2cube(equi * 2, packing="tb", face_size=face)
+        assert np.array_equal(out, whole)
+        if face == 64:  # bands started before their eye had decoded
+            assert asked[0] < 128 and asked == sorted(asked) and len(prepared) > 2
+            assert sum(r for r, _ in prepared) == 256  # each row prepared once
+        else:
+            assert asked == [128, 256] and len(prepared) == 2
