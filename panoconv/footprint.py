@@ -526,23 +526,37 @@ def plan_footprint(map_x: np.ndarray, map_y: np.ndarray, geometry: LevelGeometry
             got.m2.append(m2)
     if not collected:
         return Footprint(texel_area=area)
-    head, segs, m1s, m2s = [], [], [], []
-    for (lvl, sc, sr), got in sorted(collected.items()):
-        m2 = np.concatenate(got.m2)
+    groups = sorted(collected.items())
+    total = sum(sum(m.size for m in got.m2) for _, got in groups)
+    fp_m1 = np.empty((total, 2), np.int16)  # filled once, group by group, rows sorted
+    fp_m2 = np.empty(total, np.uint16)
+    head, segs = [], []
+    t0 = 0
+    for (lvl, sc, sr), got in groups:
         rows_all = np.concatenate(got.rows)
-        order = np.argsort(rows_all, kind="stable")  # bands are sampled by row range
-        head.append((lvl, sc, sr, len(rows_all), m2.size))
-        segs.append(np.stack([rows_all, np.concatenate(got.cols), np.concatenate(got.masks)],
-                             axis=1)[order])
-        m1 = np.concatenate(got.m1).reshape(len(rows_all), -1, 2)[order]
-        m1s.append(m1.reshape(-1, 2))
-        m2s.append(m2.reshape(len(rows_all), -1)[order].reshape(-1))
+        n, per = len(rows_all), SEGMENT * sc * sr
+        head.append((lvl, sc, sr, n, n * per))
+        seg_info = np.stack([rows_all, np.concatenate(got.cols), np.concatenate(got.masks)], 1)
+        m1 = fp_m1[t0 : t0 + n * per].reshape(n, per, 2)
+        m2 = fp_m2[t0 : t0 + n * per].reshape(n, per)
+        pieces1 = [a.reshape(-1, per, 2) for a in got.m1]
+        pieces2 = [a.reshape(-1, per) for a in got.m2]
+        if (np.diff(rows_all) >= 0).all():  # bands are sampled by row range
+            np.concatenate(pieces1, out=m1)
+            np.concatenate(pieces2, out=m2)
+        else:
+            order = np.argsort(rows_all, kind="stable")
+            seg_info = seg_info[order]
+            np.take(np.concatenate(pieces1), order, axis=0, out=m1)
+            np.take(np.concatenate(pieces2), order, axis=0, out=m2)
+        segs.append(seg_info)
+        t0 += n * per
     masks = np.concatenate(all_masks) if all_masks else np.zeros((0, seg), bool)
     if seg != SEGMENT:  # a table narrower than a segment: pad the masks' rows
         masks = np.pad(masks, ((0, 0), (0, SEGMENT - seg)))
     arrays = {"fp_groups": np.asarray(head, np.int64),
               "fp_segments": np.concatenate(segs).astype(np.int32),
-              "fp_masks": masks, "fp_m1": np.concatenate(m1s), "fp_m2": np.concatenate(m2s)}
+              "fp_masks": masks, "fp_m1": fp_m1, "fp_m2": fp_m2}
     arrays["fp_skip"] = _skip_runs(full, seg, width)
     for array in arrays.values():
         array.setflags(write=False)
