@@ -262,7 +262,10 @@ def reproject_bands(
     def from_eye(eye: str) -> str:
         return eye if eye in src_regions else "mono"
 
-    streaming = ready is not None and _streams(table, interp, antialias)
+    # One interpolation for every channel (render passes mixing nearest data with
+    # filtered colour are sampled from whole eyes, channels apart).
+    streaming = ready is not None and len(groups) == 1 and _streams(table, groups[0][1],
+                                                                     antialias)
     rows_of: dict[str, _EyeRows] = {}  # a mono source feeds both target eyes
     for eye in sorted(blocks, key=lambda e: src_regions[from_eye(e)][0].stop):
         region = src_regions[from_eye(eye)]
@@ -274,14 +277,15 @@ def reproject_bands(
             step = min(band_rows, _STREAM_BAND)
             bands = [slice(r0, min(table.shape[0], r0 + step))
                      for r0 in range(0, table.shape[0], step)]
-            need = [_rows_needed(table, band, interp, antialias) for band in bands]
+            how = groups[0][1]
+            need = [_rows_needed(table, band, how, antialias) for band in bands]
             # In the order the decoder delivers their source rows: an eye's top
             # face is sampled while the rows of its bottom face still decode.
             for k in sorted(range(len(bands)), key=need.__getitem__):
                 band = bands[k]
                 rows.prepare_to(need[k])
                 out_rows = slice(block_rows.start + band.start, block_rows.start + band.stop)
-                apply_remap(rows.array, table, interp, out=out[out_rows, block_cols], rows=band,
+                apply_remap(rows.array, table, how, out=out[out_rows, block_cols], rows=band,
                             antialias=antialias, levels=[rows.array])
                 if (done := finished(out_rows)) is not None:
                     yield done
