@@ -395,6 +395,19 @@ class Footprint:
         return cls(tuple(groups), masks, levels, int(meta["filtered"]), area,
                    skip.astype(np.int32, copy=False), kept)
 
+    def check_fits(self, shape: tuple[int, int]) -> None:
+        """Raise ValueError unless every segment lies inside a table of ``shape``
+        (a damaged cache entry must never index outside the output)."""
+        rows, cols = shape
+        seg = min(SEGMENT, cols)
+        for g in self.groups:
+            if len(g.rows) and (int(g.rows.min()) < 0 or int(g.rows.max()) >= rows
+                                or int(g.cols.min()) < 0 or int(g.cols.max()) > cols - seg):
+                raise ValueError("footprint segments outside the table")
+        if len(self.skip) and (len(self.skip) > -(-rows // SKIP_ROWS)
+                               or int(self.skip.min()) < 0 or int(self.skip.max()) > cols):
+            raise ValueError("footprint skip runs outside the table")
+
     def plain_rectangles(self, rows: slice, width: int) -> list[tuple[int, int, int, int]]:
         """``(r0, r1, c0, c1)`` rectangles of output rows ``rows`` that plain
         interpolation must sample: the rows minus each block's filtered columns."""

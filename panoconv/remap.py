@@ -646,6 +646,7 @@ def _check_consistent(table: RemapTable) -> None:
             or patch.cap_src.ndim != 2 or not within(patch.dst, rows * cols)
             or not within(patch.cap_src, int(np.prod(table.source.shape)))):
         raise ValueError("the pole patch does not fit the table")
+    table.footprint.check_fits(table.shape)
 
 
 def _table_from_disk(arrays: Mapping[str, np.ndarray], source: Projection,

@@ -198,3 +198,9 @@ class TestFootprintStorage:
             meta["levels"] = 7
         with pytest.raises(ValueError):
             Footprint.from_arrays(meta, arrays)
+
+    def test_segments_must_fit_their_table(self) -> None:
+        table = remap_table(Equirect(512, 256), make_projection("strip", 32))
+        table.footprint.check_fits(table.shape)
+        with pytest.raises(ValueError, match="outside"):
+            table.footprint.check_fits((10, 32))
