@@ -30,11 +30,12 @@ from .layouts import (
     eye_regions,
     packed_shape,
 )
-from .options import CONVENTIONS, FORMATS, GEARVR_LAYOUTS, INTERPOLATIONS, PACKINGS
+from .options import ANTIALIAS, CONVENTIONS, FORMATS, GEARVR_LAYOUTS, INTERPOLATIONS, PACKINGS
 from .projections import FORMATS as FORMAT_INFO
 from .projections import Projection, make_projection, projection_of_eye
-from .remap import remap_table
-from .sampling import apply_remap, sampling_image, working_dtype
+from .projections.equirect import PAD
+from .remap import RemapTable, remap_table
+from .sampling import apply_remap, filters, sampling_image, working_dtype
 
 __all__ = [
     "Side",
@@ -194,6 +195,7 @@ def reproject_bands(
     *,
     interp: str | Sequence[str] = "bilinear",
     rotation: tuple[float, float, float] | None = None,
+    antialias: str = "auto",
     ready: Callable[[int], None] | None = None,
     prepare: Callable[[np.ndarray], np.ndarray] | None = None,
     band_rows: int | None = None,
@@ -215,9 +217,10 @@ def reproject_bands(
     source, target
         The two sides (:func:`source_side`, :func:`target_side`). A mono source
         fills every eye of a stereo target.
-    interp, rotation
+    interp, rotation, antialias
         As for :func:`reproject`; ``interp`` may also give one interpolation per
-        channel (render passes: :func:`panoconv.channels.data_interp`).
+        channel (render passes: :func:`panoconv.channels.data_interp`; channels
+        sampled ``nearest`` are never filtered).
     ready
         ``ready(stop)`` blocks until rows ``[0, stop)`` of ``image`` are valid.
     prepare
@@ -259,8 +262,34 @@ def reproject_bands(
     def from_eye(eye: str) -> str:
         return eye if eye in src_regions else "mono"
 
+    # One interpolation for every channel (render passes mixing nearest data with
+    # filtered colour are sampled from whole eyes, channels apart).
+    streaming = ready is not None and len(groups) == 1 and _streams(table, groups[0][1],
+                                                                     antialias)
+    rows_of: dict[str, _EyeRows] = {}  # a mono source feeds both target eyes
     for eye in sorted(blocks, key=lambda e: src_regions[from_eye(e)][0].stop):
         region = src_regions[from_eye(eye)]
+        if streaming and not table.copies_faces:
+            assert ready is not None
+            rows = rows_of.setdefault(from_eye(eye), _EyeRows(image[region], prepare, ready,
+                                                              region[0].start))
+            block_rows, block_cols = blocks[eye]
+            step = min(band_rows, _STREAM_BAND)
+            bands = [slice(r0, min(table.shape[0], r0 + step))
+                     for r0 in range(0, table.shape[0], step)]
+            how = groups[0][1]
+            need = [_rows_needed(table, band, how, antialias) for band in bands]
+            # In the order the decoder delivers their source rows: an eye's top
+            # face is sampled while the rows of its bottom face still decode.
+            for k in sorted(range(len(bands)), key=need.__getitem__):
+                band = bands[k]
+                rows.prepare_to(need[k])
+                out_rows = slice(block_rows.start + band.start, block_rows.start + band.stop)
+                apply_remap(rows.array, table, how, out=out[out_rows, block_cols], rows=band,
+                            antialias=antialias, levels=[rows.array])
+                if (done := finished(out_rows)) is not None:
+                    yield done
+            continue
         if ready is not None:
             ready(region[0].stop)
         eye_pixels = image[region]
@@ -275,19 +304,31 @@ def reproject_bands(
             continue
         sampled = sampling_image(eye_pixels, table)
         del eye_pixels
+        # Each run of channels sharing an interpolation: its image and, when it is
+        # filtered, its pyramid — once per eye, not per band.
+        parts = []
+        for chans, how in groups:
+            image_part = sampled if chans is None else np.ascontiguousarray(sampled[..., chans])
+            levels = None
+            if filters(table, how, antialias):
+                from .filtering import source_levels
+
+                levels = source_levels(image_part, table)
+            parts.append((chans, how, image_part, levels))
         for r0 in range(0, table.shape[0], band_rows):
             band = slice(r0, min(table.shape[0], r0 + band_rows))
             rows = slice(block_rows.start + band.start, block_rows.start + band.stop)
-            for chans, how in groups:
+            for chans, how, image_part, levels in parts:
                 if chans is None:
-                    apply_remap(sampled, table, how, out=out[rows, block_cols], rows=band)
+                    apply_remap(image_part, table, how, out=out[rows, block_cols], rows=band,
+                                antialias=antialias, levels=levels)
                 else:
                     dst = out[rows, block_cols, chans]
-                    dst[...] = apply_remap(np.ascontiguousarray(sampled[..., chans]), table,
-                                           how, rows=band)
+                    dst[...] = apply_remap(image_part, table, how, rows=band,
+                                           antialias=antialias, levels=levels)
             if (done := finished(rows)) is not None:
                 yield done
-        del sampled
+        del sampled, parts
 
 
 def _channel_groups(interp: str | Sequence[str]) -> list[tuple[slice | None, str]]:
@@ -305,6 +346,61 @@ def _channel_groups(interp: str | Sequence[str]) -> list[tuple[slice | None, str
             groups.append((slice(start, k), names[start]))
             start = k
     return groups
+
+
+_STREAM_BAND = 256  # output rows sampled at once while the source still decodes
+
+
+def _streams(table: RemapTable, interp: str, antialias: str) -> bool:
+    """Whether a band of output can be sampled as soon as the source rows it reads are
+    decoded: for sources sampled in place, unless the filter reads a pyramid (built
+    from the whole eye)."""
+    if not table.source.sampler().in_place or table.copies_faces:
+        return False
+    return not filters(table, interp, antialias) or table.footprint.levels == 0
+
+
+def _rows_needed(table: RemapTable, band: slice, interp: str, antialias: str) -> int:
+    """How many rows of the source eye (from its top) sampling output rows ``band`` reads."""
+    height = table.source.sampler().shape[0]
+    stop = float(np.max(table.map_y[band])) + PAD + 1  # the widest kernel reaches PAD rows
+    if filters(table, interp, antialias):
+        for group in table.footprint.groups:
+            k0, k1 = group.segments_in(band)
+            if k1 > k0:
+                taps = group.m1[k0 * group.taps_row : k1 * group.taps_row, :, 1]
+                stop = max(stop, float(taps.max()) + 2)
+    return int(min(height, max(1, np.ceil(stop))))
+
+
+class _EyeRows:
+    """One source eye, prepared (NaN repair, decoding to linear) band by band as its
+    rows arrive, into the working image its table samples.
+
+    ``prepare`` is called on consecutive row bands of the eye (so a 3×3 NaN repair
+    sees the neighbours within its band); it works in place when it returns its
+    input's dtype, else into one new working image.
+    """
+
+    def __init__(self, view: np.ndarray, prepare: Callable[[np.ndarray], np.ndarray] | None,
+                 ready: Callable[[int], None], offset: int) -> None:
+        self.view, self.prepare, self.ready, self.offset = view, prepare, ready, offset
+        self.done = 0
+        self.array: np.ndarray = view
+
+    def prepare_to(self, stop: int) -> None:
+        """Make rows ``[0, stop)`` of :attr:`array` ready to sample."""
+        if stop <= self.done:
+            return
+        self.ready(self.offset + stop)
+        rows = self.view[self.done : stop]
+        result = rows if self.prepare is None else self.prepare(rows)
+        dtype = working_dtype(result.dtype)
+        if self.done == 0 and (dtype != self.view.dtype or not np.shares_memory(result, rows)):
+            self.array = np.empty(self.view.shape, dtype)  # decoded to another type
+        if self.array is not self.view or not np.shares_memory(result, rows):
+            self.array[self.done : stop] = result
+        self.done = stop
 
 
 def _default_size(source: Side, target_format: str) -> int:
@@ -337,6 +433,7 @@ def reproject(
     out_convention: str | None = None,
     interp: str = "bilinear",
     rotation: tuple[float, float, float] | None = None,
+    antialias: str = "auto",
 ) -> np.ndarray:
     """Convert a panorama array from one format to another.
 
@@ -367,6 +464,13 @@ def reproject(
         ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
     rotation
         ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
+    antialias
+        ``"auto"`` (default): where an output texel covers more than about two
+        source pixels, it gets the source's area average over it, as a
+        supersampled render at the output size would show (non-negative
+        weights: no ringing around HDR highlights); elsewhere, and always for
+        ``interp="nearest"``, plain interpolation. ``"off"``: plain
+        interpolation everywhere (aliases when shrinking).
 
     Returns
     -------
@@ -387,6 +491,7 @@ def reproject(
     out_convention = convention if out_convention is None else out_convention
     validate_choice("cube convention", out_convention, CONVENTIONS, "out_convention")
     validate_choice("interpolation", interp, INTERPOLATIONS, "interp")
+    validate_choice("antialias", antialias, ANTIALIAS, "antialias")
     stereo = _check_stereo(stereo)
     packing = _check_packing("packing", packing)
     out_packing = _check_packing("out_packing", out_packing)
@@ -402,7 +507,8 @@ def reproject(
     tgt = target_side(target, stereo=src.packing is not None, packing=out_packing, size=size,
                       convention=out_convention)
     out = np.empty(tgt.shape + image.shape[2:], working_dtype(image.dtype))
-    for _ in reproject_bands(image, out, src, tgt, interp=interp, rotation=rotation):
+    for _ in reproject_bands(image, out, src, tgt, interp=interp, rotation=rotation,
+                             antialias=antialias):
         pass
     if target == "faces":
         n = tgt.projection.shape[1]
@@ -436,6 +542,7 @@ def equi2cube(
     convention: str = "gearvr",
     interp: str = "bilinear",
     rotation: tuple[float, float, float] | None = None,
+    antialias: str = "auto",
 ) -> np.ndarray:
     """Convert an equirect panorama (mono or stereo) to a Gear VR cube.
 
@@ -463,6 +570,8 @@ def equi2cube(
         ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
     rotation
         ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
+    antialias
+        ``"auto"`` or ``"off"``, as for :func:`reproject`.
 
     Returns
     -------
@@ -487,7 +596,8 @@ def equi2cube(
     validate_choice("cube layout", layout, GEARVR_LAYOUTS, "layout")
     return reproject(image, source="equirect", target=layout, stereo=stereo, packing=packing,
                      face_size=check_positive_int("face_size", face_size),
-                     convention=convention, interp=interp, rotation=rotation)
+                     convention=convention, interp=interp, rotation=rotation,
+                     antialias=antialias)
 
 
 def cube2equi(
@@ -500,6 +610,7 @@ def cube2equi(
     convention: str = "gearvr",
     interp: str = "bilinear",
     rotation: tuple[float, float, float] | None = None,
+    antialias: str = "auto",
 ) -> np.ndarray:
     """Convert a Gear VR cube (mono or stereo) back to an equirect panorama.
 
@@ -524,6 +635,8 @@ def cube2equi(
         ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
     rotation
         ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
+    antialias
+        ``"auto"`` or ``"off"``, as for :func:`reproject`.
 
     Returns
     -------
@@ -544,5 +657,6 @@ def cube2equi(
         raise OptionError(f"width must be a positive even integer, got {width!r}", "width")
     return reproject(image, source=layout, target="equirect", stereo=stereo,
                      out_packing=out_packing, width=None if width is None else int(width),
-                     convention=convention, interp=interp, rotation=rotation)
+                     convention=convention, interp=interp, rotation=rotation,
+                     antialias=antialias)
 
