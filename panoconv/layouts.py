@@ -138,25 +138,8 @@ def eye_regions(height: int, width: int, packing: str | None) -> dict[str, Slice
     return {"right": first, "left": second}
 
 
-def equirect_eye_slices(
-    height: int, width: int, packing: str | None
-) -> dict[str, Slices]:
-    """Locate each eye inside an equirect image.
-
-    Parameters
-    ----------
-    height, width
-        Size of the whole image, pixels.
-    packing
-        ``None`` for mono, else one of :data:`STEREO_PACKINGS`.
-
-    Returns
-    -------
-    dict
-        ``{"mono": (rows, cols)}`` or ``{"left": ..., "right": ...}``, each a
-        pair of slices to index the image with.
-    """
-    return eye_regions(height, width, packing)
+equirect_eye_slices = eye_regions
+"""The eyes of an equirect image: :func:`eye_regions` (one stereo layer for every format)."""
 
 
 def cube_shape(face_size: int, layout: str, stereo: bool) -> tuple[int, ...]:
