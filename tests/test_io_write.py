@@ -284,6 +284,30 @@ class TestStaleTemporaries:
         assert report.removed == (str(live),) and report.freed_bytes == 1000
         assert all(p.exists() for p in (other_host, mine, legacy))
 
+    def test_zombie_owner_is_gone(self, tmp_path) -> None:
+        # A killed worker whose parent died too may stay a zombie for ever
+        # where PID 1 does not reap; it writes nothing more.
+        proc = subprocess.Popen([sys.executable, "-c", self.NAME + "; import time; time.sleep(60)",
+                                 tmp_path / "z.exr"], stdout=subprocess.PIPE, text=True)
+        try:
+            assert proc.stdout is not None
+            left = tmp_path / os.path.basename(proc.stdout.readline().strip())
+            left.write_bytes(b"half a frame")
+            proc.send_signal(signal.SIGKILL)
+            deadline = time.monotonic() + 10
+            while time.monotonic() < deadline:  # killed, not reaped: a zombie
+                with open(f"/proc/{proc.pid}/stat", "rb") as fh:
+                    if fh.read().rsplit(b")", 1)[1].split()[0] == b"Z":
+                        break
+                time.sleep(0.01)
+            else:
+                pytest.fail("the child never became a zombie")
+            assert recover_folder(tmp_path).removed == (str(left),)
+        finally:
+            proc.kill()
+            proc.wait()
+            proc.stdout.close()
+
     def test_kill9_leftover_removed_by_the_next_write(self, tmp_path) -> None:
         code = ("import numpy as np, sys; from panoconv.io import write_image;"
                 "write_image(sys.argv[1], np.ones((3000, 3000, 3), np.float32))")

@@ -43,14 +43,20 @@ class TempOwner:
 
 
 def _proc_start(pid: int) -> int | None:
-    """Start time of process ``pid`` in clock ticks since boot, or None if it is not running."""
+    """Start time of process ``pid`` in clock ticks since boot, or None if it is not running.
+
+    A zombie (ended, not yet reaped) counts as not running.
+    """
     try:
         with open(f"/proc/{pid}/stat", "rb") as fh:
             stat = fh.read()
     except (FileNotFoundError, ProcessLookupError):
         return None
-    # Field 22; the command name (field 2) may hold spaces and parentheses.
-    return int(stat[stat.rindex(b")") + 2:].split()[19])
+    # The command name (field 2) may hold spaces and parentheses.
+    fields = stat[stat.rindex(b")") + 2:].split()
+    if fields[0] in (b"Z", b"X"):  # a zombie writes nothing more; its parent may never reap it
+        return None
+    return int(fields[19])  # field 22
 
 
 @functools.lru_cache(maxsize=1)
