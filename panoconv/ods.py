@@ -30,7 +30,7 @@ import numpy as np
 
 from . import geometry
 from ._typing import FloatArray
-from .errors import OptionError, validate_choice
+from .errors import OptionError, ShapeError, check_positive_int, validate_choice
 from .layouts import (
     STEREO_PACKINGS,
     cube_eye_slices,
@@ -117,30 +117,53 @@ def ods_rays(
     Returns
     -------
     tuple of ndarray
-        ``(origin, direction)``, both ``(..., 3)`` float; directions unit length.
-        At the exact poles ``d × up`` vanishes and the origin is 0.
+        ``(origin, direction)``, both ``(..., 3)`` float (float64 unless the
+        input is float32); directions unit length. At the exact poles
+        ``d × up`` vanishes and the origin is 0. Both are views of
+        component-major arrays (``x[..., 0]`` is contiguous), which keeps the
+        per-component arithmetic of a renderer fast.
     """
     if isinstance(eye, str):
         validate_choice("eye", eye, EYES)
-    d = np.asarray(direction, dtype=np.result_type(direction, np.float32))
-    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-    sign = np.asarray(_EYE_SIGN[eye] if isinstance(eye, str) else eye, d.dtype)
+    validate_choice("pole merge", pole_merge, POLE_MERGES)
     if ipd < 0:
         raise OptionError(f"ipd must be ≥ 0, got {ipd}")
-    _, lat = geometry.direction_to_lonlat(d)
-    scale = sign * (ipd / 2) * merge_factor(lat, pole_merge, *merge_angles_deg)
+    if convergence is not None and convergence <= 0:
+        raise OptionError(f"convergence distance must be > 0, got {convergence}")
+    d = np.asarray(direction, dtype=np.result_type(direction, np.float32))
+    if d.shape[-1:] != (3,):
+        raise ShapeError(f"direction array must have shape (..., 3), got {d.shape}",
+                         expected="(..., 3)", actual=d.shape)
+    # Component by component, into component-major outputs: each component is
+    # contiguous, and there are no (..., 3) temporaries.
+    shape = np.broadcast_shapes(d.shape[:-1], np.shape(eye) if not isinstance(eye, str) else ())
+    unit = np.empty((3,) + d.shape[:-1], d.dtype)
+    x, y, z = _normalise(d[..., 0], d[..., 1], d[..., 2], unit)
+    sign = np.asarray(_EYE_SIGN[eye] if isinstance(eye, str) else eye, d.dtype)
+    scale = sign * (ipd / 2)
+    if pole_merge != "none":  # f = 1 needs no latitude
+        _, lat = geometry.direction_to_lonlat(np.moveaxis(unit, 0, -1))
+        scale = scale * merge_factor(lat, pole_merge, *merge_angles_deg)
     # d × up with up = +Y is (−dz, 0, dx); its length is cos φ.
-    side = np.stack([-d[..., 2], np.zeros_like(d[..., 0]), d[..., 0]], axis=-1)
-    norm = np.linalg.norm(side, axis=-1, keepdims=True)
+    side_norm = np.sqrt(z * z + x * x)
+    origin = np.empty((3,) + shape, d.dtype)
     with np.errstate(invalid="ignore", divide="ignore"):
-        side = np.where(norm > 0, side / norm, 0.0)
-    origin = (scale[..., None] * side).astype(d.dtype, copy=False)
+        np.multiply(scale, np.where(side_norm > 0, -z / side_norm, 0.0), out=origin[0])
+        np.multiply(scale, np.zeros((), d.dtype), out=origin[1])
+        np.multiply(scale, np.where(side_norm > 0, x / side_norm, 0.0), out=origin[2])
     if convergence is not None:
-        if convergence <= 0:
-            raise OptionError(f"convergence distance must be > 0, got {convergence}")
-        d = convergence * d - origin
-        d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-    return origin, d
+        unit = np.empty(origin.shape, d.dtype)
+        _normalise(convergence * x - origin[0], convergence * y - origin[1],
+                   convergence * z - origin[2], unit)
+    return np.moveaxis(origin, 0, -1), np.moveaxis(unit, 0, -1)
+
+
+def _normalise(x: FloatArray, y: FloatArray, z: FloatArray, out: np.ndarray) -> np.ndarray:
+    """``(x, y, z) / |(x, y, z)|`` into ``out`` (3, ...); the sum in numpy's norm's order."""
+    norm = np.sqrt(x * x + y * y + z * z)
+    for k, component in enumerate((x, y, z)):
+        np.divide(component, norm, out=out[k])
+    return out
 
 
 def houdini_lens_rays(
@@ -176,6 +199,10 @@ def houdini_lens_rays(
 class RayLayout:
     """The pixel grid of a layout, for rendering: directions and eyes of pixels.
 
+    :meth:`directions` is the one place that maps a layout's pixels to world
+    directions; renderers, tests and fixtures all go through it, so a new
+    panorama format only has to be taught here (see Notes).
+
     Parameters
     ----------
     layout
@@ -184,16 +211,32 @@ class RayLayout:
     size
         Equirect width of one eye, or cube face size, pixels.
     stereo
-        For cube layouts: twelve faces, right eye first.
+        Both eyes or one. Default (None): from the layout — the stereo
+        packings and cubes are stereo (twelve faces, right eye first),
+        ``mono`` is not. ``False`` with a cube layout gives six faces; a value
+        that contradicts an equirect layout's name is refused.
     convention
         Cube convention.
     eye
-        Eye of mono layouts: ``"left"``, ``"right"`` or ``"centre"``.
+        Eye of a mono layout: ``"left"``, ``"right"`` or ``"centre"``.
+        Stereo layouts hold both eyes and ignore it.
+
+    Notes
+    -----
+    A layout is a set of *eye blocks* (:meth:`eye_blocks`: where each eye's
+    picture sits in the image) and one *projection* that maps continuous pixel
+    coordinates inside a block to directions (:meth:`_block_directions`).
+    Adding a format (EAC, a 3×2 cube, VR180, a pinhole camera) means: a name in
+    :data:`SYNTH_LAYOUTS`, its :attr:`shape`, its blocks, and a branch of
+    ``_block_directions`` that calls the format's pixel → direction function in
+    :mod:`panoconv.geometry`. That function must broadcast: ``directions``
+    hands it either matched point arrays or a grid (a column of rows and a row
+    of columns), and the grid case is what keeps rendering fast.
     """
 
     layout: str
     size: int
-    stereo: bool = True
+    stereo: bool | None = None
     convention: str = "gearvr"
     eye: str = "centre"
 
@@ -201,15 +244,25 @@ class RayLayout:
         validate_choice("layout", self.layout, SYNTH_LAYOUTS)
         validate_choice("eye", self.eye, EYES)
         validate_choice("cube convention", self.convention, tuple(geometry.CUBE_CONVENTIONS))
-        if int(self.size) != self.size or self.size <= 0:
-            raise OptionError(f"size must be a positive integer, got {self.size}")
+        check_positive_int("size", self.size)
         if self.is_equirect and self.size % 2:
-            raise OptionError(f"equirect width must be even, got {self.size}")
+            raise OptionError(f"equirect width must be even, got {self.size}", parameter="size")
+        if self.is_equirect and self.stereo is not None and self.stereo != (self.layout != "mono"):
+            raise OptionError(
+                f"layout {self.layout!r} is {'mono' if self.layout == 'mono' else 'stereo'}, "
+                f"but stereo={self.stereo} was asked for", parameter="stereo")
 
     @property
     def is_equirect(self) -> bool:
         """True for the equirect layouts."""
         return self.layout in ("mono",) + STEREO_PACKINGS
+
+    @property
+    def is_stereo(self) -> bool:
+        """True if the image holds both eyes."""
+        if self.is_equirect:
+            return self.layout != "mono"
+        return self.stereo is not False
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -221,17 +274,21 @@ class RayLayout:
             return (n, n)
         if self.layout in ("lr", "rl"):
             return (n // 2, 2 * n)
-        eyes = 2 if self.stereo else 1
+        eyes = 2 if self.is_stereo else 1
         return (6 * n * eyes, n) if self.layout in ("strip", "faces") else (n, 6 * n * eyes)
 
-    def _regions(self) -> dict[str, tuple[slice, slice]]:
+    def eye_blocks(self) -> dict[str, tuple[slice, slice]]:
+        """Where each eye's picture sits: ``{eye: (rows, cols)}`` slices of the image.
+
+        Eyes are ``"left"``, ``"right"``, or the mono layout's :attr:`eye`.
+        """
         h, w = self.shape
         if self.layout == "mono":
             return {self.eye: (slice(0, h), slice(0, w))}
         if self.is_equirect:
             return equirect_eye_slices(h, w, self.layout)
         layout = "hstrip" if self.layout == "hstrip" else "strip"
-        blocks = cube_eye_slices(self.size, layout, self.stereo)
+        blocks = cube_eye_slices(self.size, layout, self.is_stereo)
         return {(self.eye if k == "mono" else k): v for k, v in blocks.items()}
 
     def directions(self, rows: FloatArray, cols: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -240,36 +297,82 @@ class RayLayout:
         Parameters
         ----------
         rows, cols
-            Pixel coordinates (centres at integers), broadcast together.
+            Pixel coordinates (centres at integers), broadcast together. A
+            grid — ``rows`` of shape ``(R, 1)`` and ``cols`` of shape ``(1, C)``,
+            as :func:`numpy.ogrid` gives — is computed block by block on the
+            two axes alone, much faster than the same points as full arrays.
 
         Returns
         -------
         tuple of ndarray
-            ``(direction (..., 3), eye_sign (...))``; sign −1 left, +1 right, 0 centre.
+            ``(direction (..., 3), eye_sign (...))``, float64; sign −1 left, +1
+            right, 0 centre. Directions are unnormalised (cube: major component
+            ±1; equirect: unit) and zero outside the image. The direction array
+            is a view of a component-major ``(3, ...)`` array.
         """
-        rows, cols = np.broadcast_arrays(np.asarray(rows, np.float64),
-                                         np.asarray(cols, np.float64))
-        out = np.zeros(rows.shape + (3,), np.float64)
-        sign = np.zeros(rows.shape, np.float64)
-        n = self.size
-        for eye, (rs, cs) in self._regions().items():
-            inside = ((rows >= rs.start - 0.5) & (rows < rs.stop - 0.5)
-                      & (cols >= cs.start - 0.5) & (cols < cs.stop - 0.5))
-            if not inside.any():
-                continue
-            r, c = rows[inside] - rs.start, cols[inside] - cs.start
-            if self.is_equirect:
-                eh, ew = rs.stop - rs.start, cs.stop - cs.start
-                out[inside] = geometry.equirect_pixel_to_direction(c, r, ew, eh)
+        rows = np.asarray(rows, np.float64)
+        cols = np.asarray(cols, np.float64)
+        grid = rows.ndim == cols.ndim == 2 and rows.shape[1] == 1 and cols.shape[0] == 1
+        if not grid:
+            rows, cols = np.broadcast_arrays(rows, cols)
+        shape = np.broadcast_shapes(rows.shape, cols.shape)
+        out = np.zeros((3,) + shape, np.float64)
+        sign = np.zeros(shape, np.float64)
+        for eye, (rs, cs) in self.eye_blocks().items():
+            # Pixel r covers [r − ½, r + ½): a block owns its pixels' whole area.
+            in_rows = (rows >= rs.start - 0.5) & (rows < rs.stop - 0.5)
+            in_cols = (cols >= cs.start - 0.5) & (cols < cs.stop - 0.5)
+            if grid:
+                ri, ci = np.flatnonzero(in_rows[:, 0]), np.flatnonzero(in_cols[0])
+                if not (ri.size and ci.size):
+                    continue
+                index: tuple[object, ...] = (_as_index(ri), _as_index(ci))
+                if not any(isinstance(i, slice) for i in index):
+                    index = np.ix_(ri, ci)
+                r, c = rows[ri] - rs.start, cols[:, ci] - cs.start
             else:
-                along = r if self.layout != "hstrip" else c
-                across = c if self.layout != "hstrip" else r
-                slot = np.clip(np.floor((along + 0.5) / n), 0, 5).astype(np.intp)
-                local = along - slot * n
-                i, j = (across, local) if self.layout != "hstrip" else (local, across)
-                out[inside] = geometry.cube_pixel_to_direction(slot, i, j, n, self.convention)
-            sign[inside] = _EYE_SIGN[eye]
-        return out, sign
+                inside = in_rows & in_cols
+                if not inside.any():
+                    continue
+                index = (inside,)
+                r, c = rows[inside] - rs.start, cols[inside] - cs.start
+            d = self._block_directions(r, c, rs.stop - rs.start, cs.stop - cs.start, grid)
+            for k in range(3):
+                out[k][index] = d[..., k]
+            sign[index] = _EYE_SIGN[eye]
+        return np.moveaxis(out, 0, -1), sign
+
+    def _block_directions(self, r: FloatArray, c: FloatArray, height: int, width: int,
+                          grid: bool) -> FloatArray:
+        """Directions ``(..., 3)`` at coordinates inside one eye block of ``height × width``.
+
+        ``r`` and ``c`` are matched points, or with ``grid`` an ``(R, 1)`` column
+        of rows and a ``(1, C)`` row of columns.
+        """
+        if self.is_equirect:
+            return geometry.equirect_pixel_to_direction(c, r, width, height)
+        n = self.size
+        hstrip = self.layout == "hstrip"
+        along, across = (c, r) if hstrip else (r, c)
+        slot = np.clip(np.floor((along + 0.5) / n), 0, 5).astype(np.intp)
+        local = along - slot * n
+        if not grid:  # matched points: one call with an array of slots
+            i, j = (local, across) if hstrip else (across, local)
+            return geometry.cube_pixel_to_direction(slot, i, j, n, self.convention)
+        # A grid: face by face, each face's coordinates stay one axis each.
+        out = np.empty(np.broadcast_shapes(r.shape, c.shape) + (3,), np.float64)
+        axis = 1 if hstrip else 0
+        slots = slot.reshape(-1)
+        for k in np.unique(slots):
+            sel = np.flatnonzero(slots == k)
+            part = np.take(local, sel, axis=axis)
+            i, j = (part, across) if hstrip else (across, part)
+            face = geometry.cube_pixel_to_direction(int(k), i, j, n, self.convention)
+            if hstrip:
+                out[:, sel] = face
+            else:
+                out[sel] = face
+        return out
 
     def rays(
         self,
@@ -292,6 +395,12 @@ class RayLayout:
     def pixel_rays(self, **kwargs: object) -> tuple[FloatArray, FloatArray]:
         """ODS rays through every pixel centre: ``(H, W, 3)`` origins and directions."""
         h, w = self.shape
-        rows, cols = np.mgrid[0:h, 0:w]
+        rows, cols = np.ogrid[0:h, 0:w]
         return self.rays(rows, cols, **kwargs)  # type: ignore[arg-type]
 
+
+def _as_index(positions: np.ndarray) -> slice | np.ndarray:
+    """A slice for a run of consecutive positions (fast assignment), else the positions."""
+    if positions[-1] - positions[0] + 1 == positions.size:
+        return slice(int(positions[0]), int(positions[-1]) + 1)
+    return positions

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._typing import FloatArray
-from .errors import OptionError
+from .errors import OptionError, check_positive_int
 from .ods import POLE_MERGES, RayLayout, ods_rays
 
 __all__ = ["Room", "Sphere", "render", "render_probe", "render_rays", "trace"]
@@ -113,16 +113,12 @@ def _label_mask(text: str) -> np.ndarray:
     return mask
 
 
-def _sample_mask(mask: np.ndarray, a: FloatArray, b: FloatArray, width: float) -> FloatArray:
-    """Mask value at view coordinates (a right, b down), the label ``width`` wide, centred."""
-    mh, mw = mask.shape
-    height = width * mh / mw
-    col = ((a / width) + 0.5) * mw
-    row = ((b / height) + 0.5) * mh
-    inside = (col >= 0) & (col < mw) & (row >= 0) & (row < mh)
-    ci = np.clip(col.astype(np.intp), 0, mw - 1)
-    ri = np.clip(row.astype(np.intp), 0, mh - 1)
-    return np.where(inside, mask[ri, ci], 0.0)
+# Rays are culled against each sphere in runs of this many consecutive rays
+# (renderers order rays so that a run is a compact patch of the image).
+_TILE = 64
+# Culling keeps every ray that could hit a sphere this much larger: far more
+# than float32 rounding can move a hit, so culling never changes a pixel.
+_CULL_SCALE, _CULL_PAD = 1.001, 1e-4
 
 
 def trace(room: Room, origin: FloatArray, direction: FloatArray) -> FloatArray:
@@ -140,107 +136,263 @@ def trace(room: Room, origin: FloatArray, direction: FloatArray) -> FloatArray:
     ndarray
         ``(M, 3)`` float32 scene-linear RGB; the lamp is ≥ 17, walls and objects
         roughly 0.05–1.
+
+    Notes
+    -----
+    Arithmetic is float32, one component array at a time. Spheres are tested
+    only against runs of rays whose directions can reach them (a conservative
+    bound per run of consecutive rays), so rays in image order trace fastest;
+    the result does not depend on the order.
     """
-    o = np.asarray(origin, np.float32)
-    d = np.asarray(direction, np.float32)
-    m = o.shape[0]
-    big = np.float32(1e30)
-    # Exit distance through the box, and which wall.
-    t_axes = np.empty((m, 3), np.float32)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for axis, (lo, hi) in enumerate(room.bounds):
-            bound = np.where(d[:, axis] > 0, np.float32(hi), np.float32(lo))
-            t_axes[:, axis] = np.where(d[:, axis] != 0, (bound - o[:, axis]) / d[:, axis], big)
-    wall_axis = np.argmin(t_axes, axis=1)
-    t_best = t_axes[np.arange(m), wall_axis]
+    o = tuple(np.asarray(origin[:, k], np.float32) for k in range(3))
+    d = tuple(np.asarray(direction[:, k], np.float32) for k in range(3))
+    m = o[0].shape[0]
+    t_best, wall_axis = _box_exit(room, o, d)
     hit_obj = np.full(m, -1, np.int16)
-    for k, sphere in enumerate(room.spheres):
-        oc = o - np.asarray(sphere.centre, np.float32)
-        b = np.einsum("ij,ij->i", oc, d)
-        c = np.einsum("ij,ij->i", oc, oc) - np.float32(sphere.radius**2)
-        disc = b * b - c
-        ok = disc >= 0
-        t = -b - np.sqrt(np.where(ok, disc, 0))
-        closer = ok & (t > 0) & (t < t_best)
-        t_best = np.where(closer, t, t_best)
-        hit_obj[closer] = k
-    p = o + d * t_best[:, None]
-    out = np.zeros((m, 3), np.float32)
+    _hit_spheres(room, o, d, t_best, hit_obj)
+    p = tuple(o[k] + d[k] * t_best for k in range(3))
+    out = np.zeros((3, m), np.float32)
     lamp = next((s for s in reversed(room.spheres) if s.emissive), None)
-
-    def shade(albedo: np.ndarray, normal: np.ndarray, where: np.ndarray) -> np.ndarray:
-        light = np.full(where.sum(), room.ambient, np.float32)
-        if lamp is not None:
-            to = np.asarray(lamp.centre, np.float32) - p[where]
-            dist2 = np.einsum("ij,ij->i", to, to)
-            cos = np.einsum("ij,ij->i", to, normal) / np.sqrt(dist2)
-            light += room.light_power * np.clip(cos, 0, None) / dist2
-        return albedo * light[:, None]
-
-    on_wall = hit_obj < 0
-    if room.walls and on_wall.any():
-        axis = wall_axis[on_wall]
-        upper = d[on_wall, axis] > 0
-        q = p[on_wall]
+    if room.walls:
+        on_wall = hit_obj < 0
+        upper = np.where(wall_axis == 0, d[0], np.where(wall_axis == 1, d[1], d[2])) > 0
         for label, (w_axis, w_upper, base) in _WALLS.items():
-            sel = (axis == w_axis) & (upper == bool(w_upper))
-            if not sel.any():
-                continue
-            pts = q[sel]
-            forward, right, down = (np.asarray(v, np.float32) for v in VIEW_FRAMES[label])
-            a, bb = pts @ right, pts @ down
-            cell = np.floor(a / room.checker) + np.floor(bb / room.checker)
-            dark = (cell.astype(np.int64) % 2 == 1)[:, None]
-            albedo = np.where(dark, np.asarray(base, np.float32) * 0.45, np.asarray(base))
-            ink = _sample_mask(_label_mask(label), a, bb, 2.4)[:, None]
-            albedo = albedo * (1 - 0.85 * ink) + 0.9 * ink * np.float32(0.02)
-            normal = np.broadcast_to(-forward, pts.shape)
-            idx = np.flatnonzero(on_wall)[sel]
-            mask = np.zeros(m, bool)
-            mask[idx] = True
-            out[idx] = shade(albedo.astype(np.float32), normal, mask)
+            idx = np.flatnonzero(on_wall & (wall_axis == w_axis) & (upper == bool(w_upper)))
+            if idx.size:
+                out[:, idx] = _shade_wall(room, label, base, tuple(c[idx] for c in p), lamp)
     for k, sphere in enumerate(room.spheres):
-        sel = hit_obj == k
-        if not sel.any():
+        idx = np.flatnonzero(hit_obj == k)
+        if not idx.size:
             continue
         colour = np.asarray(sphere.colour, np.float32)
         if sphere.emissive:
-            out[sel] = colour
+            out[:, idx] = colour[:, None]
         else:
-            normal = (p[sel] - np.asarray(sphere.centre, np.float32)) / np.float32(sphere.radius)
-            out[sel] = shade(np.broadcast_to(colour, normal.shape), normal, sel)
-    return out
+            pts = tuple(c[idx] for c in p)
+            normal = tuple((pts[i] - np.float32(sphere.centre[i])) / np.float32(sphere.radius)
+                           for i in range(3))
+            out[:, idx] = colour[:, None] * _light(room, lamp, pts, normal)
+    return out.T
+
+
+Vec3 = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _dot3(a: Vec3, b: Vec3) -> np.ndarray:
+    # The order of numpy's einsum("ij,ij->i"): the images do not change.
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _box_exit(room: Room, o: Vec3, d: Vec3) -> tuple[np.ndarray, np.ndarray]:
+    """Distance to the box wall each ray leaves through, and that wall's axis (0–2)."""
+    big = np.float32(1e30)
+    t = []
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for axis, (lo, hi) in enumerate(room.bounds):
+            bound = np.where(d[axis] > 0, np.float32(hi), np.float32(lo))
+            t.append(np.where(d[axis] != 0, (bound - o[axis]) / d[axis], big))
+    # argmin: the first axis of the smallest distance.
+    first = (t[0] <= t[1]) & (t[0] <= t[2])
+    second = ~first & (t[1] <= t[2])
+    wall_axis = (~first).view(np.int8) + (~first & ~second).view(np.int8)
+    return np.where(first, t[0], np.where(second, t[1], t[2])), wall_axis
+
+
+def _hit_spheres(room: Room, o: Vec3, d: Vec3, t_best: np.ndarray,
+                 hit_obj: np.ndarray) -> None:
+    """Nearest sphere hits, in place: ``t_best`` shortens, ``hit_obj`` gets the index."""
+    m = t_best.shape[0]
+    if m == 0 or not room.spheres:
+        return
+    # Bounds of the origins (one box) and of the directions (a box per run).
+    o_lo = np.array([c.min() for c in o], np.float64)
+    o_hi = np.array([c.max() for c in o], np.float64)
+    o_mid = (o_lo + o_hi) / 2
+    o_rad = float(np.linalg.norm(o_hi - o_lo)) / 2 + 1e-6
+    d_lo, d_hi = zip(*(_run_bounds(c, _TILE) for c in d))
+    for k, sphere in enumerate(room.spheres):
+        runs = _runs_reaching(np.asarray(sphere.centre, np.float64) - o_mid, o_rad,
+                              sphere.radius * _CULL_SCALE + _CULL_PAD, d_lo, d_hi)
+        if not runs.any():
+            continue
+        if runs.all():
+            idx: slice | np.ndarray = slice(None)
+        else:
+            idx = np.flatnonzero(np.repeat(runs, _TILE)[:m])
+        oc = tuple(o[i][idx] - np.float32(sphere.centre[i]) for i in range(3))
+        dd = tuple(c[idx] for c in d)
+        b = _dot3(oc, dd)
+        c = _dot3(oc, oc) - np.float32(sphere.radius**2)
+        disc = b * b - c
+        ok = disc >= 0
+        t = -b - np.sqrt(np.where(ok, disc, 0))
+        sub = t_best[idx]
+        closer = ok & (t > 0) & (t < sub)
+        t_best[idx] = np.where(closer, t, sub)
+        if isinstance(idx, slice):
+            hit_obj[closer] = k
+        else:
+            hit_obj[idx[closer]] = k
+
+
+def _run_bounds(x: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Minimum and maximum (float64) of each run of ``size`` consecutive values."""
+    full = x.shape[0] // size
+    head = x[: full * size].reshape(full, size)
+    lo, hi = head.min(axis=1), head.max(axis=1)
+    if full * size < x.shape[0]:
+        tail = x[full * size:]
+        lo, hi = np.append(lo, tail.min()), np.append(hi, tail.max())
+    return lo.astype(np.float64), hi.astype(np.float64)
+
+
+def _runs_reaching(offset: np.ndarray, o_rad: float, radius: float,
+                   d_lo: Sequence[np.ndarray], d_hi: Sequence[np.ndarray]) -> np.ndarray:
+    """Which runs of rays may hit a sphere (True unless surely not).
+
+    ``offset`` is the sphere centre seen from the middle of the origins' box,
+    ``o_rad`` that box's half-diagonal. A ray from any of those origins can only
+    hit the sphere if its unit direction is within ``asin(radius/(D − o_rad)) +
+    asin(o_rad/D)`` of the offset's direction; a run's direction box bounds its
+    largest cosine to it.
+    """
+    dist = float(np.linalg.norm(offset))
+    if dist <= radius + o_rad:
+        return np.ones(d_lo[0].shape, bool)
+    angle = np.arcsin(min(1.0, radius / (dist - o_rad))) + np.arcsin(min(1.0, o_rad / dist))
+    if angle >= np.pi:
+        return np.ones(d_lo[0].shape, bool)
+    axis = offset / dist
+    best_cos = sum(np.maximum(axis[i] * d_lo[i], axis[i] * d_hi[i]) for i in range(3))
+    # Directions are unit only to float32 precision: a little slack.
+    return best_cos >= np.cos(angle) - 1e-6
+
+
+def _light(room: Room, lamp: Sphere | None, pts: Vec3,
+           normal: Vec3 | tuple[int, int]) -> np.ndarray:
+    """Ambient plus the lamp's cosine-weighted inverse-square light at points.
+
+    ``normal`` is per point, or ``(axis, sign)`` for a wall facing along an axis.
+    """
+    light = np.full(pts[0].shape[0], room.ambient, np.float32)
+    if lamp is not None:
+        to = tuple(np.float32(lamp.centre[i]) - pts[i] for i in range(3))
+        dist2 = _dot3(to, to)  # type: ignore[arg-type]
+        if isinstance(normal[0], int):  # an axis: the dot product is that component
+            axis, sign = normal
+            to_dot_normal = to[axis] if sign > 0 else -to[axis]  # type: ignore[index]
+        else:
+            to_dot_normal = _dot3(to, normal)  # type: ignore[arg-type]
+        cos = to_dot_normal / np.sqrt(dist2)
+        light += room.light_power * np.clip(cos, 0, None) / dist2
+    return light
+
+
+def _shade_wall(room: Room, label: str, base: tuple[float, float, float], pts: Vec3,
+                lamp: Sphere | None) -> np.ndarray:
+    """``(3, K)`` radiance of points on one wall: checker, label ink, light."""
+    forward, right, down = VIEW_FRAMES[label]
+    a, bb = _axis_dot(pts, right), _axis_dot(pts, down)
+    cell = np.floor(a / room.checker) + np.floor(bb / room.checker)
+    dark = (cell.astype(np.int64) & 1) == 1  # an odd cell (& 1 is % 2, also below 0)
+    albedo = np.empty((3, a.shape[0]), np.float32)
+    for i in range(3):
+        albedo[i] = np.where(dark, np.float32(base[i]) * np.float32(0.45), np.float32(base[i]))
+    # The label: albedo·(1 − 0.85·ink) + 0.9·ink·0.02 with float64 base colours,
+    # computed only where there is ink (elsewhere it is the albedo, exactly).
+    idx, ink = _mask_ink(_label_mask(label), a, bb, 2.4)
+    if idx.size:
+        fade, dark_ink = 1 - 0.85 * ink, 0.9 * ink * np.float32(0.02)
+        on_dark = dark[idx]
+        for i in range(3):
+            plain = np.where(on_dark, np.float64(np.float32(base[i]) * np.float32(0.45)),
+                             base[i])
+            albedo[i, idx] = plain * fade + dark_ink
+    # The wall's normal faces the viewer: −forward, an axis.
+    n_axis = int(np.flatnonzero(forward)[0])
+    return albedo * _light(room, lamp, pts, (n_axis, -forward[n_axis]))
+
+
+def _mask_ink(mask: np.ndarray, a: FloatArray, b: FloatArray,
+              width: float) -> tuple[np.ndarray, np.ndarray]:
+    """A label mask at view coordinates (a right, b down), the label ``width`` wide, centred.
+
+    Returns the indices of the points over the label's rectangle and the mask
+    values there (nearest texel); every other point has no ink.
+    """
+    mh, mw = mask.shape
+    height = width * mh / mw
+    col = ((a / width) + 0.5) * mw
+    row = ((b / height) + 0.5) * mh
+    idx = np.flatnonzero((col >= 0) & (col < mw) & (row >= 0) & (row < mh))
+    ci = np.clip(col[idx].astype(np.intp), 0, mw - 1)
+    ri = np.clip(row[idx].astype(np.intp), 0, mh - 1)
+    return idx, mask[ri, ci]
+
+
+def _axis_dot(pts: Vec3, axis: tuple[int, int, int]) -> np.ndarray:
+    """``pts · axis`` for a signed unit axis: the component, exactly."""
+    k = int(np.flatnonzero(axis)[0])
+    return pts[k] if axis[k] > 0 else -pts[k]
+
+
+_PROBE_COLOURS = {"FRONT": (0.8, 0.2, 0.15), "RIGHT": (0.15, 0.6, 0.2), "BACK": (0.15, 0.25, 0.8),
+                  "LEFT": (0.75, 0.7, 0.1), "UP": (0.7, 0.7, 0.7), "DOWN": (0.5, 0.3, 0.2)}
 
 
 def _probe_radiance(direction: FloatArray, eye_sign: FloatArray) -> FloatArray:
     """Orientation probe: per direction, a coloured region with its name and eye."""
-    d = np.asarray(direction, np.float64)
-    out = np.zeros(d.shape[:-1] + (3,), np.float32)
-    major = np.argmax(np.abs(d), axis=-1)
-    colours = {"FRONT": (0.8, 0.2, 0.15), "RIGHT": (0.15, 0.6, 0.2), "BACK": (0.15, 0.25, 0.8),
-               "LEFT": (0.75, 0.7, 0.1), "UP": (0.7, 0.7, 0.7), "DOWN": (0.5, 0.3, 0.2)}
+    d = tuple(np.asarray(direction[..., k], np.float64) for k in range(3))
+    shape = d[0].shape
+    d = tuple(c.reshape(-1) for c in d)
+    eye_sign = np.broadcast_to(eye_sign, shape).reshape(-1)
+    out = np.zeros((3, d[0].shape[0]), np.float32)
+    ad = tuple(np.abs(c) for c in d)
+    # argmax |d|: the first axis of the largest magnitude.
+    first = (ad[0] >= ad[1]) & (ad[0] >= ad[2])
+    major = (~first).view(np.int8) + (~first & (ad[1] < ad[2])).view(np.int8)
     for label, (forward, right, down) in VIEW_FRAMES.items():
-        f = np.asarray(forward, np.float64)
-        axis = int(np.flatnonzero(f)[0])
-        sel = (major == axis) & (np.sign(d[..., axis]) == f[axis])
-        if not sel.any():
+        axis = int(np.flatnonzero(forward)[0])
+        idx = np.flatnonzero((major == axis) & (np.sign(d[axis]) == forward[axis]))
+        if not idx.size:
             continue
-        v = d[sel] / (d[sel] @ f)[:, None]  # onto the plane one unit ahead
-        a, b = v @ np.asarray(right, float), v @ np.asarray(down, float)
-        grid = ((np.abs(a * 4 - np.rint(a * 4)) < 0.02) | (np.abs(b * 4 - np.rint(b * 4)) < 0.02))
-        base = np.asarray(colours[label], np.float32)
-        rgb = np.where(grid[:, None], base * 0.5, base)
-        ink = _sample_mask(_label_mask(label), a, b + 0.25, 1.5)
-        signs = eye_sign[sel]
+        pts = tuple(c[idx] for c in d)
+        ahead = _axis_dot(pts, forward)
+        v = tuple(c / ahead for c in pts)  # onto the plane one unit ahead
+        a, b = _axis_dot(v, right), _axis_dot(v, down)
+        a4, b4 = a * 4, b * 4
+        grid = (np.abs(a4 - np.rint(a4)) < 0.02) | (np.abs(b4 - np.rint(b4)) < 0.02)
+        # Ink: the name, and the eye's letter (max of the two), sparse.
+        ink = np.zeros(idx.shape, np.float32)
+        inked, values = _mask_ink(_label_mask(label), a, b + 0.25, 1.5)
+        ink[inked] = values
+        has_ink = np.zeros(idx.shape, bool)
+        has_ink[inked] = True
+        signs = eye_sign[idx]
         for sign, letter in ((-1.0, "L"), (1.0, "R")):
-            eye_ink = _sample_mask(_label_mask(letter), a, b - 0.45, 0.35)
-            ink = np.where(signs == sign, np.maximum(ink, eye_ink), ink)
-        out[sel] = rgb * (1 - ink[:, None]) + ink[:, None] * 0.95
-    return out
+            at, values = _mask_ink(_label_mask(letter), a, b - 0.45, 0.35)
+            mine = signs[at] == sign
+            at, values = at[mine], values[mine]
+            ink[at] = np.maximum(ink[at], values)
+            has_ink[at] = True
+        inked = np.flatnonzero(has_ink)
+        ink_here = ink[inked]
+        for i, value in enumerate(_PROBE_COLOURS[label]):
+            base = np.float32(value)
+            rgb = np.where(grid, base * np.float32(0.5), base)
+            # rgb·(1 − ink) + 0.95·ink is rgb itself where there is no ink.
+            rgb[inked] = rgb[inked] * (1 - ink_here) + ink_here * 0.95
+            out[i, idx] = rgb
+    return out.T.reshape(shape + (3,))
 
 
 def _stratified(samples: int) -> np.ndarray:
     return (np.arange(samples, dtype=np.float64) + 0.5) / samples - 0.5
+
+
+# Rays traced at once per band: large enough that NumPy's loops (which release
+# the GIL) dominate the Python between them, small enough to stay in cache.
+_BAND_RAYS = 1 << 15
 
 
 def render_rays(
@@ -248,7 +400,7 @@ def render_rays(
     radiance: object,
     *,
     samples: int = 4,
-    band_rows: int = 16,
+    band_rows: int | None = None,
     threads: int = 2,
     rays: object = None,
     **ray_options: object,
@@ -260,11 +412,13 @@ def render_rays(
     layout
         Pixel grid and eyes.
     radiance
-        ``radiance(origin (M, 3), direction (M, 3), eye_sign (M,)) -> (M, 3)``.
+        ``radiance(origin (M, 3), direction (M, 3), eye_sign (M,)) -> (M, 3)``;
+        rays come in image order, one sample row of a pixel row after another.
     samples
         ``S``: each pixel averages an S×S stratified grid (deterministic).
     band_rows
-        Rows per band (bounds memory to ~``band_rows·W·S²`` rays at a time).
+        Pixel rows per band; default: about 32 768 rays a band. The image does
+        not depend on it.
     threads
         Bands rendered at once.
     rays
@@ -277,27 +431,45 @@ def render_rays(
     ndarray
         ``layout.shape + (3,)`` float32.
     """
-    if int(samples) != samples or samples <= 0:
-        raise OptionError(f"samples must be a positive integer, got {samples}")
+    s = check_positive_int("samples", samples)
     h, w = layout.shape
-    offs = _stratified(int(samples))
+    if band_rows is None:
+        band_rows = max(1, _BAND_RAYS // (w * s * s))
+    band_rows = check_positive_int("band_rows", band_rows)
+    offs = _stratified(s)
+    cols = (np.arange(w, dtype=np.float64)[:, None] + offs[None, :]).reshape(1, -1)
     out = np.empty((h, w, 3), np.float32)
 
     def band(r0: int) -> None:
         r1 = min(h, r0 + band_rows)
-        rows = np.arange(r0, r1, dtype=np.float64)[:, None, None, None] + offs[None, None, :, None]
-        cols = np.arange(w, dtype=np.float64)[None, :, None, None] + offs[None, None, None, :]
-        rows, cols = np.broadcast_arrays(rows, cols)
-        direction, sign = layout.directions(rows, cols)
+        rows = (np.arange(r0, r1, dtype=np.float64)[:, None] + offs[None, :]).reshape(-1, 1)
+        direction, sign = layout.directions(rows, cols)  # (R·S, W·S): a grid
         if rays is None:
             origin, direction = ods_rays(direction, sign, **ray_options)  # type: ignore[arg-type]
         else:
             origin, direction = rays(direction, sign)  # type: ignore[operator]
         rgb = radiance(origin.reshape(-1, 3), direction.reshape(-1, 3), sign.reshape(-1))  # type: ignore[operator]
-        out[r0:r1] = rgb.reshape(r1 - r0, w, -1, 3).mean(axis=2)
+        out[r0:r1] = _pixel_means(np.asarray(rgb), r1 - r0, w, s)
 
     with ThreadPoolExecutor(max(1, int(threads))) as pool:
         list(pool.map(band, range(0, h, band_rows)))
+    return out
+
+
+def _pixel_means(rgb: np.ndarray, rows: int, cols: int, s: int) -> np.ndarray:
+    """Average each pixel's S×S samples of ``(rows·S·cols·S, 3)`` rays in image order.
+
+    Samples are summed in row-major order, one at a time, then divided: exactly
+    what numpy's mean over the samples of a C-ordered ``(…, S², 3)`` array does,
+    so images keep their bits whatever the ray order inside a band.
+    """
+    out = np.empty((rows, cols, 3), np.float32)
+    for c in range(3):
+        samples = rgb[:, c].reshape(rows, s, cols, s)
+        total = samples[:, 0, :, 0].astype(np.float32)
+        for k in range(1, s * s):
+            total += samples[:, k // s, :, k % s]
+        out[..., c] = np.true_divide(total, s * s, dtype=np.float32)
     return out
 
 

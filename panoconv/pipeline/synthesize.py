@@ -81,7 +81,8 @@ def synthesize(
             "--width is for equirect layouts and --face-size for cube layouts"
         )
     size = (width or 2048) if equirect else (face_size or 512)
-    grid = RayLayout(layout, size, stereo=stereo, convention=convention, eye=eye)
+    grid = RayLayout(layout, size, stereo=None if equirect else stereo, convention=convention,
+                     eye=eye)
     is_stereo = layout in STEREO_PACKINGS or (not equirect and stereo)
     outputs = out_paths(os.fspath(out_path), layout, is_stereo)
     for candidate in outputs:
