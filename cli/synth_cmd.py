@@ -12,19 +12,20 @@ from .common import CONVENTIONS, common, print_result, report
 @click.command("synth")
 @click.argument("out_path", metavar="OUT", type=click.Path(dir_okay=False))
 @click.option("--layout", type=click.Choice(("tb", "bt", "lr", "rl", "mono", "strip", "hstrip",
-                                             "faces")), default="tb", show_default=True,
-              help="Layout to render (mono = mono equirect).")
+                                             "faces")), default=None,
+              help="Layout to render (mono = mono equirect) [default: tb; mono with --mono].")
 @click.option("--width", type=click.IntRange(min=2), default=None,
               help="Equirect width of one eye [default: 2048].")
 @click.option("--face-size", type=click.IntRange(min=1), default=None,
               help="Cube face size [default: 512].")
-@click.option("--mono", "mono", is_flag=True, help="Cube layouts: six faces, not twelve.")
-@click.option("--eye", type=click.Choice(("left", "right", "centre")), default="centre",
-              show_default=True, help="Eye of a mono layout.")
-@click.option("--ipd", type=click.FloatRange(min=0), default=0.064, show_default=True,
-              help="Eye separation, metres.")
-@click.option("--pole-merge", type=click.Choice(("none", "cos", "blender")), default="none",
-              show_default=True, help="Fade the eye offset towards the poles.")
+@click.option("--mono", "mono", is_flag=True,
+              help="One eye (--eye): six cube faces, or a mono equirect.")
+@click.option("--eye", type=click.Choice(("left", "right", "centre")), default=None,
+              help="Eye of a mono output [default: centre].")
+@click.option("--ipd", type=click.FloatRange(min=0), default=None,
+              help="Eye separation, metres [default: 0.064].")
+@click.option("--pole-merge", type=click.Choice(("none", "cos", "blender")), default=None,
+              help="Fade the eye offset towards the poles [default: none].")
 @click.option("--convergence", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Toe-in distance, metres [default: parallel rays].")
 @click.option("--samples", type=click.IntRange(min=1), default=4, show_default=True,
@@ -37,12 +38,14 @@ from .common import CONVENTIONS, common, print_result, report
 @click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
 @common
 @report
-def synth_cmd(out_path: str, layout: str, width: int | None, face_size: int | None, mono: bool,
-              eye: str, ipd: float, pole_merge: str, convergence: float | None, samples: int,
-              probe: bool, convention: str, quality: int, quiet: bool) -> None:
+def synth_cmd(out_path: str, layout: str | None, width: int | None, face_size: int | None,
+              mono: bool, eye: str | None, ipd: float | None, pole_merge: str | None,
+              convergence: float | None, samples: int, probe: bool, convention: str,
+              quality: int, quiet: bool) -> None:
     """Render the reference ODS room (or --probe) with known ground truth to OUT."""
     result = panoconv.synthesize(
-        out_path, layout=layout, width=width, face_size=face_size, stereo=not mono, eye=eye,
+        out_path, layout=layout, width=width, face_size=face_size,
+        stereo=False if mono else None, eye=eye,
         convention=convention, ipd=ipd, pole_merge=pole_merge, convergence=convergence,
         samples=samples, probe=probe, quality=quality,
     )

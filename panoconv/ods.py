@@ -211,15 +211,15 @@ class RayLayout:
     size
         Equirect width of one eye, or cube face size, pixels.
     stereo
-        Both eyes or one. Default (None): from the layout — the stereo
-        packings and cubes are stereo (twelve faces, right eye first),
-        ``mono`` is not. ``False`` with a cube layout gives six faces; a value
-        that contradicts an equirect layout's name is refused.
+        Both eyes or one. Default (None): what the layout holds — the stereo
+        packings and cubes hold both (cubes: twelve faces, right eye first),
+        ``mono`` one. ``False`` with a cube layout gives six faces; a value
+        that contradicts an equirect layout is refused.
     convention
         Cube convention.
     eye
-        Eye of a mono layout: ``"left"``, ``"right"`` or ``"centre"``.
-        Stereo layouts hold both eyes and ignore it.
+        The eye of a mono layout: ``"left"``, ``"right"`` or ``"centre"``
+        (default). Refused for stereo layouts, which hold both.
 
     Notes
     -----
@@ -238,19 +238,27 @@ class RayLayout:
     size: int
     stereo: bool | None = None
     convention: str = "gearvr"
-    eye: str = "centre"
+    eye: str | None = None
 
     def __post_init__(self) -> None:
         validate_choice("layout", self.layout, SYNTH_LAYOUTS)
-        validate_choice("eye", self.eye, EYES)
         validate_choice("cube convention", self.convention, tuple(geometry.CUBE_CONVENTIONS))
         check_positive_int("size", self.size)
         if self.is_equirect and self.size % 2:
             raise OptionError(f"equirect width must be even, got {self.size}", parameter="size")
-        if self.is_equirect and self.stereo is not None and self.stereo != (self.layout != "mono"):
-            raise OptionError(
-                f"layout {self.layout!r} is {'mono' if self.layout == 'mono' else 'stereo'}, "
-                f"but stereo={self.stereo} was asked for", parameter="stereo")
+        if self.is_equirect and self.stereo is False and self.layout != "mono":
+            raise OptionError(f"layout {self.layout!r} holds both eyes, not one: use layout "
+                              "'mono' for a mono equirect", parameter="layout")
+        if self.layout == "mono" and self.stereo:
+            raise OptionError("layout 'mono' holds one eye, not both: use a stereo packing "
+                              f"({', '.join(STEREO_PACKINGS)})", parameter="layout")
+        if self.eye is not None:
+            validate_choice("eye", self.eye, EYES)
+            if self.is_stereo:
+                raise OptionError(f"eye {self.eye!r} applies only to mono outputs: a stereo "
+                                  f"{self.layout!r} holds left and right", parameter="eye")
+        elif not self.is_stereo:
+            object.__setattr__(self, "eye", "centre")
 
     @property
     def is_equirect(self) -> bool:
@@ -284,12 +292,12 @@ class RayLayout:
         """
         h, w = self.shape
         if self.layout == "mono":
-            return {self.eye: (slice(0, h), slice(0, w))}
+            return {str(self.eye): (slice(0, h), slice(0, w))}
         if self.is_equirect:
             return equirect_eye_slices(h, w, self.layout)
         layout = "hstrip" if self.layout == "hstrip" else "strip"
         blocks = cube_eye_slices(self.size, layout, self.is_stereo)
-        return {(self.eye if k == "mono" else k): v for k, v in blocks.items()}
+        return {(str(self.eye) if k == "mono" else k): v for k, v in blocks.items()}
 
     def directions(self, rows: FloatArray, cols: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Directions and eye signs at continuous pixel coordinates of the image.

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from panoconv import geometry
-from panoconv.errors import OptionError
+from panoconv.errors import OptionError, ShapeError
 from panoconv.ods import RayLayout, houdini_lens_rays, merge_factor, ods_rays
 from panoconv.synth import Room, Sphere, trace
 
@@ -74,7 +74,21 @@ class TestOdsRays:
             t = np.einsum("ij,ij->i", 2 * d - o, toe)
             assert np.allclose(o + toe * t[:, None], 2 * d, atol=1e-6)
 
+    def test_float32_and_broadcast_signs(self) -> None:
+        d = _sphere_dirs(64).astype(np.float32).reshape(8, 8, 3)
+        sign = np.where(np.arange(8) < 4, -1.0, 1.0)  # per column
+        o, d2 = ods_rays(d, sign, ipd=IPD, pole_merge="cos", convergence=3.0)
+        assert o.dtype == d2.dtype == np.float32 and o.shape == d2.shape == (8, 8, 3)
+        o64, _ = ods_rays(d.astype(np.float64), sign, ipd=IPD, pole_merge="cos",
+                          convergence=3.0)
+        assert np.allclose(o, o64, atol=1e-7)
+        assert np.allclose(o[:, :4], ods_rays(d[:, :4], "left", ipd=IPD, pole_merge="cos")[0])
+
     def test_bad(self) -> None:
+        with pytest.raises(ShapeError):
+            ods_rays(np.ones((2, 2)), "left")
+        with pytest.raises(OptionError):
+            ods_rays(np.ones((2, 3)), "left", pole_merge="linear")
         with pytest.raises(OptionError):
             ods_rays(np.ones((2, 3)), "middle")
         with pytest.raises(OptionError):
@@ -104,7 +118,7 @@ class TestHoudiniLensRays:
 class TestRayLayout:
     @pytest.mark.parametrize("layout", ["mono", "tb", "bt", "lr", "rl"])
     def test_equirect_directions(self, layout: str) -> None:
-        grid = RayLayout(layout, 32, eye="left")
+        grid = RayLayout(layout, 32, eye="left" if layout == "mono" else None)
         d, sign = grid.directions(*np.mgrid[0 : grid.shape[0], 0 : grid.shape[1]])
         eye_h = 16
         rows, cols = np.mgrid[0:eye_h, 0:32]
@@ -130,11 +144,52 @@ class TestRayLayout:
             assert np.allclose(block, expected)
             assert (s == (1 if k < 6 else -1)).all()  # right eye first
 
+    @pytest.mark.parametrize(("layout", "kwargs"), [
+        ("tb", {}), ("rl", {}), ("mono", {"eye": "right"}), ("strip", {}),
+        ("hstrip", {"convention": "kartavr"}), ("faces", {"stereo": False}),
+    ])
+    def test_grid_equals_points(self, layout: str, kwargs: dict) -> None:
+        # The grid fast path and matched points are the same mapping, bit for
+        # bit, including sub-pixel samples on both sides of block edges.
+        grid = RayLayout(layout, 8, **kwargs)
+        h, w = grid.shape
+        offs = np.array([-0.375, -0.125, 0.125, 0.375, 0.4999])
+        rows = (np.arange(h)[:, None] + offs).reshape(-1, 1)
+        cols = (np.arange(w)[:, None] + offs).reshape(1, -1)
+        d_grid, s_grid = grid.directions(rows, cols)
+        d_pts, s_pts = grid.directions(*np.broadcast_arrays(rows, cols))
+        assert d_grid.shape == d_pts.shape == rows.shape[:1] + cols.shape[1:] + (3,)
+        assert np.array_equal(d_grid, d_pts) and np.array_equal(s_grid, s_pts)
+        assert d_grid[..., 0].flags.c_contiguous  # component-major
+        assert (np.linalg.norm(d_grid, axis=-1) >= 1 - 1e-12).all()  # no pixel missed
+
+    def test_outside_is_zero(self) -> None:
+        d, sign = RayLayout("tb", 8).directions(np.array([[-1.0], [3.0], [8.0]]),
+                                                np.array([[0.0, 9.0]]))
+        assert (d[0] == 0).all() and (d[2] == 0).all() and (d[1, 1] == 0).all()
+        assert sign[1, 0] == -1 and (sign[[0, 2]] == 0).all()
+
+    def test_stereo_and_eye(self) -> None:
+        assert RayLayout("tb", 8).is_stereo and RayLayout("strip", 8).is_stereo
+        assert not RayLayout("strip", 8, stereo=False).is_stereo
+        assert RayLayout("mono", 8).eye == "centre" and RayLayout("tb", 8).eye is None
+        assert RayLayout("strip", 8, stereo=False, eye="left").eye_blocks().keys() == {"left"}
+        assert RayLayout("mono", 8, stereo=False).shape == (4, 8)
+
     def test_bad(self) -> None:
         with pytest.raises(OptionError):
             RayLayout("cross", 8)
         with pytest.raises(OptionError):
             RayLayout("tb", 31)
+        with pytest.raises(OptionError, match="holds both eyes"):
+            RayLayout("tb", 8, stereo=False)
+        with pytest.raises(OptionError, match="holds one eye"):
+            RayLayout("mono", 8, stereo=True)
+        with pytest.raises(OptionError, match="only to mono") as err:
+            RayLayout("strip", 8, eye="left")
+        assert err.value.parameter == "eye"
+        with pytest.raises(OptionError):
+            RayLayout("mono", 8, eye="middle")
 
 
 def _centroid_longitude(origin_fn, azimuth_deg: float, rho: float, width: int = 4096):

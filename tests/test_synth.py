@@ -37,6 +37,40 @@ class TestTrace:
         d /= np.linalg.norm(d)
         assert (trace(Room(spheres=(), walls=False), np.zeros((1, 3), np.float32), d) == 0).all()
 
+    def test_culling_never_changes_a_ray(self) -> None:
+        # Runs of 64 near-identical rays grazing each sphere's rim (just inside,
+        # on it, just outside) are culled per run; interleaved with random rays
+        # no run can be culled. Both must give the same bits.
+        room = Room()
+        rng = np.random.default_rng(3)
+        runs = []
+        for sphere in room.spheres:
+            centre = np.asarray(sphere.centre)
+            axis = centre / np.linalg.norm(centre)
+            alpha = np.arcsin(sphere.radius / np.linalg.norm(centre))
+            u = np.cross(axis, [0.3, 1.0, 0.2])
+            u /= np.linalg.norm(u)
+            v = np.cross(axis, u)
+            for rel in (1 - 1e-3, 1 - 1e-4, 1 - 1e-5, 1 - 1e-6, 1.0, 1 + 1e-6, 1 + 1e-5, 1.05):
+                for phi in np.linspace(0, 2 * np.pi, 8, endpoint=False):
+                    rim = np.cos(phi) * u + np.sin(phi) * v
+                    d = np.cos(rel * alpha) * axis + np.sin(rel * alpha) * rim
+                    runs.append(d + rng.normal(scale=1e-9, size=(64, 3)))
+        d = np.concatenate(runs)
+        d = (d / np.linalg.norm(d, axis=1, keepdims=True)).astype(np.float32)
+        noise = rng.normal(size=d.shape)
+        noise = (noise / np.linalg.norm(noise, axis=1, keepdims=True)).astype(np.float32)
+        mixed_d = np.empty((2 * len(d), 3), np.float32)
+        mixed_d[0::2], mixed_d[1::2] = d, noise
+        ods = np.zeros_like(d)
+        ods[:, [0, 2]] = rng.uniform(-0.03, 0.03, (len(d), 2))
+        for o in (np.zeros_like(d), ods):  # one origin (tightest bound), or spread out
+            tight = trace(room, o, d)
+            mixed = trace(room, np.repeat(o, 2, axis=0), mixed_d)[0::2]
+            assert np.array_equal(tight, mixed)
+        hit = (trace(Room(walls=False), o, d) > 0).any(axis=1)
+        assert 0.2 < hit.mean() < 0.8  # the rims really are being tested
+
     def test_every_wall_lit_and_finite(self) -> None:
         d = np.array([[1, 0.1, 0.2], [-1, 0.1, 0.2], [0.1, 1, 0.2], [0.1, -1, 0.3],
                       [0.2, 0.1, 1], [0.3, 0.2, -1]], np.float32)
@@ -62,6 +96,15 @@ class TestRender:
         # 4×4 supersampling leaves in-between values along checker edges.
         levels = np.unique(np.round(img[40:60, :, 0], 3))
         assert len(levels) > 50
+
+    def test_mono_eye_is_that_eye_of_the_stereo_render(self) -> None:
+        tb = render(RayLayout("tb", 64), samples=2)
+        for eye, rows in (("left", slice(0, 32)), ("right", slice(32, 64))):
+            mono = render(RayLayout("mono", 64, eye=eye), samples=2)
+            assert np.array_equal(mono, tb[rows])
+        strip = render(RayLayout("strip", 8), samples=1)
+        assert np.array_equal(render(RayLayout("strip", 8, stereo=False, eye="left"), samples=1),
+                              strip[48:])  # right eye first
 
     def test_pole_merge_changes_only_high_latitudes(self) -> None:
         grid = RayLayout("tb", 128)
@@ -158,6 +201,41 @@ class TestFixtures:
 
 
 class TestSynthesize:
+    def test_mono_equirect(self, tmp_path) -> None:
+        # stereo=False without a layout: the mono equirect of the chosen eye.
+        res = panoconv.synthesize(tmp_path / "m.exr", stereo=False, eye="right", width=64,
+                                  samples=1)
+        assert res.shape == (32, 64, 3) and "eye right" in res.source_layout
+        image = panoconv.read_image(tmp_path / "m.exr")
+        expected = render(RayLayout("mono", 64, eye="right"), samples=1)
+        assert np.array_equal(image, expected.astype(np.float16).astype(np.float32))
+        attrs = panoconv.read_image_info(tmp_path / "m.exr").attributes
+        assert attrs["panoconv:layout"] == "equirect-mono" and attrs["panoconv:stereo"] == "mono"
+        assert "eye right" in attrs["panoconv:synth"]
+
+    def test_metadata_and_message(self, tmp_path) -> None:
+        res = panoconv.synthesize(tmp_path / "s.exr", layout="strip", face_size=8, samples=1,
+                                  convention="kartavr", convergence=2.0, pole_merge="cos")
+        assert "convergence 2 m" in res.source_layout and "eyes left and right" in res.source_layout
+        assert "kartavr" in res.target_layout
+        attrs = panoconv.read_image_info(tmp_path / "s.exr").attributes
+        assert attrs["panoconv:synth"] == res.source_layout
+        assert (attrs["panoconv:layout"], attrs["panoconv:stereo"],
+                attrs["panoconv:convention"]) == ("strip", "right-first", "kartavr")
+        panoconv.synthesize(tmp_path / "t.exr", layout="tb", width=16, samples=1)
+        attrs = panoconv.read_image_info(tmp_path / "t.exr").attributes
+        assert attrs["panoconv:layout"] == "equirect-tb" and attrs["panoconv:stereo"] == "tb"
+        assert "parallel rays" in attrs["panoconv:synth"]
+        res = panoconv.synthesize(tmp_path / "p.exr", layout="faces", face_size=4, samples=1,
+                                  stereo=False, probe=True, eye="left")
+        attrs = panoconv.read_image_info(tmp_path / "p_px.exr").attributes
+        assert attrs["panoconv:stereo"] == "mono" and "eye left" in attrs["panoconv:synth"]
+
+    def test_mono_png_is_a_photo_sphere(self, tmp_path) -> None:
+        panoconv.synthesize(tmp_path / "m.png", layout="mono", width=32, samples=1)
+        attrs = panoconv.read_image_info(tmp_path / "m.png").attributes
+        assert attrs["GPano:ProjectionType"] == "equirectangular"
+
     def test_files(self, tmp_path) -> None:
         res = panoconv.synthesize(tmp_path / "a.exr", layout="lr", width=64, samples=1)
         assert res.shape == (32, 128, 3) and res.dtype == "float16"
@@ -167,9 +245,19 @@ class TestSynthesize:
                                   stereo=False, probe=True)
         assert len(res.outputs) == 6 and (tmp_path / "f_nz.png").exists()
 
-    def test_bad_options(self, tmp_path) -> None:
-        with pytest.raises(panoconv.OptionError):
-            panoconv.synthesize(tmp_path / "a.exr", layout="strip", width=64)
-        with pytest.raises(panoconv.OptionError):
-            panoconv.synthesize(tmp_path / "a.exr", layout="tb", width=63)
+    @pytest.mark.parametrize(("kwargs", "parameter"), [
+        ({"layout": "strip", "width": 64}, "face_size"),
+        ({"layout": "tb", "face_size": 8}, "width"),
+        ({"layout": "tb", "width": 63}, "size"),
+        ({"layout": "tb", "stereo": False}, "layout"),  # a stereo packing, one eye asked
+        ({"layout": "mono", "stereo": True}, "layout"),
+        ({"layout": "strip", "eye": "left"}, "eye"),  # stereo outputs hold both
+        ({"probe": True, "convergence": 2.0}, "convergence"),  # the probe has no parallax
+        ({"probe": True, "ipd": 0.1}, "ipd"),
+        ({"samples": 0}, "samples"),
+    ])
+    def test_bad_options(self, tmp_path, kwargs: dict, parameter: str) -> None:
+        with pytest.raises(panoconv.OptionError) as err:
+            panoconv.synthesize(tmp_path / "a.exr", **kwargs)
+        assert err.value.parameter == parameter
         assert list(tmp_path.iterdir()) == []

@@ -6,12 +6,15 @@ import os
 import time
 
 from ..colourplan import plan_colour
-from ..errors import OptionError
+from ..errors import OptionError, check_positive_int
 from ..io import ImageInfo, check_output_path, output_format, write_images
 from ..layouts import STEREO_PACKINGS
-from .common import ConvertResult, out_paths, write_attributes
+from .common import ConvertResult, gpano_attributes, out_paths, write_attributes
 
 __all__ = ["synthesize"]
+
+_ROOM_IPD = 0.064
+_ROOM_POLE_MERGE = "none"
 
 
 def _source_date() -> str:
@@ -24,17 +27,28 @@ def _source_date() -> str:
     return time.strftime("%Y:%m:%d %H:%M:%S", time.gmtime(epoch))
 
 
+def _describe(probe: bool, stereo: bool, eye: str, samples: int, ipd: float,
+              pole_merge: str, convergence: float | None) -> str:
+    """What was rendered, in words: the printed message and ``panoconv:synth``."""
+    eyes = "eyes left and right" if stereo else f"eye {eye}"
+    if probe:
+        return f"orientation probe, {eyes}, {samples}×{samples} samples"
+    rays = "parallel rays" if convergence is None else f"convergence {convergence:g} m"
+    return (f"ODS room, ipd {ipd:g}, pole merge {pole_merge}, {rays}, {eyes}, "
+            f"{samples}×{samples} samples")
+
+
 def synthesize(
     out_path: str | os.PathLike[str],
     *,
-    layout: str = "tb",
+    layout: str | None = None,
     width: int | None = None,
     face_size: int | None = None,
-    stereo: bool = True,
-    eye: str = "centre",
+    stereo: bool | None = None,
+    eye: str | None = None,
     convention: str = "gearvr",
-    ipd: float = 0.064,
-    pole_merge: str = "none",
+    ipd: float | None = None,
+    pole_merge: str | None = None,
     convergence: float | None = None,
     samples: int = 4,
     probe: bool = False,
@@ -49,66 +63,108 @@ def synthesize(
         the sRGB curve. For ``layout="faces"`` a name template, as in :func:`convert`.
     layout
         ``"mono"``, ``"tb"``, ``"bt"``, ``"lr"``, ``"rl"``, ``"strip"``,
-        ``"hstrip"`` or ``"faces"``.
+        ``"hstrip"`` or ``"faces"``. Default: ``"tb"``, or ``"mono"`` (a mono
+        equirect) with ``stereo=False``.
     width
         Equirect width of one eye (default 2048).
     face_size
         Cube face size (default 512).
     stereo
-        Cube layouts: twelve faces, right eye first (default) or six.
+        Both eyes or one; default: what the layout holds (cubes: twelve faces,
+        right eye first). ``False`` with a cube layout renders six faces, and
+        without a layout a mono equirect; a stereo packing with ``False`` (or
+        ``"mono"`` with ``True``) is refused.
     eye
-        Mono layouts: ``"left"``, ``"right"`` or ``"centre"``.
-    convention, ipd, pole_merge, convergence, samples
-        See :class:`~panoconv.ods.RayLayout`, :func:`~panoconv.ods.ods_rays`,
-        :func:`~panoconv.synth.render`.
+        The eye of a mono output: ``"left"``, ``"right"`` or ``"centre"``
+        (default). Refused for stereo outputs, which hold both.
+    convention
+        Cube face convention (cube layouts).
+    ipd, pole_merge, convergence
+        ODS rays of the room (see :func:`~panoconv.ods.ods_rays`); default
+        0.064 m, ``"none"``, parallel rays. The probe's rays all start at the
+        centre, so it refuses them.
+    samples
+        Stratified S×S rays per pixel.
     probe
         Render the orientation probe instead of the room.
     quality
-        JPEG quality.
+        JPEG quality 1–100.
 
     Returns
     -------
     ConvertResult
-        With no inputs.
+        With no inputs. ``source_layout`` describes what was rendered (rays,
+        eyes, samples), as the file's ``panoconv:synth`` attribute does.
+
+    Notes
+    -----
+    Outputs carry ``panoconv:layout``, ``panoconv:stereo`` (and for cubes
+    ``panoconv:convention``) with the values conversions write, so that
+    panoconv reads them back as what they are; mono equirect JPEG/PNG outputs
+    also carry GPano XMP.
     """
     from ..ods import RayLayout
     from ..synth import render, render_probe
 
     start = time.perf_counter()
+    if layout is None:
+        layout = "mono" if stereo is False else "tb"
     equirect = layout in ("mono",) + STEREO_PACKINGS
-    if equirect and face_size is not None or not equirect and width is not None:
-        raise OptionError(
-            "--width is for equirect layouts and --face-size for cube layouts"
-        )
+    if equirect and face_size is not None:
+        raise OptionError("equirect layouts take width, not a cube face size",
+                          parameter="width")
+    if not equirect and width is not None:
+        raise OptionError("cube layouts take face_size, not an equirect width",
+                          parameter="face_size")
+    samples = check_positive_int("samples", samples)
+    if not 1 <= int(quality) <= 100:
+        raise OptionError(f"JPEG quality must be 1..100, got {quality}", parameter="quality")
+    if probe:
+        for name, value in (("ipd", ipd), ("pole_merge", pole_merge),
+                            ("convergence", convergence)):
+            if value is not None:
+                raise OptionError(f"{name} does not apply to the probe: its rays have no "
+                                  "parallax", parameter=name)
+    ipd = _ROOM_IPD if ipd is None else ipd
+    pole_merge = _ROOM_POLE_MERGE if pole_merge is None else pole_merge
     size = (width or 2048) if equirect else (face_size or 512)
-    grid = RayLayout(layout, size, stereo=None if equirect else stereo, convention=convention,
-                     eye=eye)
-    is_stereo = layout in STEREO_PACKINGS or (not equirect and stereo)
+    grid = RayLayout(layout, size, stereo=stereo, convention=convention, eye=eye)
+    is_stereo = grid.is_stereo
     outputs = out_paths(os.fspath(out_path), layout, is_stereo)
     for candidate in outputs:
         check_output_path(candidate)
+    h, w = grid.shape
+    info = ImageInfo(path="", width=w, height=h, channels=("R", "G", "B"), pixel_type="half",
+                     file_format="", colorspace="", attributes={"DateTime": _source_date()})
+    out_format = output_format(outputs[0])
+    plan = plan_colour(info, 3, out_format, outputs[0])  # before rendering: fail early
+    what = _describe(probe, is_stereo, str(grid.eye), samples, ipd, pole_merge, convergence)
+    packing = layout if layout in STEREO_PACKINGS else None
+    if equirect:
+        where = dict(layout=f"equirect-{packing or 'mono'}", stereo=packing or "mono")
+        target = f"equirect {packing or 'mono'} {w}×{h}"
+    else:
+        where = dict(layout=layout, convention=convention,
+                     stereo="right-first" if is_stereo else "mono")
+        target = f"cube {layout} {'stereo' if is_stereo else 'mono'}, face {size}, {convention}"
+    attributes = write_attributes(info, plan, synth=what, **where)
+    if out_format == "openexr":
+        attributes["compression"] = "zip:9"  # fixtures: written once, read many times
+    if layout == "mono" and out_format in ("jpeg", "png"):
+        attributes.update(gpano_attributes(w, h))
+
     if probe:
         image = render_probe(grid, samples=samples)
     else:
         image = render(grid, samples=samples, ipd=ipd, pole_merge=pole_merge,
                        convergence=convergence)
-    info = ImageInfo(path="", width=image.shape[1], height=image.shape[0],
-                     channels=("R", "G", "B"), pixel_type="half", file_format="",
-                     colorspace="", attributes={"DateTime": _source_date()})
     frames = list(image.reshape(-1, size, size, 3)) if layout == "faces" else [image]
-    out_format = output_format(outputs[0])
-    plan = plan_colour(info, 3, out_format, outputs[0])
     encoded = [plan.encode(f) for f in frames]
-    dtype = encoded[0].dtype
-    what = "probe" if probe else f"ODS room, ipd {ipd}, pole merge {pole_merge}"
-    attributes = write_attributes(info, plan, layout=layout, synth=what)
-    if out_format == "openexr":
-        attributes["compression"] = "zip:9"  # fixtures: written once, read many times
     write_images(outputs, encoded, quality=quality, attributes=attributes,
                  channel_names=("R", "G", "B"))
     return ConvertResult(
-        inputs=(), outputs=tuple(outputs), source_layout=what,
-        target_layout=f"{layout} {'stereo' if is_stereo else 'mono'}, size {size}",
-        shape=tuple(encoded[0].shape), dtype=str(dtype),
-        seconds=time.perf_counter() - start,
+        inputs=(), outputs=tuple(outputs), source_layout=what, target_layout=target,
+        shape=tuple(encoded[0].shape), dtype=str(encoded[0].dtype),
+        seconds=time.perf_counter() - start, notes=tuple(plan.finish_notes()),
+        colour=plan.summary,
     )
