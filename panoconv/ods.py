@@ -148,9 +148,12 @@ def ods_rays(
     side_norm = np.sqrt(z * z + x * x)
     origin = np.empty((3,) + shape, d.dtype)
     with np.errstate(invalid="ignore", divide="ignore"):
-        np.multiply(scale, np.where(side_norm > 0, -z / side_norm, 0.0), out=origin[0])
+        side_x, side_z = -z / side_norm, x / side_norm
+        if not (side_norm.size == 0 or side_norm.min() > 0):  # the exact poles: no side
+            side_x, side_z = (np.where(side_norm > 0, side, 0.0) for side in (side_x, side_z))
+        np.multiply(scale, side_x, out=origin[0])
         np.multiply(scale, np.zeros((), d.dtype), out=origin[1])
-        np.multiply(scale, np.where(side_norm > 0, x / side_norm, 0.0), out=origin[2])
+        np.multiply(scale, side_z, out=origin[2])
     if convergence is not None:
         unit = np.empty(origin.shape, d.dtype)
         _normalise(convergence * x - origin[0], convergence * y - origin[1],
@@ -324,8 +327,9 @@ class RayLayout:
         if not grid:
             rows, cols = np.broadcast_arrays(rows, cols)
         shape = np.broadcast_shapes(rows.shape, cols.shape)
-        out = np.zeros((3,) + shape, np.float64)
+        out = np.empty((3,) + shape, np.float64)
         sign = np.zeros(shape, np.float64)
+        covered = np.zeros(shape, bool)
         for eye, (rs, cs) in self.eye_blocks().items():
             # Pixel r covers [r − ½, r + ½): a block owns its pixels' whole area.
             in_rows = (rows >= rs.start - 0.5) & (rows < rs.stop - 0.5)
@@ -348,6 +352,9 @@ class RayLayout:
             for k in range(3):
                 out[k][index] = d[..., k]
             sign[index] = _EYE_SIGN[eye]
+            covered[index] = True
+        if not covered.all():
+            out[:, ~covered] = 0.0  # outside the image
         return np.moveaxis(out, 0, -1), sign
 
     def _block_directions(self, r: FloatArray, c: FloatArray, height: int, width: int,

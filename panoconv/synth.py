@@ -147,20 +147,24 @@ def trace(room: Room, origin: FloatArray, direction: FloatArray) -> FloatArray:
     o = tuple(np.asarray(origin[:, k], np.float32) for k in range(3))
     d = tuple(np.asarray(direction[:, k], np.float32) for k in range(3))
     m = o[0].shape[0]
-    t_best, wall_axis = _box_exit(room, o, d)
+    t_best, wall = _box_exit(room, o, d)
     hit_obj = np.full(m, -1, np.int16)
-    _hit_spheres(room, o, d, t_best, hit_obj)
+    tested = _hit_spheres(room, o, d, t_best, hit_obj)
     p = tuple(o[k] + d[k] * t_best for k in range(3))
     out = np.zeros((3, m), np.float32)
     lamp = next((s for s in reversed(room.spheres) if s.emissive), None)
     if room.walls:
-        on_wall = hit_obj < 0
-        upper = np.where(wall_axis == 0, d[0], np.where(wall_axis == 1, d[1], d[2])) > 0
+        wall[hit_obj >= 0] = -1
         for label, (w_axis, w_upper, base) in _WALLS.items():
-            idx = np.flatnonzero(on_wall & (wall_axis == w_axis) & (upper == bool(w_upper)))
+            on = wall == 2 * w_axis + w_upper
+            if on.all():  # a band facing one wall: no gathering
+                out = _shade_wall(room, label, base, p, lamp)
+                break
+            idx = np.flatnonzero(on)
             if idx.size:
                 out[:, idx] = _shade_wall(room, label, base, tuple(c[idx] for c in p), lamp)
-    for k, sphere in enumerate(room.spheres):
+    for k in tested:
+        sphere = room.spheres[k]
         idx = np.flatnonzero(hit_obj == k)
         if not idx.size:
             continue
@@ -184,41 +188,43 @@ def _dot3(a: Vec3, b: Vec3) -> np.ndarray:
 
 
 def _box_exit(room: Room, o: Vec3, d: Vec3) -> tuple[np.ndarray, np.ndarray]:
-    """Distance to the box wall each ray leaves through, and that wall's axis (0–2)."""
+    """Distance to the box wall each ray leaves through, and that wall: 2·axis + (d > 0)."""
     big = np.float32(1e30)
-    t = []
+    t, ahead = [], []
     with np.errstate(divide="ignore", invalid="ignore"):
         for axis, (lo, hi) in enumerate(room.bounds):
-            bound = np.where(d[axis] > 0, np.float32(hi), np.float32(lo))
+            ahead.append(d[axis] > 0)
+            bound = np.where(ahead[axis], np.float32(hi), np.float32(lo))
             t.append(np.where(d[axis] != 0, (bound - o[axis]) / d[axis], big))
     # argmin: the first axis of the smallest distance.
     first = (t[0] <= t[1]) & (t[0] <= t[2])
     second = ~first & (t[1] <= t[2])
-    wall_axis = (~first).view(np.int8) + (~first & ~second).view(np.int8)
-    return np.where(first, t[0], np.where(second, t[1], t[2])), wall_axis
+    third = ~first & ~second
+    wall = (first & ahead[0]).view(np.int8) + second.view(np.int8) * 2
+    wall += (second & ahead[1]).view(np.int8) + third.view(np.int8) * 4
+    wall += (third & ahead[2]).view(np.int8)
+    return np.where(first, t[0], np.where(second, t[1], t[2])), wall
 
 
 def _hit_spheres(room: Room, o: Vec3, d: Vec3, t_best: np.ndarray,
-                 hit_obj: np.ndarray) -> None:
-    """Nearest sphere hits, in place: ``t_best`` shortens, ``hit_obj`` gets the index."""
+                 hit_obj: np.ndarray) -> list[int]:
+    """Nearest sphere hits, in place: ``t_best`` shortens, ``hit_obj`` gets the index.
+
+    Returns the spheres that some ray was tested against (the others were culled).
+    """
     m = t_best.shape[0]
+    tested: list[int] = []
     if m == 0 or not room.spheres:
-        return
-    # Bounds of the origins (one box) and of the directions (a box per run).
-    o_lo = np.array([c.min() for c in o], np.float64)
-    o_hi = np.array([c.max() for c in o], np.float64)
-    o_mid = (o_lo + o_hi) / 2
-    o_rad = float(np.linalg.norm(o_hi - o_lo)) / 2 + 1e-6
-    d_lo, d_hi = zip(*(_run_bounds(c, _TILE) for c in d))
-    for k, sphere in enumerate(room.spheres):
-        runs = _runs_reaching(np.asarray(sphere.centre, np.float64) - o_mid, o_rad,
-                              sphere.radius * _CULL_SCALE + _CULL_PAD, d_lo, d_hi)
+        return tested
+    for k, runs in enumerate(_runs_reaching(room.spheres, o, d)):
         if not runs.any():
             continue
+        tested.append(k)
         if runs.all():
             idx: slice | np.ndarray = slice(None)
         else:
             idx = np.flatnonzero(np.repeat(runs, _TILE)[:m])
+        sphere = room.spheres[k]
         oc = tuple(o[i][idx] - np.float32(sphere.centre[i]) for i in range(3))
         dd = tuple(c[idx] for c in d)
         b = _dot3(oc, dd)
@@ -233,6 +239,7 @@ def _hit_spheres(room: Room, o: Vec3, d: Vec3, t_best: np.ndarray,
             hit_obj[closer] = k
         else:
             hit_obj[idx[closer]] = k
+    return tested
 
 
 def _run_bounds(x: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
@@ -246,26 +253,33 @@ def _run_bounds(x: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
     return lo.astype(np.float64), hi.astype(np.float64)
 
 
-def _runs_reaching(offset: np.ndarray, o_rad: float, radius: float,
-                   d_lo: Sequence[np.ndarray], d_hi: Sequence[np.ndarray]) -> np.ndarray:
-    """Which runs of rays may hit a sphere (True unless surely not).
+def _runs_reaching(spheres: Sequence[Sphere], o: Vec3, d: Vec3) -> np.ndarray:
+    """``(spheres, runs)``: which runs of :data:`_TILE` rays may hit which sphere.
 
-    ``offset`` is the sphere centre seen from the middle of the origins' box,
-    ``o_rad`` that box's half-diagonal. A ray from any of those origins can only
-    hit the sphere if its unit direction is within ``asin(radius/(D − o_rad)) +
-    asin(o_rad/D)`` of the offset's direction; a run's direction box bounds its
-    largest cosine to it.
+    True unless surely not. With the origins in a box of half-diagonal ``ρ``
+    round its middle, a ray can only hit a sphere (radius padded) at distance
+    ``D`` from that middle if its unit direction is within ``asin(r/(D − ρ)) +
+    asin(ρ/D)`` of the sphere's direction; a run's box of directions bounds
+    its largest cosine to that direction.
     """
-    dist = float(np.linalg.norm(offset))
-    if dist <= radius + o_rad:
-        return np.ones(d_lo[0].shape, bool)
-    angle = np.arcsin(min(1.0, radius / (dist - o_rad))) + np.arcsin(min(1.0, o_rad / dist))
-    if angle >= np.pi:
-        return np.ones(d_lo[0].shape, bool)
-    axis = offset / dist
-    best_cos = sum(np.maximum(axis[i] * d_lo[i], axis[i] * d_hi[i]) for i in range(3))
+    o_lo = np.array([c.min() for c in o], np.float64)
+    o_hi = np.array([c.max() for c in o], np.float64)
+    o_rad = float(np.linalg.norm(o_hi - o_lo)) / 2 + 1e-6
+    offset = np.array([s.centre for s in spheres], np.float64) - (o_lo + o_hi) / 2
+    radius = np.array([s.radius for s in spheres], np.float64) * _CULL_SCALE + _CULL_PAD
+    dist = np.sqrt((offset**2).sum(axis=1))
+    far = dist > radius + o_rad  # else a ray may start inside: always test
+    with np.errstate(divide="ignore", invalid="ignore"):
+        angle = (np.arcsin(np.minimum(1.0, radius / (dist - o_rad)))
+                 + np.arcsin(np.minimum(1.0, o_rad / dist)))
+    limit = np.where(far, np.cos(np.minimum(angle, np.pi)), -np.inf)
+    axis = offset / np.where(dist > 0, dist, 1.0)[:, None]
+    best_cos = 0.0
+    for i in range(3):
+        lo, hi = _run_bounds(d[i], _TILE)
+        best_cos = best_cos + np.maximum(axis[:, i, None] * lo, axis[:, i, None] * hi)
     # Directions are unit only to float32 precision: a little slack.
-    return best_cos >= np.cos(angle) - 1e-6
+    return best_cos >= (limit - 1e-6)[:, None]
 
 
 def _light(room: Room, lamp: Sphere | None, pts: Vec3,
@@ -392,7 +406,7 @@ def _stratified(samples: int) -> np.ndarray:
 
 # Rays traced at once per band: large enough that NumPy's loops (which release
 # the GIL) dominate the Python between them, small enough to stay in cache.
-_BAND_RAYS = 1 << 15
+_BAND_RAYS = 1 << 16
 
 
 def render_rays(
@@ -417,7 +431,7 @@ def render_rays(
     samples
         ``S``: each pixel averages an S×S stratified grid (deterministic).
     band_rows
-        Pixel rows per band; default: about 32 768 rays a band. The image does
+        Pixel rows per band; default: about 65 536 rays a band. The image does
         not depend on it.
     threads
         Bands rendered at once.
