@@ -10,6 +10,15 @@ at the lamp plus ambient, no shadows: smooth gradients and sharp edges both.
 Every pixel averages a deterministic stratified S×S grid of rays, rows are
 rendered in bands (bounded memory, both cores), and the same arguments give the
 same bytes.
+
+Speed without changing a bit: rays are generated on the pixel grid
+(:meth:`~panoconv.ods.RayLayout.directions` works on a column of rows and a row of
+columns), traced in float32 one contiguous component array at a time, and each
+sphere is only intersected with the runs of consecutive rays whose bounding box
+of directions can reach it (a conservative test with a margin far above float32
+rounding). Every surviving operation is the one the straightforward per-ray
+formulation performs, in the same order and precision, so the images — and the
+fixtures — keep their exact values.
 """
 
 from __future__ import annotations
@@ -337,10 +346,12 @@ def _mask_ink(mask: np.ndarray, a: FloatArray, b: FloatArray,
     mh, mw = mask.shape
     height = width * mh / mw
     col = ((a / width) + 0.5) * mw
-    row = ((b / height) + 0.5) * mh
-    idx = np.flatnonzero((col >= 0) & (col < mw) & (row >= 0) & (row < mh))
-    ci = np.clip(col[idx].astype(np.intp), 0, mw - 1)
-    ri = np.clip(row[idx].astype(np.intp), 0, mh - 1)
+    idx = np.flatnonzero((col >= 0) & (col < mw))  # the label's columns first: few points
+    row = ((b[idx] / height) + 0.5) * mh
+    rows_in = (row >= 0) & (row < mh)
+    idx, col, row = idx[rows_in], col[idx[rows_in]], row[rows_in]
+    ci = np.clip(col.astype(np.intp), 0, mw - 1)
+    ri = np.clip(row.astype(np.intp), 0, mh - 1)
     return idx, mask[ri, ci]
 
 
