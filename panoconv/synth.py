@@ -204,7 +204,8 @@ def _box_exit(room: Room, o: Vec3, d: Vec3) -> tuple[np.ndarray, np.ndarray]:
         for axis, (lo, hi) in enumerate(room.bounds):
             ahead.append(d[axis] > 0)
             bound = np.where(ahead[axis], np.float32(hi), np.float32(lo))
-            t.append(np.where(d[axis] != 0, (bound - o[axis]) / d[axis], big))
+            dist = (bound - o[axis]) / d[axis]
+            t.append(dist if d[axis].all() else np.where(d[axis] != 0, dist, big))
     # argmin: the first axis of the smallest distance.
     first = (t[0] <= t[1]) & (t[0] <= t[2])
     second = ~first & (t[1] <= t[2])
