@@ -119,7 +119,8 @@ def ods_rays(
     tuple of ndarray
         ``(origin, direction)``, both ``(..., 3)`` float (float64 unless the
         input is float32); directions unit length. At the exact poles
-        ``d × up`` vanishes and the origin is 0. Both are views of
+        ``d × up`` vanishes and the origin is 0, as it is everywhere for
+        ``ipd=0``. Both are views of
         component-major arrays (``x[..., 0]`` is contiguous), which keeps the
         per-component arithmetic of a renderer fast.
     """
@@ -144,13 +145,16 @@ def ods_rays(
     if pole_merge != "none":  # f = 1 needs no latitude
         _, lat = geometry.direction_to_lonlat(np.moveaxis(unit, 0, -1))
         scale = scale * merge_factor(lat, pole_merge, *merge_angles_deg)
-    # d × up with up = +Y is (−dz, 0, dx); its length is cos φ.
-    side_norm = np.sqrt(z * z + x * x)
     origin = np.empty((3,) + shape, d.dtype)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        side_x, side_z = -z / side_norm, x / side_norm
-        if not (side_norm.size == 0 or side_norm.min() > 0):  # the exact poles: no side
-            side_x, side_z = (np.where(side_norm > 0, side, 0.0) for side in (side_x, side_z))
+    if ipd == 0:  # centre rays (the probe): no side vector to compute
+        origin[...] = 0.0
+    else:
+        # d × up with up = +Y is (−dz, 0, dx); its length is cos φ.
+        side_norm = np.sqrt(z * z + x * x)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            side_x, side_z = -z / side_norm, x / side_norm
+            if not (side_norm.size == 0 or side_norm.min() > 0):  # exact poles: no side
+                side_x, side_z = (np.where(side_norm > 0, side, 0.0) for side in (side_x, side_z))
         np.multiply(scale, side_x, out=origin[0])
         np.multiply(scale, np.zeros((), d.dtype), out=origin[1])
         np.multiply(scale, side_z, out=origin[2])

@@ -367,49 +367,71 @@ _PROBE_COLOURS = {"FRONT": (0.8, 0.2, 0.15), "RIGHT": (0.15, 0.6, 0.2), "BACK": 
 
 
 def _probe_radiance(direction: FloatArray, eye_sign: FloatArray) -> FloatArray:
-    """Orientation probe: per direction, a coloured region with its name and eye."""
+    """Orientation probe: per direction, a coloured region with its name and eye.
+
+    ``direction`` is ``(..., 3)`` finite, non-zero; the region is the view whose
+    forward axis is the direction's largest component (ties: x, then y).
+    """
     d = tuple(np.asarray(direction[..., k], np.float64) for k in range(3))
     shape = d[0].shape
     d = tuple(c.reshape(-1) for c in d)
     eye_sign = np.broadcast_to(eye_sign, shape).reshape(-1)
     out = np.zeros((3, d[0].shape[0]), np.float32)
     ad = tuple(np.abs(c) for c in d)
-    # argmax |d|: the first axis of the largest magnitude.
+    # The view: 2·(first axis of the largest |d|) + (that component > 0).
     first = (ad[0] >= ad[1]) & (ad[0] >= ad[2])
     major = (~first).view(np.int8) + (~first & (ad[1] < ad[2])).view(np.int8)
+    ahead = np.where(major == 0, d[0], np.where(major == 1, d[1], d[2])) > 0
+    view = 2 * major + ahead.view(np.int8)
     for label, (forward, right, down) in VIEW_FRAMES.items():
         axis = int(np.flatnonzero(forward)[0])
-        idx = np.flatnonzero((major == axis) & (np.sign(d[axis]) == forward[axis]))
-        if not idx.size:
-            continue
-        pts = tuple(c[idx] for c in d)
-        ahead = _axis_dot(pts, forward)
-        v = tuple(c / ahead for c in pts)  # onto the plane one unit ahead
-        a, b = _axis_dot(v, right), _axis_dot(v, down)
-        a4, b4 = a * 4, b * 4
-        grid = (np.abs(a4 - np.rint(a4)) < 0.02) | (np.abs(b4 - np.rint(b4)) < 0.02)
-        # Ink: the name, and the eye's letter (max of the two), sparse.
-        ink = np.zeros(idx.shape, np.float32)
-        inked, values = _mask_ink(_label_mask(label), a, b + 0.25, 1.5)
-        ink[inked] = values
-        has_ink = np.zeros(idx.shape, bool)
-        has_ink[inked] = True
-        signs = eye_sign[idx]
-        for sign, letter in ((-1.0, "L"), (1.0, "R")):
-            at, values = _mask_ink(_label_mask(letter), a, b - 0.45, 0.35)
-            mine = signs[at] == sign
-            at, values = at[mine], values[mine]
-            ink[at] = np.maximum(ink[at], values)
-            has_ink[at] = True
-        inked = np.flatnonzero(has_ink)
-        ink_here = ink[inked]
-        for i, value in enumerate(_PROBE_COLOURS[label]):
-            base = np.float32(value)
-            rgb = np.where(grid, base * np.float32(0.5), base)
-            # rgb·(1 − ink) + 0.95·ink is rgb itself where there is no ink.
-            rgb[inked] = rgb[inked] * (1 - ink_here) + ink_here * 0.95
-            out[i, idx] = rgb
+        on = view == 2 * axis + (forward[axis] > 0)
+        if on.all():  # a band inside one view (a cube face): no gathering
+            idx: slice | np.ndarray = slice(None)
+            pts, signs = d, eye_sign
+        else:
+            idx = np.flatnonzero(on)
+            if not idx.size:
+                continue
+            pts, signs = tuple(c[idx] for c in d), eye_sign[idx]
+        out[:, idx] = _probe_view(label, forward, right, down, pts, signs)
     return out.T.reshape(shape + (3,))
+
+
+def _probe_view(label: str, forward: tuple[int, int, int], right: tuple[int, int, int],
+                down: tuple[int, int, int], pts: Vec3, signs: np.ndarray) -> np.ndarray:
+    """``(3, K)`` probe colours of directions in one view: grid, name, eye letter."""
+    ahead = _axis_dot(pts, forward)
+    v = tuple(c / ahead for c in pts)  # onto the plane one unit ahead
+    a, b = _axis_dot(v, right), _axis_dot(v, down)
+    a4, b4 = a * 4, b * 4
+    grid = (np.abs(a4 - np.rint(a4)) < 0.02) | (np.abs(b4 - np.rint(b4)) < 0.02)
+    # Ink: the name, and the eye's letter (max of the two), sparse.
+    n = a.shape[0]
+    ink = np.zeros(n, np.float32)
+    inked, values = _mask_ink(_label_mask(label), a, b + 0.25, 1.5)
+    ink[inked] = values
+    has_ink = np.zeros(n, bool)
+    has_ink[inked] = True
+    for sign, letter in ((-1.0, "L"), (1.0, "R")):
+        mine = signs == sign
+        if not mine.any():
+            continue
+        at, values = _mask_ink(_label_mask(letter), a, b - 0.45, 0.35)
+        if not mine.all():
+            keep = mine[at]
+            at, values = at[keep], values[keep]
+        ink[at] = np.maximum(ink[at], values)
+        has_ink[at] = True
+    inked = np.flatnonzero(has_ink)
+    ink_here = ink[inked]
+    rgb = np.empty((3, n), np.float32)
+    for i, value in enumerate(_PROBE_COLOURS[label]):
+        base = np.float32(value)
+        rgb[i] = np.where(grid, base * np.float32(0.5), base)
+        # rgb·(1 − ink) + 0.95·ink is rgb itself where there is no ink.
+        rgb[i, inked] = rgb[i, inked] * (1 - ink_here) + ink_here * 0.95
+    return rgb
 
 
 def _stratified(samples: int) -> np.ndarray:
