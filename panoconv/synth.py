@@ -346,11 +346,15 @@ def _mask_ink(mask: np.ndarray, a: FloatArray, b: FloatArray,
     """
     mh, mw = mask.shape
     height = width * mh / mw
-    col = ((a / width) + 0.5) * mw
-    idx = np.flatnonzero((col >= 0) & (col < mw))  # the label's columns first: few points
+    # Points well beyond the label's half width cannot round into it: two cheap
+    # operations leave the few candidates for the exact test.
+    idx = np.flatnonzero(np.abs(a) <= width * (0.5 + 1e-5))
+    col = ((a[idx] / width) + 0.5) * mw
+    inside = (col >= 0) & (col < mw)
+    idx, col = idx[inside], col[inside]
     row = ((b[idx] / height) + 0.5) * mh
-    rows_in = (row >= 0) & (row < mh)
-    idx, col, row = idx[rows_in], col[idx[rows_in]], row[rows_in]
+    inside = (row >= 0) & (row < mh)
+    idx, col, row = idx[inside], col[inside], row[inside]
     ci = np.clip(col.astype(np.intp), 0, mw - 1)
     ri = np.clip(row.astype(np.intp), 0, mh - 1)
     return idx, mask[ri, ci]
@@ -402,8 +406,8 @@ def _probe_view(label: str, forward: tuple[int, int, int], right: tuple[int, int
                 down: tuple[int, int, int], pts: Vec3, signs: np.ndarray) -> np.ndarray:
     """``(3, K)`` probe colours of directions in one view: grid, name, eye letter."""
     ahead = _axis_dot(pts, forward)
-    v = tuple(c / ahead for c in pts)  # onto the plane one unit ahead
-    a, b = _axis_dot(v, right), _axis_dot(v, down)
+    # Onto the plane one unit ahead: the view's right and down components.
+    a, b = _axis_dot(pts, right) / ahead, _axis_dot(pts, down) / ahead
     a4, b4 = a * 4, b * 4
     grid = (np.abs(a4 - np.rint(a4)) < 0.02) | (np.abs(b4 - np.rint(b4)) < 0.02)
     # Ink: the name, and the eye's letter (max of the two), sparse.
