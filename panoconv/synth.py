@@ -199,12 +199,19 @@ def _dot3(a: Vec3, b: Vec3) -> np.ndarray:
 def _box_exit(room: Room, o: Vec3, d: Vec3) -> tuple[np.ndarray, np.ndarray]:
     """Distance to the box wall each ray leaves through, and that wall: 2·axis + (d > 0)."""
     big = np.float32(1e30)
+    bounds = [(np.float32(lo), np.float32(hi)) for lo, hi in room.bounds]
+    # From inside the box the wall ahead is the one at a positive distance, so
+    # the larger of the two distances is it: no select per ray.
+    inside = all(float(o[k].min()) > lo and float(o[k].max()) < hi
+                 for k, (lo, hi) in enumerate(bounds))
     t, ahead = [], []
     with np.errstate(divide="ignore", invalid="ignore"):
-        for axis, (lo, hi) in enumerate(room.bounds):
+        for axis, (lo, hi) in enumerate(bounds):
             ahead.append(d[axis] > 0)
-            bound = np.where(ahead[axis], np.float32(hi), np.float32(lo))
-            dist = (bound - o[axis]) / d[axis]
+            if inside:
+                dist = np.maximum((hi - o[axis]) / d[axis], (lo - o[axis]) / d[axis])
+            else:
+                dist = (np.where(ahead[axis], hi, lo) - o[axis]) / d[axis]
             t.append(dist if d[axis].all() else np.where(d[axis] != 0, dist, big))
     # argmin: the first axis of the smallest distance.
     first = (t[0] <= t[1]) & (t[0] <= t[2])
@@ -213,7 +220,7 @@ def _box_exit(room: Room, o: Vec3, d: Vec3) -> tuple[np.ndarray, np.ndarray]:
     wall = (first & ahead[0]).view(np.int8) + second.view(np.int8) * 2
     wall += (second & ahead[1]).view(np.int8) + third.view(np.int8) * 4
     wall += (third & ahead[2]).view(np.int8)
-    return np.where(first, t[0], np.where(second, t[1], t[2])), wall
+    return np.minimum(np.minimum(t[0], t[1]), t[2]), wall
 
 
 def _hit_spheres(room: Room, o: Vec3, d: Vec3, t_best: np.ndarray,
@@ -319,9 +326,11 @@ def _shade_wall(room: Room, label: str, base: tuple[float, float, float], pts: V
     a, bb = _axis_dot(pts, right), _axis_dot(pts, down)
     cell = np.floor(a / room.checker) + np.floor(bb / room.checker)
     dark = (cell.astype(np.int64) & 1) == 1  # an odd cell (& 1 is % 2, also below 0)
+    # Dark cells: base·0.45 in float32; light ones: base·1, exactly the base.
+    shade = np.where(dark, np.float32(0.45), np.float32(1.0))
     albedo = np.empty((3, a.shape[0]), np.float32)
     for i in range(3):
-        albedo[i] = np.where(dark, np.float32(base[i]) * np.float32(0.45), np.float32(base[i]))
+        np.multiply(np.float32(base[i]), shade, out=albedo[i])
     # The label: albedo·(1 − 0.85·ink) + 0.9·ink·0.02 with float64 base colours,
     # computed only where there is ink (elsewhere it is the albedo, exactly).
     idx, ink = _mask_ink(_label_mask(label), a, bb, 2.4)
@@ -430,9 +439,9 @@ def _probe_view(label: str, forward: tuple[int, int, int], right: tuple[int, int
     inked = np.flatnonzero(has_ink)
     ink_here = ink[inked]
     rgb = np.empty((3, n), np.float32)
+    shade = np.where(grid, np.float32(0.5), np.float32(1.0))  # grid lines: base·0.5
     for i, value in enumerate(_PROBE_COLOURS[label]):
-        base = np.float32(value)
-        rgb[i] = np.where(grid, base * np.float32(0.5), base)
+        np.multiply(np.float32(value), shade, out=rgb[i])
         # rgb·(1 − ink) + 0.95·ink is rgb itself where there is no ink.
         rgb[i, inked] = rgb[i, inked] * (1 - ink_here) + ink_here * 0.95
     return rgb
