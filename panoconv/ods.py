@@ -343,9 +343,9 @@ class RayLayout:
                 if not (ri.size and ci.size):
                     continue
                 index: tuple[object, ...] = (_as_index(ri), _as_index(ci))
+                r, c = rows[index[0]] - rs.start, cols[:, index[1]] - cs.start
                 if not any(isinstance(i, slice) for i in index):
                     index = np.ix_(ri, ci)
-                r, c = rows[ri] - rs.start, cols[:, ci] - cs.start
             else:
                 inside = in_rows & in_cols
                 if not inside.any():

@@ -160,18 +160,23 @@ def trace(room: Room, origin: FloatArray, direction: FloatArray) -> FloatArray:
     hit_obj = np.full(m, -1, np.int16)
     tested = _hit_spheres(room, o, d, t_best, hit_obj)
     p = tuple(o[k] + d[k] * t_best for k in range(3))
-    out = np.zeros((3, m), np.float32)
+    # With walls every ray is written below (a wall or a sphere), else black.
+    out = np.empty((3, m), np.float32) if room.walls else np.zeros((3, m), np.float32)
     lamp = next((s for s in reversed(room.spheres) if s.emissive), None)
     if room.walls:
-        wall[hit_obj >= 0] = -1
+        on_sphere = hit_obj >= 0
+        wall[on_sphere] = -1
+        on_walls = m - int(np.count_nonzero(on_sphere))
         for label, (w_axis, w_upper, base) in _WALLS.items():
             on = wall == 2 * w_axis + w_upper
-            if on.all():  # a band facing one wall: no gathering
+            if np.count_nonzero(on) == on_walls:
+                # Every wall ray of the band is on this wall: shade all rays
+                # without gathering (the spheres' rays are overwritten below).
                 out = _shade_wall(room, label, base, p, lamp)
                 break
             idx = np.flatnonzero(on)
             if idx.size:
-                out[:, idx] = _shade_wall(room, label, base, tuple(c[idx] for c in p), lamp)
+                _scatter(out, idx, _shade_wall(room, label, base, tuple(c[idx] for c in p), lamp))
     for k in tested:
         sphere = room.spheres[k]
         idx = np.flatnonzero(hit_obj == k)
@@ -179,16 +184,26 @@ def trace(room: Room, origin: FloatArray, direction: FloatArray) -> FloatArray:
             continue
         colour = np.asarray(sphere.colour, np.float32)
         if sphere.emissive:
-            out[:, idx] = colour[:, None]
+            _scatter(out, idx, np.broadcast_to(colour[:, None], (3, idx.size)))
         else:
             pts = tuple(c[idx] for c in p)
             normal = tuple((pts[i] - np.float32(sphere.centre[i])) / np.float32(sphere.radius)
                            for i in range(3))
-            out[:, idx] = colour[:, None] * _light(room, lamp, pts, normal)
+            _scatter(out, idx, colour[:, None] * _light(room, lamp, pts, normal))
     return out.T
 
 
 Vec3 = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+def _scatter(out: np.ndarray, idx: slice | np.ndarray, values: np.ndarray) -> None:
+    """``out[:, idx] = values`` for ``(3, M)`` arrays, one component at a time.
+
+    A 1-D index per component takes numpy's fast path; indexing the 2-D array
+    at once goes through a buffered iterator several times slower.
+    """
+    for k in range(3):
+        out[k][idx] = values[k]
 
 
 def _dot3(a: Vec3, b: Vec3) -> np.ndarray:
@@ -335,7 +350,8 @@ def _shade_wall(room: Room, label: str, base: tuple[float, float, float], pts: V
     # computed only where there is ink (elsewhere it is the albedo, exactly).
     idx, ink = _mask_ink(_label_mask(label), a, bb, 2.4)
     if idx.size:
-        fade, dark_ink = 1 - 0.85 * ink, 0.9 * ink * np.float32(0.02)
+        fade = (1 - 0.85 * ink).astype(np.float64)
+        dark_ink = (0.9 * ink * np.float32(0.02)).astype(np.float64)
         on_dark = dark[idx]
         for i in range(3):
             plain = np.where(on_dark, np.float64(np.float32(base[i]) * np.float32(0.45)),
@@ -346,27 +362,27 @@ def _shade_wall(room: Room, label: str, base: tuple[float, float, float], pts: V
     return albedo * _light(room, lamp, pts, (n_axis, -forward[n_axis]))
 
 
-def _mask_ink(mask: np.ndarray, a: FloatArray, b: FloatArray,
-              width: float) -> tuple[np.ndarray, np.ndarray]:
-    """A label mask at view coordinates (a right, b down), the label ``width`` wide, centred.
+def _mask_ink(mask: np.ndarray, a: FloatArray, b: FloatArray, width: float,
+              b_offset: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """A label mask at view coordinates (a right, b + b_offset down), ``width`` wide, centred.
 
     Returns the indices of the points over the label's rectangle and the mask
     values there (nearest texel); every other point has no ink.
     """
     mh, mw = mask.shape
     height = width * mh / mw
-    # Points well beyond the label's half width cannot round into it: two cheap
-    # operations leave the few candidates for the exact test.
-    idx = np.flatnonzero(np.abs(a) <= width * (0.5 + 1e-5))
+    # Points well outside the rectangle cannot round into it: four comparisons
+    # leave the few candidates for the exact test.
+    half_w, half_h = width * (0.5 + 1e-5), height * (0.5 + 1e-5)
+    idx = np.flatnonzero((a >= -half_w) & (a <= half_w) & (b >= -b_offset - half_h)
+                         & (b <= -b_offset + half_h))
     col = ((a[idx] / width) + 0.5) * mw
-    inside = (col >= 0) & (col < mw)
-    idx, col = idx[inside], col[inside]
-    row = ((b[idx] / height) + 0.5) * mh
-    inside = (row >= 0) & (row < mh)
-    idx, col, row = idx[inside], col[inside], row[inside]
-    ci = np.clip(col.astype(np.intp), 0, mw - 1)
-    ri = np.clip(row.astype(np.intp), 0, mh - 1)
-    return idx, mask[ri, ci]
+    row = (((b[idx] + b_offset if b_offset else b[idx]) / height) + 0.5) * mh
+    inside = (col >= 0) & (col < mw) & (row >= 0) & (row < mh)
+    if not inside.all():
+        idx, col, row = idx[inside], col[inside], row[inside]
+    # 0 ≤ col < mw, so the texel index needs no clipping.
+    return idx, mask.reshape(-1)[row.astype(np.intp) * mw + col.astype(np.intp)]
 
 
 def _axis_dot(pts: Vec3, axis: tuple[int, int, int]) -> np.ndarray:
@@ -407,7 +423,7 @@ def _probe_radiance(direction: FloatArray, eye_sign: FloatArray) -> FloatArray:
             if not idx.size:
                 continue
             pts, signs = tuple(c[idx] for c in d), eye_sign[idx]
-        out[:, idx] = _probe_view(label, forward, right, down, pts, signs)
+        _scatter(out, idx, _probe_view(label, forward, right, down, pts, signs))
     return out.T.reshape(shape + (3,))
 
 
@@ -422,27 +438,24 @@ def _probe_view(label: str, forward: tuple[int, int, int], right: tuple[int, int
     # Ink: the name, and the eye's letter (max of the two), sparse.
     n = a.shape[0]
     ink = np.zeros(n, np.float32)
-    inked, values = _mask_ink(_label_mask(label), a, b + 0.25, 1.5)
+    inked, values = _mask_ink(_label_mask(label), a, b, 1.5, 0.25)
     ink[inked] = values
-    has_ink = np.zeros(n, bool)
-    has_ink[inked] = True
     for sign, letter in ((-1.0, "L"), (1.0, "R")):
         mine = signs == sign
         if not mine.any():
             continue
-        at, values = _mask_ink(_label_mask(letter), a, b - 0.45, 0.35)
+        at, values = _mask_ink(_label_mask(letter), a, b, 0.35, -0.45)
         if not mine.all():
             keep = mine[at]
             at, values = at[keep], values[keep]
         ink[at] = np.maximum(ink[at], values)
-        has_ink[at] = True
-    inked = np.flatnonzero(has_ink)
+    # rgb·(1 − ink) + 0.95·ink is rgb itself where the ink is 0.
+    inked = np.flatnonzero(ink)
     ink_here = ink[inked]
     rgb = np.empty((3, n), np.float32)
     shade = np.where(grid, np.float32(0.5), np.float32(1.0))  # grid lines: base·0.5
     for i, value in enumerate(_PROBE_COLOURS[label]):
         np.multiply(np.float32(value), shade, out=rgb[i])
-        # rgb·(1 − ink) + 0.95·ink is rgb itself where there is no ink.
         rgb[i, inked] = rgb[i, inked] * (1 - ink_here) + ink_here * 0.95
     return rgb
 
