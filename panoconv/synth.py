@@ -23,8 +23,9 @@ fixtures — keep their exact values.
 
 from __future__ import annotations
 
+import contextlib
 import functools
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -525,9 +526,47 @@ def render_rays(
         rgb = radiance(origin.reshape(-1, 3), direction.reshape(-1, 3), sign.reshape(-1))  # type: ignore[operator]
         out[r0:r1] = _pixel_means(np.asarray(rgb), r1 - r0, w, s)
 
-    with ThreadPoolExecutor(max(1, int(threads))) as pool:
+    with _heap_kept(), ThreadPoolExecutor(max(1, int(threads))) as pool:
         list(pool.map(band, range(0, h, band_rows)))
     return out
+
+
+@functools.lru_cache(maxsize=1)
+def _glibc() -> object | None:
+    """The C library if it is glibc (it has ``mallopt``), else None."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        libc.mallopt, libc.malloc_trim  # noqa: B018  (glibc only)
+    except (OSError, AttributeError):
+        return None
+    return libc
+
+
+@contextlib.contextmanager
+def _heap_kept() -> Iterator[None]:
+    """While rendering, let glibc keep freed memory rather than return it to the OS.
+
+    Each band allocates and frees tens of megabytes of temporaries; by default
+    glibc trims them off its heaps and the next band faults them back in, a
+    tenth of the run time in page faults. Afterwards the thresholds are left
+    at what glibc's own adaptive ones reach after large frees (32 MB mmap,
+    64 MB trim) and free memory is returned. Nothing happens without glibc.
+    """
+    libc = _glibc()
+    trim_threshold, mmap_threshold = -1, -3  # M_TRIM_THRESHOLD, M_MMAP_THRESHOLD
+    if libc is not None:
+        libc.mallopt(mmap_threshold, 64 << 20)  # type: ignore[attr-defined]
+        libc.mallopt(trim_threshold, 1 << 30)  # type: ignore[attr-defined]
+    try:
+        yield
+    finally:
+        if libc is not None:
+            libc.mallopt(trim_threshold, 64 << 20)  # type: ignore[attr-defined]
+            libc.mallopt(mmap_threshold, 32 << 20)  # type: ignore[attr-defined]
+            libc.malloc_trim(0)  # type: ignore[attr-defined]
 
 
 def _pixel_means(rgb: np.ndarray, rows: int, cols: int, s: int) -> np.ndarray:
