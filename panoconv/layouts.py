@@ -279,7 +279,7 @@ def detect_equirect_packing(
         raise LayoutError(f"a {packing} image needs an even split, got {size}")
     eh, ew = equirect_eye_shape(height, width, packing)
     if not _aspect_is(ew, eh, 2.0):
-        what = "a mono equirect" if packing is None else f"each {packing} eye"
+        what = "a mono equirect" if packing is None else f"each eye of a {packing} equirect"
         got = size if packing is None else f"{ew}×{eh} from a {size} image"
         raise LayoutError(
             f"{what} must be 2:1, got {got}; expected 2:1 mono, 1:1 over/under "
