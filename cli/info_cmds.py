@@ -44,22 +44,49 @@ def colorspaces_cmd(ocio: str | None, as_json: bool) -> None:
 @common
 @report
 def info_cmd(path: str, as_json: bool) -> None:
-    """Size, channels, pixel type, colour space and guessed layout of FILE."""
-    from panoconv.colour import stated_colorspace
-    from panoconv.layouts import guess_layout
+    """Size, channels, pixel type, colour space and panorama layout of FILE (or a face set).
 
-    info = panoconv.read_image_info(path)
-    fields = {
-        "file": info.path,
-        "format": info.file_format,
-        "size": f"{info.width}×{info.height}",
-        "channels": ",".join(info.channels),
-        "pixel_type": info.pixel_type,
-        "colorspace": stated_colorspace(info) or "(not stated)",
-        "layout": guess_layout(info.height, info.width, info.path),
-    }
+    The layout says where each part of the guess came from: an option, panoconv's
+    own metadata, the file name, or the aspect ratio.
+    """
+    described = panoconv.describe_file(path)
+    fields = described.as_dict()
     if as_json:
         click.echo(json.dumps(fields, ensure_ascii=False))
         return
-    for key, value in fields.items():
+    info = described.info
+    rows = [
+        ("file", fields["file"] + (f" (+{len(described.files) - 1} more faces)"
+                                   if len(described.files) > 1 else "")),
+        ("format", info.file_format),
+        ("size", f"{info.width}×{info.height}"),
+        ("channels", ",".join(info.channels)),
+        ("pixel_type", info.pixel_type),
+        ("colorspace", fields["colorspace"] or "(not stated)"),
+        ("layout", fields["layout"]),
+    ]
+    panorama = fields["panorama"]
+    if panorama is not None:
+        rows.append(("convention", panorama["convention"] or "(none: not a Gear VR cube)"))
+        rows.append(("from", ", ".join(f"{k}: {v}" for k, v in panorama["evidence"].items()
+                                       if k != "convention" or panorama["convention"])))
+        keeps = panorama["keeps_resolution"]
+        if "face_size" in keeps:
+            rows.append(("resolution", f"cube faces of {keeps['face_size']} keep it "
+                                       "(--face-size; ≈ eye width / π)"))
+        elif "width" in keeps:
+            rows.append(("resolution", f"an equirect {keeps['width']} wide per eye keeps it "
+                                       "(--width; ≈ π·√2 × face)"))
+    if len(info.parts) > 1:
+        rows.append(("parts", "; ".join(f"{p.index} {p.name or '(unnamed)'}"
+                                        f"{' view ' + p.view if p.view else ''}: "
+                                        f"{','.join(p.channels)}" for p in info.parts)))
+    if info.eyes:
+        rows.append(("eyes", ", ".join(f"{eye}: view {src.view!r}" for eye, src in
+                                       info.eyes.items())))
+    windows = fields["display_window"], fields["data_window"]
+    if windows[0] and windows[1] and windows[0] != windows[1]:
+        rows.append(("windows", "display {width}×{height}+{x}+{y}".format(**windows[0])
+                     + ", data {width}×{height}+{x}+{y}".format(**windows[1])))
+    for key, value in rows:
         click.echo(f"{key + ':':12}{value}")

@@ -22,20 +22,26 @@ import panoconv
 
 from .cache_cmd import cache_cmd
 from .common import Failure
-from .convert_cmds import cube2equi_cmd, equi2cube_cmd
+from .convert_cmds import convert_cmd, cube2equi_cmd, equi2cube_cmd, formats_cmd
 from .info_cmds import colorspaces_cmd, info_cmd
+from .pictures_cmds import PICTURE_COMMANDS
 from .stmap_cmd import stmap_cmd
 from .synth_cmd import synth_cmd
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(context_settings={"help_option_names": ["-h", "--help"]},
+             invoke_without_command=True)
 @click.version_option(panoconv.__version__, prog_name="panoconv")
-def cli() -> None:
-    """Convert stereo panoramas: equirect ⇄ Gear VR cube strip."""
+@click.pass_context
+def cli(ctx: click.Context) -> None:
+    """Convert stereo panoramas between formats: equirect ⇄ Gear VR cube strip, EAC,
+    3×2 and 6×1 cubes, crosses, VR180."""
+    if ctx.invoked_subcommand is None:  # plain `panoconv`: help, not an error
+        click.echo(ctx.get_help())
 
 
-for _command in (equi2cube_cmd, cube2equi_cmd, synth_cmd, stmap_cmd, colorspaces_cmd, info_cmd,
-                 cache_cmd):
+for _command in (equi2cube_cmd, cube2equi_cmd, convert_cmd, formats_cmd, synth_cmd, stmap_cmd,
+                 colorspaces_cmd, info_cmd, cache_cmd) + PICTURE_COMMANDS:
     cli.add_command(_command)
 
 

@@ -6,14 +6,21 @@ Conventions: ``CONVENTIONS.md``.
 
 Public API
 ----------
-equi2cube, cube2equi
-    Reproject arrays.
+reproject, equi2cube, cube2equi
+    Reproject arrays between any two formats (equi2cube/cube2equi: the Gear VR
+    shorthands).
 convert
     Reproject a file into a file (what the ``panoconv`` command calls).
 read_image, read_image_info, write_image
     Image files through OpenImageIO.
-RemapTable, equirect_to_cube_table, cube_to_equirect_table
-    Cached, reusable coordinate tables.
+RemapTable, remap_table, equirect_to_cube_table, cube_to_equirect_table
+    Cached, reusable coordinate tables (``make_projection`` builds a side).
+describe_input
+    What an image is: format, stereo packing, convention, and why.
+persp, contact_sheet, compare
+    Pictures to look at: a flat perspective view, a labelled contact sheet, and
+    PSNR / WS-PSNR / max error per eye and face (``panoconv persp``, ``view``,
+    ``sheet``, ``compare``).
 synthesize
     Render the reference ODS room or orientation probe (``panoconv.ods``,
     ``panoconv.synth``) into a file with known ground truth.
@@ -53,13 +60,22 @@ _LAZY = {
     "write_image": "io",
     "ConvertResult": "pipeline",
     "convert": "pipeline",
+    "FileDescription": "pipeline",
+    "describe_file": "pipeline",
     "synthesize": "pipeline",
     "write_stmap": "pipeline",
     "RemapTable": "remap",
     "cube_to_equirect_table": "remap",
     "equirect_to_cube_table": "remap",
-    "cube2equi": "reproject",
-    "equi2cube": "reproject",
+    "cube2equi": "reprojection",
+    "equi2cube": "reprojection",
+    "reproject": "reprojection",
+    "remap_table": "remap",
+    "make_projection": "projections",
+    "describe_input": "detect",
+    "persp": "views",
+    "contact_sheet": "sheet",
+    "compare": "compare",
 }
 
 if TYPE_CHECKING:
@@ -73,10 +89,27 @@ if TYPE_CHECKING:
         iter_sequence,
         plan_sequence,
     )
+    from .detect import describe_input
     from .io import ImageInfo, read_image, read_image_info, write_image
-    from .pipeline import ConvertResult, convert, synthesize, write_stmap
-    from .remap import RemapTable, cube_to_equirect_table, equirect_to_cube_table
-    from .reproject import cube2equi, equi2cube
+    from .pipeline import (
+        ConvertResult,
+        FileDescription,
+        convert,
+        describe_file,
+        synthesize,
+        write_stmap,
+    )
+    from .projections import make_projection
+    from .compare import compare
+    from .remap import (
+        RemapTable,
+        cube_to_equirect_table,
+        equirect_to_cube_table,
+        remap_table,
+    )
+    from .reprojection import cube2equi, equi2cube, reproject
+    from .sheet import contact_sheet
+    from .views import persp
 
 
 def __getattr__(name: str) -> Any:
@@ -96,6 +129,7 @@ __all__ = [
     "ConvertResult",
     "FrameJob",
     "FrameResult",
+    "FileDescription",
     "ImageIOError",
     "ImageInfo",
     "LayoutError",
@@ -106,17 +140,25 @@ __all__ = [
     "SequenceResult",
     "ShapeError",
     "__version__",
+    "compare",
+    "contact_sheet",
     "convert",
     "convert_frame",
     "convert_sequence",
     "cube2equi",
     "cube_to_equirect_table",
+    "describe_file",
+    "describe_input",
     "equi2cube",
     "equirect_to_cube_table",
     "iter_sequence",
     "plan_sequence",
     "read_image",
+    "make_projection",
+    "persp",
     "read_image_info",
+    "remap_table",
+    "reproject",
     "synthesize",
     "write_image",
     "write_stmap",

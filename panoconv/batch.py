@@ -69,30 +69,28 @@ abandoned because the run was interrupted."""
 
 @dataclass(frozen=True)
 class TableSpec:
-    """The remap table a job needs: ``kind`` ``"e2c"`` or ``"c2e"`` and its arguments.
+    """The remap table a job needs: two projections and a rotation.
 
-    ``args`` are those of :func:`~panoconv.equirect_to_cube_table` or
-    :func:`~panoconv.cube_to_equirect_table`.
+    ``args`` are those of :func:`~panoconv.remap.remap_table`: ``(source,
+    target, rotation)``.
     """
 
-    kind: str
     args: tuple[Any, ...]
 
     def load(self) -> tuple[Any, str, float]:
         """Fetch the table: ``(table, source, seconds)``, source ``memory``/``disk``/``built``."""
         from . import remap
 
-        function = (remap.equirect_to_cube_table if self.kind == "e2c"
-                    else remap.cube_to_equirect_table)
-        hits = function.cache_info().hits
+        hits = remap._remap_table.cache_info().hits
         start = time.perf_counter()
-        table = function(*self.args)
+        source, target, rotation = self.args
+        table = remap.remap_table(source, target, rotation=rotation)
         seconds = time.perf_counter() - start
-        if function.cache_info().hits > hits:
-            source = "memory"
+        if remap._remap_table.cache_info().hits > hits:
+            origin = "memory"
         else:
-            source = "disk" if _is_mapped(table.map_x) else "built"
-        return table, source, seconds
+            origin = "disk" if _is_mapped(table.map_x) else "built"
+        return table, origin, seconds
 
 
 def _is_mapped(array: Any) -> bool:
@@ -200,9 +198,7 @@ def _output_sets(job: FrameJob) -> list[list[str]]:
 
     if isinstance(job.out_path, Mapping):
         return [list(_files(job.out_path))]
-    layout = job.options.get("layout", "strip") if job.options.get("to", "cube") == "cube" \
-        else "strip"
-    if layout != "faces":
+    if job.options.get("to", "strip") != "faces":
         return [[job.out_path]]
     return [out_paths(job.out_path, "faces", stereo) for stereo in (True, False)]
 
@@ -440,8 +436,8 @@ def plan_sequence(
     _check_options(convert_options)
     src = parse_pattern(in_pattern, hash_pad=hash_pad, views=views)
     dst = parse_pattern(out_pattern, hash_pad=hash_pad, views=views)
-    if dst.per_eye and convert_options.get("to", "cube") != "equirect":
-        raise OptionError("per-eye outputs (%V/%v in OUT) are for cube → equirect",
+    if dst.per_eye and convert_options.get("to", "strip") == "faces":
+        raise OptionError("per-eye outputs (%V/%v in OUT) cannot be face sets",
                           parameter="out_path")
     if dst.frames_in_name:
         raise OptionError(f"{dst.pattern}: OUT names where frames go; give the frames in IN "
@@ -493,50 +489,18 @@ def plan_sequence(
 def table_spec(plan: SequencePlan) -> TableSpec | None:
     """The remap table the plan's frames need, read from the first input's header.
 
-    Mirrors the layout decisions of :func:`~panoconv.convert`; if it guesses
-    wrong, frames still convert correctly and fetch their own table.
+    The same detection as :func:`~panoconv.convert` (it is the pipeline's own,
+    :func:`panoconv.pipeline.convert.job_table`); a frame that turns out to need
+    another table still converts correctly and fetches its own.
     """
-    from .io import read_image_info
-    from .layouts import (
-        detect_cube_layout,
-        detect_equirect_packing,
-        equirect_eye_shape,
-        face_paths,
-    )
+    from .pipeline.convert import job_table
 
     first = next((p for p in plan.frames if p.action == "convert"), None)
     if first is None:
         return None
-    opts = plan.options
-    convention = opts.get("convention", "gearvr")
-    path = _files(first.in_path)[-1]
     try:
-        if opts.get("to", "cube") == "cube":
-            info = read_image_info(path)
-            h, w = info.height, info.width
-            if isinstance(first.in_path, Mapping):
-                packing = None
-            else:
-                in_stereo = opts.get("in_stereo", "auto")
-                packing = detect_equirect_packing(
-                    h, w, filename=path, stereo=opts.get("stereo"),
-                    packing=None if in_stereo == "auto" else in_stereo)
-            eh, ew = equirect_eye_shape(h, w, packing)
-            layout = opts.get("layout", "strip")
-            return TableSpec("e2c", (ew, eh, int(opts.get("face_size", 1536)),
-                                     "strip" if layout == "faces" else layout, convention))
-        if os.path.exists(path) and opts.get("in_layout", "auto") != "faces":
-            info = read_image_info(path)
-            in_layout = opts.get("in_layout", "auto")
-            n = detect_cube_layout(info.height, info.width,
-                                   layout=None if in_layout == "auto" else in_layout).face_size
-        else:
-            face = next(f for s in (True, False) for f in face_paths(path, s)[:1]
-                        if os.path.exists(f))
-            n = read_image_info(face).height
-        width = opts.get("width") or 4 * n
-        return TableSpec("c2e", (n, int(width), int(width) // 2, convention))
-    except (PanoconvError, StopIteration):
+        return TableSpec(job_table(first.in_path, **plan.options))
+    except PanoconvError:
         return None  # the frames will say what is wrong
 
 

@@ -131,7 +131,9 @@ def stated_colorspace(info: ImageInfo, config: str | None = None) -> str:
     panoconv's own ``panoconv:colorspace`` first (JPEG and TIFF cannot keep
     anything but "sRGB" in ``oiio:ColorSpace``), then ``oiio:ColorSpace``.
     """
-    stated = str(info.attributes.get(COLORSPACE_ATTRIBUTE, "")) or info.colorspace
+    from .metadata import read_panorama  # also reads JPEG/TIFF's IPTC form
+
+    stated = read_panorama(info.attributes).get("colorspace", "") or info.colorspace
     return canonical_colorspace(stated, config)
 
 
@@ -178,7 +180,9 @@ def input_colorspace(info: ImageInfo, override: str | None = None,
     config = config_name(config)
     if override:
         return resolve_colorspace(override, config)
-    for stated in (str(info.attributes.get(COLORSPACE_ATTRIBUTE, "")), info.colorspace):
+    from .metadata import read_panorama  # also reads JPEG/TIFF's IPTC form
+
+    for stated in (read_panorama(info.attributes).get("colorspace", ""), info.colorspace):
         resolved = ocio.ocio_resolve(config, stated) if stated else ""
         if resolved:
             return resolved
@@ -505,7 +509,7 @@ def _unpremultiply(band: np.ndarray, alpha: int) -> np.ndarray:
 
 def dither_seed(name: str | os.PathLike[str]) -> int:
     """A dither seed from an output file name (its base name), as oiiotool does."""
-    return zlib.crc32(os.path.basename(os.fspath(name)).encode("utf-8"))
+    return zlib.crc32(os.fsencode(os.path.basename(os.fspath(name))))  # any file name
 
 
 @functools.lru_cache(maxsize=4)

@@ -37,8 +37,11 @@ __all__ = [
     "equirect_eye_shape",
     "equirect_eye_slices",
     "equirect_shape",
+    "eye_regions",
+    "eye_shape",
     "face_paths",
     "guess_layout",
+    "packed_shape",
     "packing_from_filename",
     "parse_face_path",
 ]
@@ -66,7 +69,7 @@ def _aspect_is(width: int, height: int, ratio: float) -> bool:
 
 
 def equirect_eye_shape(height: int, width: int, packing: str | None) -> tuple[int, int]:
-    """Return the (height, width) of one eye of an equirect image.
+    """Return the (height, width) of one eye of an image (any format) packed as ``packing``.
 
     Parameters
     ----------
@@ -89,7 +92,7 @@ def equirect_eye_shape(height: int, width: int, packing: str | None) -> tuple[in
 
 
 def equirect_shape(eye_height: int, eye_width: int, packing: str | None) -> tuple[int, int]:
-    """Return the (height, width) of a whole equirect image from one eye's size."""
+    """Return the (height, width) of a whole image (any format) from one eye's size."""
     if packing is None:
         return eye_height, eye_width
     validate_choice("stereo packing", packing, STEREO_PACKINGS)
@@ -98,10 +101,17 @@ def equirect_shape(eye_height: int, eye_width: int, packing: str | None) -> tupl
     return eye_height, 2 * eye_width
 
 
-def equirect_eye_slices(
-    height: int, width: int, packing: str | None
-) -> dict[str, Slices]:
-    """Locate each eye inside an equirect image.
+eye_shape = equirect_eye_shape
+packed_shape = equirect_shape
+
+
+def eye_regions(height: int, width: int, packing: str | None) -> dict[str, Slices]:
+    """Locate each eye inside an image of any format packed as ``packing``.
+
+    The stereo layer is the same for every format: ``tb`` left eye on top,
+    ``bt`` right eye on top (how the Gear VR strip stacks its two cubes, right
+    first), ``lr`` left eye on the left, ``rl`` right on the left (the Gear VR
+    hstrip).
 
     Parameters
     ----------
@@ -113,8 +123,8 @@ def equirect_eye_slices(
     Returns
     -------
     dict
-        ``{"mono": (rows, cols)}`` or ``{"left": ..., "right": ...}``, each a
-        pair of slices to index the image with.
+        ``{"mono": (rows, cols)}`` or ``{"left": ..., "right": ...}`` in the
+        order the eyes appear in the image (top or left first).
     """
     eh, ew = equirect_eye_shape(height, width, packing)
     first = (slice(0, eh), slice(0, ew))
@@ -126,6 +136,10 @@ def equirect_eye_slices(
     if packing in ("tb", "lr"):
         return {"left": first, "right": second}
     return {"right": first, "left": second}
+
+
+equirect_eye_slices = eye_regions
+"""The eyes of an equirect image: :func:`eye_regions` (one stereo layer for every format)."""
 
 
 def cube_shape(face_size: int, layout: str, stereo: bool) -> tuple[int, ...]:
@@ -167,17 +181,12 @@ def cube_eye_slices(face_size: int, layout: str, stereo: bool) -> dict[str, Slic
         ``{"mono": ...}`` or ``{"right": ..., "left": ...}`` (right eye first).
     """
     validate_choice("cube layout", layout, CUBE_LAYOUTS)
-    n6 = 6 * face_size
-    names = CUBE_EYE_ORDER if stereo else ("mono",)
-    out: dict[str, Slices] = {}
-    for k, name in enumerate(names):
-        if layout == "strip":
-            out[name] = (slice(k * n6, (k + 1) * n6), slice(0, face_size))
-        elif layout == "hstrip":
-            out[name] = (slice(0, face_size), slice(k * n6, (k + 1) * n6))
-        else:
-            out[name] = (slice(6 * k, 6 * (k + 1)), slice(None))
-    return out
+    if layout == "faces":
+        names = CUBE_EYE_ORDER if stereo else ("mono",)
+        return {name: (slice(6 * k, 6 * (k + 1)), slice(None)) for k, name in enumerate(names)}
+    packing = ("bt" if layout == "strip" else "rl") if stereo else None
+    height, width = cube_shape(face_size, layout, stereo)
+    return eye_regions(height, width, packing)
 
 
 def cube_face_slices(face_size: int, layout: str) -> list[Slices]:
@@ -270,7 +279,7 @@ def detect_equirect_packing(
         raise LayoutError(f"a {packing} image needs an even split, got {size}")
     eh, ew = equirect_eye_shape(height, width, packing)
     if not _aspect_is(ew, eh, 2.0):
-        what = "a mono equirect" if packing is None else f"each {packing} eye"
+        what = "a mono equirect" if packing is None else f"each eye of a {packing} equirect"
         got = size if packing is None else f"{ew}×{eh} from a {size} image"
         raise LayoutError(
             f"{what} must be 2:1, got {got}; expected 2:1 mono, 1:1 over/under "

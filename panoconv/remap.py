@@ -1,24 +1,24 @@
 """Remap tables: for every output pixel, where to sample the source.
 
-A :class:`RemapTable` describes one job: (source projection, size) → (target
-layout, size, convention). It is built once, vectorised in float32, cached in
-the process, read-only, and shared by both eyes of a stereo frame and by every
-frame of a sequence. Applying it is :mod:`panoconv.sampling`'s job (the split
-mirrors scikit-image's ``warp_coords`` / ``warp``).
+A :class:`RemapTable` describes one job — (source projection, size) → (target
+projection, size), optionally turned by a camera rotation — for one eye. It is
+built from the two projections' descriptions alone (:func:`remap_table`; see
+:mod:`panoconv.projections.base`): the target says which direction each of its
+pixels looks along, the source where that direction lands in the image it is
+sampled from. No code here knows any particular format. Tables are vectorised
+in float32, cached in the process and on disk, read-only, and shared by both
+eyes of a stereo frame and every frame of a sequence. Applying one is
+:mod:`panoconv.sampling`'s job (the split mirrors scikit-image's
+``warp_coords`` / ``warp``).
 
-Interpolation kernels never fall off an edge:
+A table whose every coordinate falls on a source pixel centre (cube → cube
+between packings of one face size, an equirect turned by whole pixels) is
+*exact*: it is applied by copying pixels, bit for bit, whatever the
+interpolation asked for.
 
-* an equirect eye is sampled in place with OpenCV's wrapping border, which is
-  exactly the ±180° seam. Near the poles the row above the top row must be the
-  top row half a turn round, not the bottom row: the few output pixels whose
-  kernel reaches within :data:`PAD` rows of a pole (a small disc at the centre
-  of the top and bottom faces) are sampled again from a small *pole cap*, the
-  top and bottom rows padded across the poles (``patch_*`` and ``cap_*``);
-* a cube is laid out as an *atlas*, a 3 × 2 grid of faces each padded by
-  :data:`PAD` texels of its neighbours (folded over the cube edge), so that one
-  remap samples across face edges without seams (``pad_dst`` ← ``pad_src``).
-
-Both are derived from :mod:`panoconv.geometry`, like the main map.
+Every other table carries its texels' *footprints* (:mod:`panoconv.footprint`):
+where a texel covers more of the source than one interpolation tap reads, the
+taps of its area average. They are built, saved and cached with the maps.
 """
 
 from __future__ import annotations
@@ -36,8 +36,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import geometry
-from .errors import ImageIOError, OptionError, check_positive_int, validate_choice
-from .layouts import cube_face_slices
+from .errors import ImageIOError, OptionError, check_finite, validate_choice
+from .footprint import Footprint, plan_footprint
+from .projections import CubeMap, Equirect, Projection, from_description
+from .projections.base import Coverage, PolePatch
+from .projections.equirect import CAP, PAD
+from .pyramid import level_geometry
 
 __all__ = [
     "CAP",
@@ -45,74 +49,88 @@ __all__ = [
     "RemapTable",
     "cube_to_equirect_table",
     "equirect_to_cube_table",
+    "remap_table",
 ]
 
-PAD = 4
-"""Source padding in pixels: enough for the widest kernel (Lanczos, 8 taps)."""
-
 _CV_LIMIT = 32767  # OpenCV's remap needs source sides below SHRT_MAX
-_FORMAT_VERSION = 2
+_FORMAT_VERSION = 4  # 4: footprints
+_EXACT_TOLERANCE = 1e-3  # pixels: closer than this to a pixel centre counts as on it
+
+Rotation = tuple[float, float, float]
+_NO_ROTATION: Rotation = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True, eq=False)
 class RemapTable:
-    """Per-output-pixel source coordinates for one conversion job.
+    """Per-output-pixel source coordinates for one conversion job, one eye.
 
     Attributes
     ----------
     map_x, map_y
-        ``(rows, cols)`` float32 source column and row of every output pixel of
-        one eye (pixel centres at integers): in the equirect eye itself, or in
-        the padded cube atlas.
-    source
-        ``"equirect"`` or ``"cube"``.
-    source_size
-        Unpadded source size of one eye: ``(height, width)`` of the equirect
-        eye, or ``(N, N)`` for a cube.
-    target
-        ``"strip"``, ``"hstrip"`` (faces use the strip table) or ``"equirect"``.
-    convention
-        Cube convention of the cube side of the job.
-    padded_shape
-        ``(rows, cols)`` of the image the maps index: the eye (equirect) or the
-        padded atlas (cube).
-    pad_src, pad_dst
-        Cube: flat atlas indices, ``atlas[pad_dst] = atlas[pad_src]`` fills the
-        padding from the interior. Empty for equirect sources.
-    patch_dst, patch_x, patch_y
-        Equirect: flat output indices of the pixels near the poles, and their
-        coordinates in the pole cap. Empty for cube sources.
-    cap_src
-        Equirect: ``(cap rows, cap cols)`` flat eye indices that make the pole
-        cap (rows −PAD … CAP−1 and H−CAP … H+PAD−1, padded across the seam).
+        ``(rows, cols)`` float32 column and row, in the source's sampling image
+        (the eye itself, or a cube's padded atlas), of every output pixel
+        (pixel centres at integers).
+    source, target
+        The two projections.
+    rotation
+        ``(yaw, pitch, roll)`` degrees of the camera turn applied (see
+        :func:`panoconv.geometry.camera_rotation`).
+    patch
+        Output pixels resampled from the source's pole cap (equirect sources).
+    blank
+        ``(K, 4)`` int32 rectangles ``(r0, r1, c0, c1)`` of output pixels with no
+        source (a cross's unused cells, what a VR180 source does not see): written
+        black, alpha 0.
+    exact
+        Every valid coordinate is a source pixel centre: sampled by copying.
+    footprint
+        How the texels whose footprint exceeds a source pixel or two are
+        antialiased (:class:`~panoconv.footprint.Footprint`; empty for exact
+        tables and enlargements).
     """
 
     map_x: NDArray[np.float32]
     map_y: NDArray[np.float32]
-    source: str
-    source_size: tuple[int, int]
-    target: str
-    convention: str
-    padded_shape: tuple[int, int]
-    pad_src: NDArray[np.intp]
-    pad_dst: NDArray[np.intp]
-    patch_dst: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, np.intp))
-    patch_x: NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
-    patch_y: NDArray[np.float32] = field(default_factory=lambda: np.zeros(0, np.float32))
-    cap_src: NDArray[np.intp] = field(default_factory=lambda: np.zeros((0, 0), np.intp))
+    source: Projection
+    target: Projection
+    rotation: Rotation = _NO_ROTATION
+    patch: PolePatch | None = None
+    blank: NDArray[np.int32] = field(default_factory=lambda: np.zeros((0, 4), np.int32))
+    exact: bool = False
+    footprint: Footprint = field(default_factory=Footprint)
     _fixed: dict[bool, tuple[np.ndarray, np.ndarray]] = field(
         default_factory=dict, repr=False, compare=False
     )
     _lock: Any = field(default_factory=threading.Lock, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        for name in _ARRAY_FIELDS:
-            getattr(self, name).setflags(write=False)
+        for array in self._arrays().values():
+            array.setflags(write=False)
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        arrays = {"map_x": self.map_x, "map_y": self.map_y, "blank": self.blank}
+        if self.patch is not None:
+            arrays.update(patch_dst=self.patch.dst, patch_x=self.patch.x,
+                          patch_y=self.patch.y, cap_src=self.patch.cap_src)
+        arrays.update(self.footprint.arrays())
+        return arrays
 
     @property
     def shape(self) -> tuple[int, int]:
         """``(rows, cols)`` of one eye's output."""
         return (int(self.map_x.shape[0]), int(self.map_x.shape[1]))
+
+    @property
+    def copies_faces(self) -> bool:
+        """True when the job only moves cube faces between packings (no resampling)."""
+        return (self.exact and self.rotation == _NO_ROTATION
+                and isinstance(self.source, CubeMap) and isinstance(self.target, CubeMap)
+                and self.source.face_size == self.target.face_size)
+
+    @property
+    def padded_shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of the image the maps index (the source's sampling image)."""
+        return self.source.sampler().shape
 
     def fixed_point_maps(self, nearest: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Return OpenCV fixed-point maps (``CV_16SC2`` + ``CV_16UC1``), cached.
@@ -123,7 +141,7 @@ class RemapTable:
         Parameters
         ----------
         nearest
-            Round to the nearest pixel (for nearest-neighbour sampling).
+            Round to the nearest pixel (for nearest-neighbour and exact sampling).
         """
         with self._lock:
             if nearest not in self._fixed:
@@ -140,11 +158,11 @@ class RemapTable:
             return self._fixed[nearest]
 
     def source_coordinates(self) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-        """Return the maps in unpadded source coordinates of one eye.
+        """Return the maps in coordinates of the source's eye image.
 
-        For an equirect source these are pixel coordinates in the eye image. For
-        a cube source they are coordinates in the eye's vertical strip (face k
-        occupies rows kN…kN+N−1), the layout an STMap would point into.
+        For a source sampled in place (equirect) these are the maps themselves;
+        for a cube, coordinates in its packing's eye image (for the Gear VR
+        strip: face k occupies rows kN … kN+N−1), the image an STMap points into.
 
         Returns
         -------
@@ -152,27 +170,10 @@ class RemapTable:
             ``(x, y)`` float32 arrays of shape :attr:`shape`; pixel centres at
             integers.
         """
-        if self.source == "equirect":
+        if self.source.sampler().in_place:
             return self.map_x, self.map_y
-        n = self.source_size[0]
-        cell = n + 2 * PAD
-        gx, gy = self.map_x / cell, self.map_y / cell
-        col, row = np.floor(gx), np.floor(gy)
-        slot = (row * 3 + col).astype(np.float32)
-        x = self.map_x - col * cell - PAD
-        y = self.map_y - row * cell - PAD + slot * n
-        return x.astype(np.float32), y.astype(np.float32)
-
-    def _meta(self) -> dict[str, Any]:
-        return {
-            "version": _FORMAT_VERSION,
-            "source": self.source,
-            "source_size": list(self.source_size),
-            "target": self.target,
-            "convention": self.convention,
-            "padded_shape": list(self.padded_shape),
-            "pad": PAD,
-        }
+        assert isinstance(self.source, CubeMap)
+        return self.source.atlas_to_eye(self.map_x, self.map_y)
 
     def to_stmap(self, origin: str = "bottom-left") -> NDArray[np.float32]:
         """The table as a Nuke-style STMap of one eye.
@@ -186,9 +187,9 @@ class RemapTable:
         Returns
         -------
         ndarray
-            ``(rows, cols, 4)`` float32: R = s, G = t (normalised source position,
-            pixel centres at (i + ½)/size), B = 0, A = 1. The source is the eye's
-            equirect, or for a cube the eye's vertical strip (faces in slot order).
+            ``(rows, cols, 4)`` float32: R = s, G = t (normalised position in the
+            source's eye image, pixel centres at (i + ½)/size), B = 0, A = 1
+            where the output has a source (0 where it has none).
 
         Notes
         -----
@@ -196,18 +197,28 @@ class RemapTable:
         or past a face edge of a strip, sample the wrong neighbours. panoconv's
         own remap pads the source and has neither problem.
         """
-        validate_choice("STMap origin", origin, ("bottom-left", "top-left"))
+        validate_choice("STMap origin", origin, ("bottom-left", "top-left"), "origin")
         x, y = self.source_coordinates()
-        if self.source == "equirect":
-            height, width = self.source_size
-        else:
-            width, height = self.source_size[0], 6 * self.source_size[0]
+        height, width = self.source.shape
         st = np.zeros(self.shape + (4,), np.float32)
         st[..., 0] = (x + 0.5) / width
         t = (y + 0.5) / height
         st[..., 1] = 1 - t if origin == "bottom-left" else t
         st[..., 3] = 1
+        for r0, r1, c0, c1 in self.blank:
+            st[r0:r1, c0:c1] = 0
         return st
+
+    def _meta(self) -> dict[str, Any]:
+        return {
+            "version": _FORMAT_VERSION,
+            "source": self.source.describe(),
+            "target": self.target.describe(),
+            "rotation": list(self.rotation),
+            "exact": self.exact,
+            "pad": PAD,
+            "footprint": self.footprint.meta(),
+        }
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the table to an ``.npz`` file (uncompressed, loads fast).
@@ -219,11 +230,9 @@ class RemapTable:
         """
         from .io import atomic_path
 
-        meta = self._meta()
         with atomic_path(path) as tmp:
             with open(tmp, "wb") as fh:
-                arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAY_FIELDS}
-                np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
+                np.savez(fh, meta=np.array(json.dumps(self._meta())), **self._arrays())
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> RemapTable:
@@ -237,185 +246,307 @@ class RemapTable:
         try:
             with np.load(os.fspath(path), allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
-                arrays = {k: data[k] for k in _ARRAY_FIELDS}  # zip checks each CRC-32
+                arrays = {k: data[k] for k in data.files if k != "meta"}  # zip checks CRCs
         except (OSError, KeyError, ValueError, zipfile.BadZipFile) as exc:
             raise ImageIOError(f"cannot read remap table {os.fspath(path)!r}: {exc}") from exc
-        if not isinstance(meta, dict) or meta.get("version") != _FORMAT_VERSION \
-                or meta.get("pad") != PAD:
-            raise ImageIOError(f"{os.fspath(path)!r} is not a panoconv v{_FORMAT_VERSION} remap table")
+        if meta.get("version") != _FORMAT_VERSION or meta.get("pad") != PAD:
+            raise ImageIOError(f"{os.fspath(path)!r} is not a panoconv v{_FORMAT_VERSION} "
+                               "remap table")
         try:
-            return _from_arrays(meta, arrays)
+            table = _from_arrays(from_description(meta["source"]),
+                                 from_description(meta["target"]), meta, arrays)
+            _check_consistent(table)
+            return table
         except (KeyError, TypeError, ValueError) as exc:
-            raise ImageIOError(f"remap table {os.fspath(path)!r} is damaged: {exc}") from exc
+            raise ImageIOError(f"{os.fspath(path)!r} is a damaged remap table: {exc}") from exc
 
 
-_ARRAY_FIELDS = ("map_x", "map_y", "pad_src", "pad_dst", "patch_dst", "patch_x", "patch_y",
-                 "cap_src")
-_ARRAY_DTYPES = {"map_x": np.float32, "map_y": np.float32, "patch_x": np.float32,
-                 "patch_y": np.float32}
-
-
-def _from_arrays(meta: dict[str, Any], arrays: dict[str, np.ndarray]) -> RemapTable:
-    """A table from saved metadata and arrays (memory-mapped arrays stay mapped).
-
-    Raises ValueError if they do not make a consistent table (wrong shapes,
-    indices out of range), so that a damaged file never reaches sampling.
-    """
-    typed = {name: arrays[name].astype(_ARRAY_DTYPES.get(name, np.intp), copy=False)
-             for name in _ARRAY_FIELDS}
+def _from_arrays(source: Projection, target: Projection, meta: dict[str, Any],
+                 arrays: dict[str, np.ndarray]) -> RemapTable:
+    """A table from saved metadata and arrays (memory-mapped arrays stay mapped)."""
+    patch = None
+    if "patch_dst" in arrays:
+        patch = PolePatch(arrays["patch_dst"].astype(np.intp, copy=False),
+                          arrays["patch_x"].astype(np.float32, copy=False),
+                          arrays["patch_y"].astype(np.float32, copy=False),
+                          arrays["cap_src"].astype(np.intp, copy=False))
     table = RemapTable(
-        source=meta["source"], source_size=tuple(meta["source_size"]),  # type: ignore[arg-type]
-        target=meta["target"], convention=meta["convention"],
-        padded_shape=tuple(meta["padded_shape"]),  # type: ignore[arg-type]
-        **typed,
+        map_x=arrays["map_x"].astype(np.float32, copy=False),
+        map_y=arrays["map_y"].astype(np.float32, copy=False),
+        source=source, target=target, rotation=tuple(meta["rotation"]),  # type: ignore[arg-type]
+        patch=patch, blank=arrays["blank"].astype(np.int32, copy=False).reshape(-1, 4),
+        exact=bool(meta["exact"]), footprint=Footprint.from_arrays(meta["footprint"], arrays),
     )
-    _check_consistent(table)
+    if table.shape != target.shape:
+        raise ValueError(f"maps of shape {table.shape} for a {target.shape} target")
     return table
 
 
-def _check_consistent(t: RemapTable) -> None:
-    def within(index: np.ndarray, size: int) -> bool:
-        return index.size == 0 or (0 <= int(index.min()) and int(index.max()) < size)
-
-    sizes = [*t.source_size, *t.padded_shape]
-    if (t.map_x.ndim != 2 or t.map_y.shape != t.map_x.shape or len(sizes) != 4
-            or not all(isinstance(n, int) and n > 0 for n in sizes)
-            or t.source not in ("equirect", "cube") or t.patch_dst.ndim != 1
-            or not t.patch_x.shape == t.patch_y.shape == t.patch_dst.shape
-            or t.pad_src.ndim != 1 or t.pad_dst.shape != t.pad_src.shape or t.cap_src.ndim != 2
-            or not within(t.patch_dst, t.map_x.size)
-            or not within(t.cap_src, t.source_size[0] * t.source_size[1])
-            or not within(t.pad_src, t.padded_shape[0] * t.padded_shape[1])
-            or not within(t.pad_dst, t.padded_shape[0] * t.padded_shape[1])):
-        raise ValueError("the arrays do not make a consistent remap table")
+# ---- building a table from two projections ----
 
 
-_DISK_MIN_PIXELS = 1 << 20  # smaller tables build about as fast as they load
-_DISK_MAX_GROWTH = 64  # a table this many times its source's size is a one-off upscale
+def _check_rotation(rotation: object) -> Rotation:
+    if rotation is None:
+        return _NO_ROTATION
+    try:
+        values = tuple(rotation)  # type: ignore[arg-type]
+    except TypeError:
+        raise OptionError(f"rotation must be (yaw, pitch, roll) degrees, got {rotation!r}",
+                          "rotation") from None
+    if len(values) != 3:
+        raise OptionError(f"rotation must be (yaw, pitch, roll) degrees, got {rotation!r}",
+                          "rotation")
+    names = ("yaw", "pitch", "roll")
+    return tuple(check_finite(n, v) + 0.0 for n, v in zip(names, values))  # type: ignore[return-value]
 
 
-def _disk_arrays(table: RemapTable) -> dict[str, np.ndarray]:
-    """What the disk cache stores of a table: fields, fixed-point maps, metadata.
+def _build(source: Projection, target: Projection, rotation: Rotation) -> RemapTable:
+    """Compute a table (see :func:`remap_table`)."""
+    sampler = source.sampler()
+    if max(source.shape) >= _CV_LIMIT and sampler.in_place:
+        raise OptionError(f"source images up to {_CV_LIMIT - 1} pixels a side are supported "
+                          f"per eye, got {source.label()}", "width")
+    shape = target.shape
+    map_x = np.zeros(shape, np.float32)
+    map_y = np.zeros(shape, np.float32)
+    has_source = np.zeros(shape, bool)
+    turn = None if rotation == _NO_ROTATION else geometry.camera_rotation(*rotation)
+    large = map_x.size >= _LARGE
 
-    The fixed-point maps are stored although they derive from the float maps:
-    deriving them costs more than loading the whole entry. Tables below
-    :data:`_DISK_MIN_PIXELS`, or over :data:`_DISK_MAX_GROWTH` times the image
-    they sample (an 8 × 4 test input, a 16-pixel strip to a huge equirect),
-    are not worth a place in the bounded cache: none is stored for them.
-    """
-    if not _DISK_MIN_PIXELS <= table.map_x.size <= _DISK_MAX_GROWTH * np.prod(table.padded_shape):
-        return {}
-    m1, m2 = table.fixed_point_maps()
-    arrays = {name: np.asarray(getattr(table, name)) for name in _ARRAY_FIELDS}
-    meta = np.frombuffer(json.dumps(table._meta()).encode(), np.uint8)
-    return {**arrays, "fixed_m1": m1, "fixed_m2": m2, "meta": meta}
+    def fill(block: Any) -> None:
+        x, y, z = block.x, block.y, block.z
+        if turn is not None:
+            x, y, z = np.broadcast_arrays(x, y, z)
+            r = turn.astype(np.float32)
+            x, y, z = (r[0, 0] * x + r[0, 1] * y + r[0, 2] * z,
+                       r[1, 0] * x + r[1, 1] * y + r[1, 2] * z,
+                       r[2, 0] * x + r[2, 1] * y + r[2, 2] * z)
+        found = _block_coordinates(source, x, y, z, block.shape, large=large)
+        map_x[block.rows, block.cols] = found.col
+        map_y[block.rows, block.cols] = found.row
+        valid = np.ones(block.shape, bool)
+        if block.valid is not None:
+            valid &= block.valid
+        if found.covered is not None:
+            valid &= np.broadcast_to(found.covered, block.shape)
+        has_source[block.rows, block.cols] = valid
 
+    if large:  # numpy releases the GIL on big arrays: blocks on both cores
+        from concurrent.futures import ThreadPoolExecutor
 
-def _table_from_disk(arrays: Mapping[str, np.ndarray]) -> RemapTable:
-    """A table from a cache entry (arrays stay mapped); ValueError if inconsistent."""
-    table = _from_arrays(json.loads(bytes(arrays["meta"])), dict(arrays))
-    m1, m2 = arrays["fixed_m1"], arrays["fixed_m2"]
-    if (m1.dtype != np.int16 or m1.shape != table.shape + (2,) or m2.dtype != np.uint16
-            or m2.shape != table.shape):
-        raise ValueError("fixed-point maps do not match the table")
-    table._fixed[False] = (m1, m2)
-    return table
-
-
-def _cached(kind: str, build: Any, *args: object) -> RemapTable:
-    """The table ``build(*args)``, through the disk cache (see :mod:`panoconv.cache`)."""
-    from . import cache
-
-    if cache.cache_dir() is None:  # no fixed-point maps made for a store that won't be
-        return build(*args)  # type: ignore[no-any-return]
-    built: list[RemapTable] = []
-    loaded: list[RemapTable] = []
-
-    def build_arrays() -> dict[str, np.ndarray]:
-        built.append(build(*args))
-        return _disk_arrays(built[-1])
-
-    def check(arrays: Mapping[str, np.ndarray]) -> bool:  # raises if inconsistent
-        loaded.append(_table_from_disk(arrays))
-        return True
-
-    key = {"args": list(args), "format": _FORMAT_VERSION, "pad": PAD}
-    cache.fetch(kind, key, build_arrays, check=check)
-    return built[-1] if built else loaded[-1]
-
-
-CAP = 2 * PAD
-"""Rows of the eye at each pole that the pole cap holds (plus PAD rows across)."""
-
-
-def _pole_patch(
-    map_x: np.ndarray, map_y: np.ndarray, height: int, width: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(patch_dst, patch_x, patch_y, cap_src) for an equirect-source table.
-
-    The cap stacks padded rows −PAD … CAP−1 over rows H−CAP … H+PAD−1, each
-    PAD columns wider on both sides; a cap pixel beyond the eye is the eye pixel
-    the equirect formula reaches across the seam or the pole.
-    """
-    p, cap = PAD, CAP
-    if height <= 2 * cap:  # a tiny eye: the cap is the whole eye, padded
-        patch_dst = np.arange(map_y.size)
-        py = map_y.ravel() + p
-        rows = np.arange(-p, height + p)
+        with ThreadPoolExecutor(2) as pool:
+            list(pool.map(fill, target.blocks()))
     else:
-        near = (map_y < p) | (map_y > height - 1 - p)
-        patch_dst = np.flatnonzero(near)
-        py = map_y.ravel()[patch_dst]
-        bottom = py > height - 1 - p
-        # Top texels index cap rows from −PAD; bottom ones from H−CAP, after the top.
-        py = np.where(bottom, py - (height - cap) + (p + cap), py + p)
-        rows = np.concatenate([np.arange(-p, cap), np.arange(height - cap, height + p)])
-    px = map_x.ravel()[patch_dst] + p
-    cols = np.arange(-p, width + p)
-    r, c = np.meshgrid(rows, cols, indexing="ij")
-    # The equirect formula beyond its range crosses the seam and the poles.
-    direction = geometry.equirect_pixel_to_direction(c, r, width, height)
-    sc, sr = geometry.lonlat_to_pixel(*geometry.direction_to_lonlat(direction), width, height)
-    sc = np.clip(np.rint(sc), 0, width - 1).astype(np.intp)
-    sr = np.clip(np.rint(sr), 0, height - 1).astype(np.intp)
-    return patch_dst.astype(np.intp), px.astype(np.float32), py.astype(np.float32), sr * width + sc
+        for block in target.blocks():
+            fill(block)
+    blank = _rectangles(~has_source)
+    # Blank pixels are zeroed after sampling; point them at the middle of the
+    # source, away from any pole or edge that would need extra work.
+    mid_row, mid_col = (s / 2 for s in sampler.shape)
+    for r0, r1, c0, c1 in blank:
+        map_x[r0:r1, c0:c1] = mid_col
+        map_y[r0:r1, c0:c1] = mid_row
+    exact = _is_exact(map_x, map_y)
+    footprint = Footprint() if exact else plan_footprint(
+        map_x, map_y, level_geometry(source), has_source)
+    return RemapTable(map_x=map_x, map_y=map_y, source=source, target=target,
+                      rotation=rotation, patch=source.pole_patch(map_x, map_y),
+                      blank=blank, exact=exact, footprint=footprint)
 
 
-def _atlas_origin(slot: np.ndarray | int, face_size: int) -> tuple[Any, Any]:
-    """(row, col) of a face's first interior texel in the 3 × 2 atlas."""
-    cell = face_size + 2 * PAD
-    rows = np.array([0, 0, 0, 1, 1, 1], np.float32) * cell + PAD
-    cols = np.array([0, 1, 2, 0, 1, 2], np.float32) * cell + PAD
-    if np.ndim(slot) == 0:
-        return int(rows[int(slot)]), int(cols[int(slot)])
-    return np.take(rows, slot), np.take(cols, slot)
+# ---- large tables: coordinates interpolated where the mapping is smooth ----
+
+_LARGE = 1 << 24  # texels of a target whose table is worth interpolating
+_STEP = 8  # texels between exactly computed coordinates
+_TOLERANCE = 2e-3  # pixels: the interpolation error allowed (float32 keeps ~1e-3 at 16K)
 
 
-def _cube_padding(face_size: int, convention: str) -> tuple[np.ndarray, np.ndarray]:
-    """Flat (src, dst) indices filling each atlas face's padding from neighbours."""
-    n, p = face_size, PAD
-    atlas_cols = 3 * (n + 2 * p)
-    idx = np.arange(-p, n + p)
-    j, i = np.meshgrid(idx, idx, indexing="ij")
-    outside = (i < 0) | (i >= n) | (j < 0) | (j >= n)
-    i, j = i[outside], j[outside]
-    src, dst = [], []
-    for slot in range(6):
-        u = 2.0 * (i + 0.5) / n - 1.0
-        v = 2.0 * (j + 0.5) / n - 1.0
-        direction = geometry.cube_uv_to_direction(slot, u, v, convention, fold=True)
-        s2, u2, v2 = geometry.direction_to_cube_uv(direction, convention)
-        c2, r2 = geometry.cube_uv_to_pixel(u2, v2, n)
-        c2 = np.clip(np.rint(c2), 0, n - 1).astype(np.intp)
-        r2 = np.clip(np.rint(r2), 0, n - 1).astype(np.intp)
-        orow, ocol = _atlas_origin(s2, n)
-        src.append((orow.astype(np.intp) + r2) * atlas_cols + ocol.astype(np.intp) + c2)
-        drow, dcol = _atlas_origin(slot, n)
-        dst.append((drow + j) * atlas_cols + dcol + i)
-    return np.concatenate(src), np.concatenate(dst)
+def _block_coordinates(source: Projection, x: Any, y: Any, z: Any, shape: tuple[int, int],
+                       large: bool) -> Coverage:
+    """Source coordinates of a block of directions, at the block's full shape.
+
+    For a large table, the source is asked only every :data:`_STEP` texels
+    (64 times less work), and the coordinates in between are interpolated
+    linearly wherever that is exact to :data:`_TOLERANCE` — judged from the
+    grid's second differences, which a face edge, a seam or a pole makes large;
+    the cells around those are computed texel by texel. (A huge enlargement,
+    such as a face-256 strip to a 32768-wide equirect, spends most of its time
+    here otherwise.)
+    """
+    h, w = shape
+    if not large or min(h, w) < 4 * _STEP:
+        found = source.source_coordinates(x, y, z)
+        covered = found.covered
+        return Coverage(np.broadcast_to(found.col, shape), np.broadcast_to(found.row, shape),
+                        None if covered is None else np.broadcast_to(covered, shape))
+    rs = np.unique(np.r_[np.arange(0, h, _STEP), h - 1])
+    cs = np.unique(np.r_[np.arange(0, w, _STEP), w - 1])
+
+    def pick(a: Any) -> np.ndarray:
+        a = np.asarray(a)
+        if a.ndim < 2:
+            return a
+        return a[rs if a.shape[0] > 1 else [0]][:, cs if a.shape[1] > 1 else [0]]
+
+    grid = (len(rs), len(cs))
+    coarse = source.source_coordinates(pick(x), pick(y), pick(z))
+    col = np.broadcast_to(np.asarray(coarse.col, np.float32), grid)
+    row = np.broadcast_to(np.asarray(coarse.row, np.float32), grid)
+    cov = None if coarse.covered is None else np.broadcast_to(coarse.covered, grid)
+    rough = np.zeros((grid[0] - 1, grid[1] - 1), bool)  # cells to compute exactly
+    for values in (col, row):
+        for axis, at in ((0, rs), (1, cs)):
+            # Midpoint error of linear interpolation between grid points, f''·h²/8,
+            # from the divided second differences at both ends of each cell (the
+            # nearest at the border; the last interval may be shorter).
+            step = np.diff(at).astype(np.float32)
+            slope = np.diff(values, axis=axis) / (step[:, None] if axis == 0 else step[None, :])
+            pair = (step[:-1] + step[1:]) * np.float32(0.5)
+            pair = pair[:, None] if axis == 0 else pair[None, :]
+            second = np.abs(np.diff(slope, axis=axis)) / pair * np.float32(_STEP * _STEP / 8)
+            err = np.maximum(np.concatenate([second.take([0], axis), second], axis),
+                             np.concatenate([second, second.take([-1], axis)], axis))
+            err = np.maximum(err[:, :-1], err[:, 1:]) if axis == 0 else np.maximum(
+                err[:-1], err[1:])  # both corners of the cell across the other axis
+            rough |= ~(err <= _TOLERANCE)  # NaN counts as rough
+    if cov is not None:
+        corners = cov[:-1, :-1].astype(np.int8) + cov[1:, :-1] + cov[:-1, 1:] + cov[1:, 1:]
+        rough |= (corners > 0) & (corners < 4)
+    grown = rough.copy()
+    grown[1:] |= rough[:-1]
+    grown[:-1] |= rough[1:]
+    rough = grown.copy()
+    rough[:, 1:] |= grown[:, :-1]
+    rough[:, :-1] |= grown[:, 1:]
+    if rough.mean() > 0.5:  # little to gain
+        return _block_coordinates(source, x, y, z, shape, large=False)
+    cell_r = np.clip(np.searchsorted(rs, np.arange(h), side="right") - 1, 0, grid[0] - 2)
+    cell_c = np.clip(np.searchsorted(cs, np.arange(w), side="right") - 1, 0, grid[1] - 2)
+    full_col, full_row = (_interpolate(v, rs, cs, h, w) for v in (col, row))
+    full_cov = None if cov is None else np.ascontiguousarray(cov[cell_r][:, cell_c])
+    parts = [np.broadcast_to(np.asarray(a), shape) for a in (x, y, z)]
+    for i in np.flatnonzero(rough.any(axis=1)):  # each row of cells: its rough columns
+        rows = slice(int(rs[i]), int(rs[i + 1]) + (i == grid[0] - 2))
+        cols = np.flatnonzero(rough[i][cell_c])
+        found = source.source_coordinates(*(p[rows][:, cols] for p in parts))
+        sub = (rows, cols)
+        full_col[rows, cols] = np.broadcast_to(found.col, (rows.stop - rows.start, len(cols)))
+        full_row[rows, cols] = np.broadcast_to(found.row, (rows.stop - rows.start, len(cols)))
+        if full_cov is not None and found.covered is not None:
+            full_cov[sub] = np.broadcast_to(found.covered, (rows.stop - rows.start, len(cols)))
+    return Coverage(full_col, full_row, full_cov)
 
 
-@functools.lru_cache(maxsize=4)
+def _lerp(values: np.ndarray, grid: np.ndarray, positions: np.ndarray, axis: int) -> np.ndarray:
+    """Linear interpolation along ``axis`` of ``values`` sampled at texels ``grid``."""
+    cells = np.clip(np.searchsorted(grid, positions, side="right") - 1, 0, len(grid) - 2)
+    t = ((positions - grid[cells]) / np.diff(grid)[cells]).astype(np.float32)
+    t = t.reshape((-1, 1) if axis == 0 else (1, -1))
+    return values.take(cells, axis) * (1 - t) + values.take(cells + 1, axis) * t
+
+
+def _interpolate(values: np.ndarray, rs: np.ndarray, cs: np.ndarray, h: int,
+                 w: int) -> np.ndarray:
+    """Bilinear interpolation of a coarse grid (texel rows ``rs``, columns ``cs``) to
+    every texel of an ``h × w`` block.
+
+    The regular part of the grid (every :data:`_STEP` texels from 0) is one
+    ``cv2.warpAffine`` scaling by ``1/_STEP``: its positions fall on multiples of
+    1/32, where OpenCV's bilinear weights are exact, so the result is exact to
+    float32 rounding; a last, shorter interval (the grid also holds the last
+    texel) is interpolated with numpy.
+    """
+    import cv2
+
+    m = int(np.sum(rs == np.arange(len(rs)) * _STEP)) - 1  # regular intervals
+    n = int(np.sum(cs == np.arange(len(cs)) * _STEP)) - 1
+    out = np.empty((h, w), np.float32)
+    rh, rw = m * _STEP + 1, n * _STEP + 1
+    scale = np.float32([[1 / _STEP, 0, 0], [0, 1 / _STEP, 0]])
+    part = out[:rh, :rw]
+    done = cv2.warpAffine(np.ascontiguousarray(values[: m + 1, : n + 1]), scale, (rw, rh),
+                          dst=part, flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                          borderMode=cv2.BORDER_REPLICATE)
+    if done is not part:  # OpenCV made a new array
+        part[...] = done
+    if rw < w:  # the last columns, every row
+        out[:, rw:] = _lerp(_lerp(values, cs, np.arange(rw, w), 1), rs, np.arange(h), 0)
+    if rh < h:  # the last rows, the regular columns
+        out[rh:, :rw] = _lerp(_lerp(values[:, : n + 1], rs, np.arange(rh, h), 0), cs[: n + 1],
+                              np.arange(rw), 1)
+    return out
+
+
+def _rectangles(mask: np.ndarray) -> np.ndarray:
+    """``(K, 4)`` int32 rectangles ``(r0, r1, c0, c1)`` covering a mask's True pixels.
+
+    Rows with the same runs as the row above share a rectangle, so the blank
+    cells of a cross or the hidden half of a VR180 source are a handful of
+    rectangles — zeroed with slices, not pixel by pixel.
+    """
+    if not mask.any():
+        return np.zeros((0, 4), np.int32)
+    change = np.flatnonzero((mask[1:] != mask[:-1]).any(axis=1)) + 1
+    starts = np.concatenate([[0], change])
+    stops = np.concatenate([change, [mask.shape[0]]])
+    rects = []
+    for r0, r1 in zip(starts, stops):
+        row = np.concatenate([[False], mask[r0], [False]])
+        edges = np.flatnonzero(row[1:] != row[:-1])
+        for c0, c1 in zip(edges[::2], edges[1::2]):
+            rects.append((r0, r1, c0, c1))
+    return np.asarray(rects, np.int32).reshape(-1, 4)
+
+
+def _is_exact(map_x: np.ndarray, map_y: np.ndarray) -> bool:
+    """True when every coordinate lies on a pixel centre (checked band by band)."""
+    band = max(1, (1 << 22) // max(1, map_x.shape[1]))
+    for r0 in range(0, map_x.shape[0], band):
+        for m in (map_x[r0 : r0 + band], map_y[r0 : r0 + band]):
+            if np.abs(m - np.rint(m)).max() > _EXACT_TOLERANCE:
+                return False
+    return True
+
+
+@functools.lru_cache(maxsize=8)
+def _remap_table(source: Projection, target: Projection, rotation: Rotation) -> RemapTable:
+    return _cached(source, target, rotation)
+
+
+def remap_table(source: Projection, target: Projection, *,
+                rotation: tuple[float, float, float] | None = None) -> RemapTable:
+    """Build, or fetch from the process or disk cache, the table of a job.
+
+    Parameters
+    ----------
+    source, target
+        One eye's projection of each side (see :func:`panoconv.projections.make_projection`).
+    rotation
+        ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11):
+        the output's front shows the input's direction yaw degrees to the right.
+
+    Returns
+    -------
+    RemapTable
+        Output of one eye, ``target.shape``. The same object for the same
+        arguments within a process; on disk across processes
+        (see :mod:`panoconv.cache`).
+
+    Raises
+    ------
+    OptionError
+        For a rotation that is not three finite numbers, or a source too large
+        for OpenCV's remap.
+    """
+    return _remap_table(source, target, _check_rotation(rotation))
+
+
+def _gearvr_layout(layout: str) -> str:
+    # A face set is the strip in memory: one table for both.
+    validate_choice("cube layout", layout, ("strip", "hstrip", "faces"), "layout")
+    return "strip" if layout == "faces" else layout
+
+
 def equirect_to_cube_table(
     eye_width: int,
     eye_height: int,
@@ -423,7 +554,7 @@ def equirect_to_cube_table(
     layout: str = "strip",
     convention: str = "gearvr",
 ) -> RemapTable:
-    """Build, or fetch from the process or disk cache, an equirect → cube table.
+    """The table of an equirect → Gear VR cube job (see :func:`remap_table`).
 
     Parameters
     ----------
@@ -434,67 +565,21 @@ def equirect_to_cube_table(
     layout
         ``"strip"`` (also used for ``"faces"``) or ``"hstrip"``.
     convention
-        One of :data:`~panoconv.geometry.CUBE_CONVENTIONS`.
+        One of :data:`panoconv.options.CONVENTIONS`.
 
     Returns
     -------
     RemapTable
-        Output of one eye: ``(6N, N)`` for strip, ``(N, 6N)`` for hstrip. The
-        same object for the same arguments within a process; on disk across
-        processes (see :mod:`panoconv.cache`).
+        Output of one eye: ``(6N, N)`` for strip, ``(N, 6N)`` for hstrip.
     """
-    if layout == "faces":
-        layout = "strip"
-    check_positive_int("face_size", face_size)
-    check_positive_int("eye_width", eye_width)
-    check_positive_int("eye_height", eye_height)
-    validate_choice("cube layout", layout, ("strip", "hstrip"))
-    validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
-    return _cached("e2c", _build_equirect_to_cube, int(eye_width), int(eye_height),
-                   int(face_size), layout, convention)
+    source = Equirect(eye_width, eye_height)
+    return remap_table(source, CubeMap(_gearvr_layout(layout), face_size, convention))
 
 
-def _build_equirect_to_cube(eye_width: int, eye_height: int, face_size: int, layout: str,
-                            convention: str) -> RemapTable:
-    """Compute an equirect → cube table (see :func:`equirect_to_cube_table`)."""
-    n, w, h = face_size, eye_width, eye_height
-    if max(w, h) >= _CV_LIMIT:
-        raise OptionError(f"equirect eyes up to {_CV_LIMIT - 1} pixels wide are supported, "
-                          f"got {w}")
-    shape = (6 * n, n) if layout == "strip" else (n, 6 * n)
-    map_x = np.empty(shape, np.float32)
-    map_y = np.empty(shape, np.float32)
-    centres = (np.arange(n, dtype=np.float32) + 0.5) * np.float32(2.0 / n) - np.float32(1.0)
-    u, v = centres[None, :], centres[:, None]  # broadcast: side faces' lon is 1-D
-    for slot, (rows, cols) in enumerate(cube_face_slices(n, layout)):
-        xyz = geometry._cube_uv_to_xyz(slot, u, v, convention)
-        col, row = geometry.lonlat_to_pixel(*geometry._xyz_to_lonlat(*xyz), w, h)
-        map_x[rows, cols] = col
-        map_y[rows, cols] = row
-    patch_dst, patch_x, patch_y, cap_src = _pole_patch(map_x, map_y, h, w)
-    empty = np.zeros(0, np.intp)
-    return RemapTable(
-        map_x=map_x,
-        map_y=map_y,
-        source="equirect",
-        source_size=(h, w),
-        target=layout,
-        convention=convention,
-        padded_shape=(h, w),
-        pad_src=empty,
-        pad_dst=empty.copy(),
-        patch_dst=patch_dst,
-        patch_x=patch_x,
-        patch_y=patch_y,
-        cap_src=cap_src,
-    )
-
-
-@functools.lru_cache(maxsize=4)
 def cube_to_equirect_table(
     face_size: int, eye_width: int, eye_height: int, convention: str = "gearvr"
 ) -> RemapTable:
-    """Build, or fetch from the process or disk cache, a cube → equirect table.
+    """The table of a Gear VR strip → equirect job (see :func:`remap_table`).
 
     Parameters
     ----------
@@ -503,7 +588,7 @@ def cube_to_equirect_table(
     eye_width, eye_height
         Size of one output equirect eye, pixels.
     convention
-        One of :data:`~panoconv.geometry.CUBE_CONVENTIONS`.
+        One of :data:`panoconv.options.CONVENTIONS`.
 
     Returns
     -------
@@ -511,43 +596,99 @@ def cube_to_equirect_table(
         Output of one eye, ``(eye_height, eye_width)``; the maps index the
         padded 3 × 2 face atlas.
     """
-    check_positive_int("face_size", face_size)
-    check_positive_int("eye_width", eye_width)
-    check_positive_int("eye_height", eye_height)
-    validate_choice("cube convention", convention, tuple(geometry.CUBE_CONVENTIONS))
-    return _cached("c2e", _build_cube_to_equirect, int(face_size), int(eye_width),
-                   int(eye_height), convention)
+    return remap_table(CubeMap("strip", face_size, convention), Equirect(eye_width, eye_height))
 
 
-def _build_cube_to_equirect(face_size: int, eye_width: int, eye_height: int,
-                            convention: str) -> RemapTable:
-    """Compute a cube → equirect table (see :func:`cube_to_equirect_table`)."""
-    n, w, h = face_size, eye_width, eye_height
-    cell = n + 2 * PAD
-    if 3 * cell >= _CV_LIMIT:
-        raise OptionError(f"cube faces up to {(_CV_LIMIT - 1) // 3 - 2 * PAD} pixels are supported, got {n}")
-    map_x = np.empty((h, w), np.float32)
-    map_y = np.empty((h, w), np.float32)
-    lon, _ = geometry.pixel_to_lonlat(np.arange(w, dtype=np.float32), np.float32(0), w, h)
-    band = max(1, (1 << 21) // w)  # bound the temporaries to ~2 M directions
-    for r0 in range(0, h, band):
-        rows = np.arange(r0, min(h, r0 + band), dtype=np.float32)
-        _, lat = geometry.pixel_to_lonlat(np.float32(0), rows, w, h)
-        xyz = geometry._lonlat_to_xyz(lon[None, :], lat[:, None])  # y is (rows, 1)
-        slot, u, v = geometry._xyz_to_cube_uv(*xyz, convention)
-        col, row = geometry.cube_uv_to_pixel(u, v, n)
-        orow, ocol = _atlas_origin(slot, n)
-        map_x[r0 : r0 + len(rows)] = col + ocol
-        map_y[r0 : r0 + len(rows)] = row + orow
-    pad_src, pad_dst = _cube_padding(n, convention)
-    return RemapTable(
-        map_x=map_x,
-        map_y=map_y,
-        source="cube",
-        source_size=(n, n),
-        target="equirect",
-        convention=convention,
-        padded_shape=(2 * cell, 3 * cell),
-        pad_src=pad_src,
-        pad_dst=pad_dst,
-    )
+# ---- the on-disk cache (panoconv.cache) ----
+
+
+_DISK_MIN_PIXELS = 1 << 20  # smaller tables build about as fast as they load
+_DISK_MAX_GROWTH = 64  # a table this many times its source's size is a one-off upscale
+
+
+def _disk_key(source: Projection, target: Projection, rotation: Rotation) -> dict[str, Any]:
+    return {"source": source.source_key(), "target": target.describe(),
+            "rotation": list(rotation), "format": _FORMAT_VERSION, "pad": PAD}
+
+
+def _disk_arrays(table: RemapTable) -> dict[str, np.ndarray]:
+    """What the disk cache stores of a table: its arrays, fixed-point maps, metadata.
+
+    The fixed-point maps are stored although they derive from the float maps:
+    deriving them costs more than loading the whole entry. Tables below
+    :data:`_DISK_MIN_PIXELS`, or over :data:`_DISK_MAX_GROWTH` times the image
+    they sample (an 8 × 4 test input, a 16-pixel strip to a huge equirect),
+    are not worth a place in the bounded cache: none is stored for them.
+    """
+    sampled = int(np.prod(table.padded_shape))
+    if not _DISK_MIN_PIXELS <= table.map_x.size <= _DISK_MAX_GROWTH * sampled:
+        return {}
+    m1, m2 = table.fixed_point_maps(nearest=table.exact)
+    meta = np.frombuffer(json.dumps(table._meta()).encode(), np.uint8)
+    return {**table._arrays(), "fixed_m1": m1, "fixed_m2": m2, "meta": meta}
+
+
+def _check_consistent(table: RemapTable) -> None:
+    """Raise ValueError unless a loaded table's arrays fit together (shapes, index
+    ranges), so that a damaged entry never reaches sampling."""
+    def within(index: np.ndarray, size: int) -> bool:
+        return index.size == 0 or (0 <= int(index.min()) and int(index.max()) < size)
+
+    rows, cols = table.target.shape
+    blank = table.blank
+    if (table.map_x.shape != (rows, cols) or table.map_y.shape != (rows, cols)
+            or blank.ndim != 2 or blank.shape[1] != 4
+            or not within(blank[:, :2], rows + 1) or not within(blank[:, 2:], cols + 1)):
+        raise ValueError("the arrays do not make a consistent remap table")
+    patch = table.patch
+    if patch is not None and (
+            patch.dst.ndim != 1 or not patch.x.shape == patch.y.shape == patch.dst.shape
+            or patch.cap_src.ndim != 2 or not within(patch.dst, rows * cols)
+            or not within(patch.cap_src, int(np.prod(table.source.shape)))):
+        raise ValueError("the pole patch does not fit the table")
+    table.footprint.check_fits(table.shape)
+
+
+def _table_from_disk(arrays: Mapping[str, np.ndarray], source: Projection,
+                     target: Projection, rotation: Rotation) -> RemapTable:
+    """A table from a cache entry (arrays stay mapped); ValueError if it is not
+    the table asked for or not consistent."""
+    meta = json.loads(bytes(arrays["meta"]))
+    if (not isinstance(meta, dict) or meta.get("source") != source.describe()
+            or meta.get("target") != target.describe()
+            or meta.get("rotation") != list(rotation)):
+        # The key names the source's atlas (every cube packing shares one):
+        # a packing's own description may differ, the table may not.
+        if not (isinstance(meta, dict) and meta.get("target") == target.describe()
+                and meta.get("rotation") == list(rotation)
+                and from_description(meta["source"]).source_key() == source.source_key()):
+            raise ValueError("the entry holds another job's table")
+    table = _from_arrays(source, target, meta, dict(arrays))
+    _check_consistent(table)
+    m1, m2 = arrays["fixed_m1"], arrays["fixed_m2"]
+    if (m1.dtype != np.int16 or m1.shape != table.shape + (2,)
+            or m2.dtype != np.uint16 or m2.shape not in (table.shape, (0, 0))):
+        raise ValueError("fixed-point maps do not match the table")
+    table._fixed[table.exact] = (m1, m2)
+    return table
+
+
+def _cached(source: Projection, target: Projection, rotation: Rotation) -> RemapTable:
+    """The table of a job, through the disk cache (see :mod:`panoconv.cache`)."""
+    from . import cache
+
+    if cache.cache_dir() is None:  # no fixed-point maps made for a store that won't be
+        return _build(source, target, rotation)
+    built: list[RemapTable] = []
+    loaded: list[RemapTable] = []
+
+    def build_arrays() -> dict[str, np.ndarray]:
+        built.append(_build(source, target, rotation))
+        return _disk_arrays(built[-1])
+
+    def check(arrays: Mapping[str, np.ndarray]) -> bool:  # raises if inconsistent
+        loaded.append(_table_from_disk(arrays, source, target, rotation))
+        return True
+
+    cache.fetch("remap", _disk_key(source, target, rotation), build_arrays, check=check)
+    return built[-1] if built else loaded[-1]

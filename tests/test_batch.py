@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import panoconv
+from panoconv.projections import CubeMap, Equirect
 from panoconv.batch import (
     FrameJob,
     TableSpec,
@@ -81,7 +82,7 @@ class TestConvertFrame:
     def test_picklable(self, seq) -> None:
         folder, _ = seq
         job = FrameJob(1001, {"left": "a", "right": "b"}, "c.jpg", OPTS, True,
-                       TableSpec("e2c", (64, 32, 16, "strip", "gearvr")))
+                       TableSpec((Equirect(64, 32), CubeMap("strip", 16), None)))
         assert pickle.loads(pickle.dumps(job)) == job
         result = convert_frame(FrameJob(1001, "x.exr", str(folder / "o.jpg"), OPTS))
         assert pickle.loads(pickle.dumps(result)) == result
@@ -123,7 +124,7 @@ class TestConvertFrame:
 
     def test_table_source(self, seq) -> None:
         folder, _ = seq
-        spec = TableSpec("e2c", (64, 32, 24, "strip", "gearvr"))
+        spec = TableSpec((Equirect(64, 32), CubeMap("strip", 24), None))
         job = FrameJob(1001, str(folder / "in_TB.1001.exr"), str(folder / "out/t.jpg"),
                        {"face_size": 24}, table=spec)
         first, second = convert_frame(job), convert_frame(job)
@@ -174,7 +175,7 @@ class TestPlanSequence:
     @pytest.mark.parametrize(("out", "kwargs", "match"), [
         ("out/one.jpg", {}, "no frame placeholder"),
         ("out/s.1-3#.jpg", {}, "OUT names where frames go"),
-        ("out/s_%V.####.jpg", {}, "per-eye outputs"),
+        ("out/s_%V.####.jpg", {"to": "faces"}, "per-eye outputs"),
         ("out/s.####.jpg", {"bogus": 1}, "unknown conversion option"),
     ])
     def test_usage_errors(self, seq, out, kwargs, match) -> None:

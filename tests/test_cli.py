@@ -8,7 +8,7 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import field_equirect
+from conftest import field_equirect, psnr
 
 import panoconv
 
@@ -159,8 +159,13 @@ class TestInfo:
         panoconv.write_image(tmp_path / "s.jpg", np.zeros((18432 // 16, 96, 3), np.uint8))
         code, out, _ = run_cli("info", tmp_path / "s.jpg", "--json")
         fields = json.loads(out)
-        assert code == 0 and fields["layout"] == "cube strip, stereo, face 96"
-        assert fields["pixel_type"] == "uint8"
+        assert code == 0 and fields["pixel_type"] == "uint8"
+        assert (fields["width"], fields["height"]) == (96, 1152)  # numbers, not "96×1152"
+        pano = fields["panorama"]
+        assert (pano["format"], pano["stereo"], pano["face_size"]) == ("strip", "bt", 96)
+        assert pano["evidence"] == {"format": "aspect", "stereo": "aspect",
+                                    "convention": "default"}
+        assert "right eye on top" in fields["layout"]
 
     def test_missing(self, run_cli, tmp_path) -> None:
         code, _, err = run_cli("info", tmp_path / "x.exr")
@@ -266,3 +271,123 @@ class TestStmap:
     def test_bad(self, run_cli, tmp_path) -> None:
         code, _, err = run_cli("stmap", tmp_path / "m.exr", "--width", 63)
         assert code == 2 and "even" in err and not (tmp_path / "m.exr").exists()
+
+
+class TestConvertCommand:
+    def test_every_format_from_the_cli(self, run_cli, equi_tb, tmp_path) -> None:
+        for fmt in ("eac", "cube3x2", "cbmp", "horizon", "meta6x1", "cross", "vr180", "strip"):
+            size = ["--width", "64"] if fmt == "vr180" else ["--face-size", "16"]
+            code, out, err = run_cli("convert", equi_tb, tmp_path / f"{fmt}.exr", "--to", fmt,
+                                     *size)
+            assert code == 0 and err == "" and fmt in out, (fmt, err)
+            code, out, _ = run_cli("info", tmp_path / f"{fmt}.exr")
+            assert code == 0 and f"layout:     {fmt}" in out and "format: metadata" in out
+
+    def test_from_settles_an_ambiguous_shape(self, run_cli, tmp_path) -> None:
+        panoconv.write_image(tmp_path / "a.png", np.zeros((32, 48, 3), np.uint8))
+        code, _, err = run_cli("convert", tmp_path / "a.png", tmp_path / "e.png", "--to",
+                               "equirect")
+        assert code == 1 and "eac, cube3x2, cbmp" in err and "--from" in err
+        code, out, _ = run_cli("convert", tmp_path / "a.png", tmp_path / "e.png", "--to",
+                               "equirect", "--from", "eac")
+        assert code == 0 and "from eac" in out
+
+    def test_rotation_flags(self, run_cli, tmp_path) -> None:
+        equi = field_equirect(64)
+        panoconv.write_image(tmp_path / "e.exr", equi)
+        code, _, _ = run_cli("convert", tmp_path / "e.exr", tmp_path / "r.exr", "--to",
+                             "equirect", "--yaw", "90", "-q")
+        assert code == 0
+        assert np.array_equal(panoconv.read_image(tmp_path / "r.exr"), np.roll(equi, -16, 1))
+        code, _, err = run_cli("convert", tmp_path / "e.exr", tmp_path / "s.exr", "--to",
+                               "equirect", "--yaw", "nan")
+        assert code == 2 and "finite" in err
+
+    def test_stereo_and_mono_together_is_a_usage_error(self, run_cli, equi_tb, tmp_path) -> None:
+        code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "o.jpg", "--stereo", "--mono")
+        assert code == 2 and "contradict" in err and not (tmp_path / "o.jpg").exists()
+
+    def test_formats(self, run_cli) -> None:
+        code, out, _ = run_cli("formats")
+        assert code == 0 and "eac" in out and "vr180" in out and "--face-size" in out
+        code, out, _ = run_cli("formats", "--json")
+        rows = json.loads(out)
+        assert rows["eac"]["eye_aspect"] == [3, 2] and rows["strip"]["stereo"] == "bt"
+
+    def test_no_command_prints_help(self) -> None:
+        done = subprocess.run([sys.executable, "-m", "panoconv"], capture_output=True,
+                              text=True)
+        assert done.returncode == 0 and "Commands:" in done.stdout and done.stderr == ""
+
+
+class TestResources:
+    def test_huge_face_size_is_refused_in_one_line(self, run_cli, equi_tb, tmp_path) -> None:
+        code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "o.jpg", "--face-size", 200000)
+        assert code == 1 and err.count("\n") == 1 and "needs about" in err
+        code, _, err = run_cli("equi2cube", equi_tb, tmp_path / "o.jpg", "--max-memory", "1M")
+        assert code == 1 and "--max-memory" in err
+        assert not (tmp_path / "o.jpg").exists()
+
+
+class TestStmapWithOiiotool:
+    @pytest.mark.parametrize(("args", "source", "floor"), [
+        ((), "equirect", 55), (("--cube2equi", "--layout", "hstrip"), "hstrip", 33)])
+    def test_the_printed_oiiotool_line_works(self, run_cli, tmp_path, args, source,
+                                             floor) -> None:
+        # The exact line panoconv prints, run by the oiiotool OpenImageIO ships.
+        import os
+        import shlex
+
+        from test_projections import truth_of
+
+        w, n = 256, 32
+        src = field_equirect(w) if source == "equirect" else truth_of(source, n)
+        panoconv.write_image(tmp_path / "SRC.exr", src)
+        code, _, err = run_cli("stmap", tmp_path / "map.exr", "--width", w, "--face-size", n,
+                               *args)
+        assert code == 0
+        line = err.split("apply it with: ")[1].strip()
+        oiiotool = os.path.join(os.path.dirname(sys.executable), "oiiotool")
+        done = subprocess.run([oiiotool, *shlex.split(line)[1:]], cwd=tmp_path,
+                              capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+        out = panoconv.read_image(tmp_path / "OUT.exr")
+        # An STMap drives point sampling: compare with ours without antialiasing.
+        if source == "equirect":
+            ours = panoconv.equi2cube(src, face_size=n, antialias="off")[: 6 * n]
+        else:
+            ours = panoconv.reproject(src, source=source, target="equirect", width=w,
+                                      antialias="off")
+        assert out.shape == ours.shape
+        # Triangle filter against our bilinear: measured 63.5 dB from an equirect;
+        # 37.0 dB from an hstrip, whose face edges an STMap cannot pad. Without the
+        # --crop the map's lower faces come out black (< 25 dB).
+        assert psnr(out, ours) > floor
+
+
+class TestAntialiasAndResolution:
+    def test_antialias_option(self, run_cli, tmp_path) -> None:
+        # 512 wide → 32-texel faces shrinks 5×: filtered by default, not with off.
+        panoconv.write_image(tmp_path / "in.exr", field_equirect(512, 4.0))
+        code, _, err = run_cli("equi2cube", tmp_path / "in.exr", tmp_path / "auto.exr",
+                               "--face-size", 32, "-q")
+        assert code == 0 and err == ""
+        code, _, err = run_cli("equi2cube", tmp_path / "in.exr", tmp_path / "off.exr",
+                               "--face-size", 32, "--antialias", "off", "-q")
+        assert code == 0 and err.count("\n") == 1
+        assert "shrinks the input 5.1× without antialiasing" in err  # (512/π) / 32
+        auto, off = (panoconv.read_image(tmp_path / f"{n}.exr") for n in ("auto", "off"))
+        assert psnr(auto, off) < 40  # the filter changed most texels
+        code, _, err = run_cli("equi2cube", tmp_path / "in.exr", tmp_path / "x.exr",
+                               "--antialias", "on")
+        assert code == 2 and "--antialias" in err
+
+    def test_upscale_note_and_info_advice(self, run_cli, tmp_path) -> None:
+        strip = tmp_path / "s.exr"
+        panoconv.write_image(strip, panoconv.equi2cube(field_equirect(128), face_size=16))
+        code, _, err = run_cli("cube2equi", strip, tmp_path / "e.exr", "--width", 512, "-q")
+        assert code == 0 and "enlarges the input 7.1×" in err and "about 72 keeps" in err
+        code, out, _ = run_cli("info", strip)
+        assert "an equirect 72 wide per eye keeps it" in out
+        code, out, _ = run_cli("info", tmp_path / "e.exr", "--json")
+        assert json.loads(out)["panorama"]["keeps_resolution"] == {"face_size": 163}

@@ -150,7 +150,10 @@ class TestReadBack:
         cases = (("a.exr", {}, "ACEScg"),
                  ("v.png", ACES_VIEW, "sRGB - Display"),
                  ("v.exr", ACES_VIEW, "sRGB - Display"),
-                 ("f.tif", {"depth": "float"}, ""),  # TIFF keeps no name but "sRGB"…
+                 # JPEG and TIFF keep no name but "sRGB" of their own: panoconv's
+                 # keys travel in their IPTC Instructions (panoconv.metadata).
+                 ("v.jpg", ACES_VIEW, "sRGB - Display"),
+                 ("f.tif", {"depth": "float"}, "ACEScg"),
                  ("s.tif", {"depth": "8"}, SRGB_REC709))
         for name, options, expect in cases:
             panoconv.convert(tmp_path / "in.exr", tmp_path / name, face_size=8,

@@ -51,7 +51,8 @@ class TestConvert:
         panoconv.convert(tb_exr, out, face_size=N)
         attrs = panoconv.read_image_info(out).attributes
         assert attrs["Artist"] == "lighter" and attrs["Copyright"] == "studio"
-        assert attrs["panoconv:layout"] == "strip" and attrs["panoconv:stereo"] == "right-first"
+        assert attrs["panoconv:format"] == "strip" and attrs["panoconv:stereo"] == "bt"
+        assert attrs["panoconv:layout"] == "strip"  # what earlier versions read
         assert attrs["Software"].startswith("panoconv")
 
     def test_hdr_values_clip_in_jpeg(self, tmp_path) -> None:
@@ -75,7 +76,7 @@ class TestConvert:
 
     def test_faces_out_and_back(self, tb_exr, tmp_path) -> None:
         out = tmp_path / "pano.png"
-        result = panoconv.convert(tb_exr, out, face_size=N, layout="faces")
+        result = panoconv.convert(tb_exr, out, face_size=N, to="faces")
         names = face_paths(out, stereo=True)
         assert result.outputs == tuple(names)
         assert all((tmp_path / n.split("/")[-1]).exists() for n in names)
@@ -84,7 +85,7 @@ class TestConvert:
         assert panoconv.read_image(back).shape == (W, W, 3)
         # A mono face set by its base name.
         panoconv.convert(tmp_path / "render_TB.exr", tmp_path / "m.png", face_size=8,
-                         layout="faces", stereo=True)
+                         to="faces", stereo=True)
         (tmp_path / "m_r_px.png").unlink()
         with pytest.raises(LayoutError, match="incomplete"):
             panoconv.convert(tmp_path / "m_l_px.png", tmp_path / "x.exr", to="equirect")
@@ -94,7 +95,7 @@ class TestConvert:
         panoconv.convert(tb_exr, strip, face_size=N)
         for packing in ("tb", "bt", "lr", "rl"):
             out = tmp_path / f"e_{packing}.exr"
-            result = panoconv.convert(strip, out, to="equirect", out_stereo=packing)
+            result = panoconv.convert(strip, out, to="equirect", out_packing=packing)
             img = panoconv.read_image(out)
             expected = {"tb": (W, W), "bt": (W, W), "lr": (W // 2, 2 * W),
                         "rl": (W // 2, 2 * W)}[packing]
@@ -103,7 +104,7 @@ class TestConvert:
         assert psnr(left_top, field_equirect(W)) > 40  # two trips, half: 43.6 dB
 
     def test_hstrip_input(self, tb_exr, tmp_path) -> None:
-        panoconv.convert(tb_exr, tmp_path / "h.exr", face_size=N, layout="hstrip")
+        panoconv.convert(tb_exr, tmp_path / "h.exr", face_size=N, to="hstrip")
         res = panoconv.convert(tmp_path / "h.exr", tmp_path / "e.exr", to="equirect", width=128)
         assert res.shape == (128, 128, 3) and "hstrip" in res.source_layout
 
@@ -133,3 +134,143 @@ class TestConvert:
         inp = oiio.ImageInput.open(str(tmp_path / "o.jpg"))
         assert inp.spec().get_string_attribute("jpeg:subsampling") == "4:4:4"
         inp.close()
+
+
+class TestReadBackAsWritten:
+    """What panoconv wrote, panoconv reads back the same (issue: eyes swapped, faces
+    scrambled when the shape alone was trusted)."""
+
+    @pytest.mark.parametrize("packing", ["bt", "rl"])
+    def test_equirect_packing_survives(self, tb_exr, tmp_path, packing) -> None:
+        strip = tmp_path / "s.exr"
+        panoconv.convert(tb_exr, strip, face_size=N)
+        equi = tmp_path / f"e.exr"
+        panoconv.convert(strip, equi, to="equirect", out_packing=packing)
+        assert panoconv.describe_file(equi).panorama.packing == packing
+        again = tmp_path / "again.exr"
+        result = panoconv.convert(equi, again, face_size=N)  # no option: metadata
+        assert f"equirect {packing}" in result.source_layout
+        # Right eye first in both: the eyes were not swapped.
+        truth = np.concatenate([field_cube(N, eye_shift=0.4), field_cube(N)])
+        assert psnr(panoconv.read_image(again), truth) > 40
+
+    def test_convention_survives(self, tb_exr, tmp_path) -> None:
+        strip = tmp_path / "k.exr"
+        panoconv.convert(tb_exr, strip, face_size=N, out_convention="kartavr")
+        back = tmp_path / "back.exr"
+        result = panoconv.convert(strip, back, to="equirect")  # convention from metadata
+        assert "kartavr" in result.source_layout
+        assert psnr(panoconv.read_image(back)[: W // 2], field_equirect(W)) > 40
+
+    @pytest.mark.parametrize("ext", [".jpg", ".tif", ".png", ".exr"])
+    def test_every_file_format_says_what_it_is(self, tb_exr, tmp_path, ext) -> None:
+        out = tmp_path / f"h{ext}"
+        panoconv.convert(tb_exr, out, to="hstrip", face_size=16, out_convention="lefthanded")
+        described = panoconv.describe_file(out)
+        assert described.panorama.evidence == {"format": "metadata", "stereo": "metadata",
+                                               "convention": "metadata"}
+        assert (described.panorama.format, described.panorama.packing,
+                described.panorama.convention) == ("hstrip", "rl", "lefthanded")
+
+    @pytest.mark.parametrize("fmt", ["eac", "cube3x2", "cbmp", "horizon", "meta6x1", "cross",
+                                     "vr180", "strip"])
+    def test_every_format_is_read_back(self, tb_exr, tmp_path, fmt) -> None:
+        out = tmp_path / f"o_{fmt}.exr"
+        size = {"face_size": 16} if fmt != "vr180" else {"width": 64}
+        panoconv.convert(tb_exr, out, to=fmt, **size)
+        found = panoconv.describe_file(out).panorama
+        assert found.format == fmt and found.evidence["format"] == "metadata"
+        assert found.packing == ("lr" if fmt == "vr180" else "bt" if fmt == "strip" else "tb")
+
+    def test_explicit_option_contradicting_metadata_is_noted(self, tb_exr, tmp_path) -> None:
+        equi = tmp_path / "e.exr"
+        panoconv.convert(tb_exr, tmp_path / "s.exr", face_size=N)
+        panoconv.convert(tmp_path / "s.exr", equi, to="equirect", out_packing="bt")
+        result = panoconv.convert(equi, tmp_path / "x.exr", face_size=8, packing="tb")
+        assert any("says stereo bt" in note for note in result.notes)
+
+
+class TestGenericConvert:
+    def test_per_eye_files_in_and_out(self, tmp_path) -> None:
+        left, right = tmp_path / "shot_left.exr", tmp_path / "shot_right.exr"
+        panoconv.write_image(left, field_equirect(W))
+        panoconv.write_image(right, field_equirect(W, eye_shift=0.4))
+        strip = tmp_path / "s.exr"
+        panoconv.convert({"left": left, "right": right}, strip, face_size=N)
+        truth = np.concatenate([field_cube(N, eye_shift=0.4), field_cube(N)])
+        assert psnr(panoconv.read_image(strip), truth) > 48
+        outs = {"left": tmp_path / "l.exr", "right": tmp_path / "r.exr"}
+        result = panoconv.convert(strip, outs, to="equirect")
+        assert result.outputs == (str(outs["left"]), str(outs["right"]))
+        assert psnr(panoconv.read_image(outs["right"]), field_equirect(W, eye_shift=0.4)) > 40
+
+    def test_rotation(self, tmp_path) -> None:
+        equi = field_equirect(W)
+        panoconv.write_image(tmp_path / "e.exr", equi)
+        panoconv.convert(tmp_path / "e.exr", tmp_path / "r.exr", to="equirect",
+                         rotation=(90.0, 0.0, 0.0))
+        assert np.array_equal(panoconv.read_image(tmp_path / "r.exr"),
+                              np.roll(equi, -W // 4, axis=1))
+
+    def test_stereo_face_set_cannot_overwrite_its_input(self, tmp_path) -> None:
+        src = tmp_path / "shot_r_px.png"
+        panoconv.write_image(src, np.zeros((64, 64, 3), np.uint8))
+        before = src.read_bytes()
+        for out in ("shot.png", "shot_r_px.png"):
+            with pytest.raises(ImageIOError, match="overwrite the input"):
+                panoconv.convert(src, tmp_path / out, to="faces", face_size=8,
+                                 source="equirect")
+        assert src.read_bytes() == before
+
+
+class TestMemoryLimit:
+    def test_refused_before_anything_is_written(self, tb_exr, tmp_path) -> None:
+        from panoconv.errors import ResourceError
+
+        with pytest.raises(ResourceError, match=r"needs about .* but .* max_memory"):
+            panoconv.convert(tb_exr, tmp_path / "o.exr", face_size=N, max_memory="1M")
+        with pytest.raises(ResourceError, match="available"):
+            panoconv.convert(tb_exr, tmp_path / "o.exr", face_size=200_000)
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["render_TB.exr"]
+        assert panoconv.convert(tb_exr, tmp_path / "o.exr", face_size=N,
+                                max_memory="2G").outputs
+        with pytest.raises(OptionError, match="max_memory"):
+            panoconv.convert(tb_exr, tmp_path / "p.exr", max_memory="lots")
+
+
+class TestCompression:
+    def test_exr_keeps_the_inputs_compression(self, tmp_path) -> None:
+        panoconv.write_image(tmp_path / "d.exr", _stereo_tb(), compression="dwaa:45")
+        panoconv.convert(tmp_path / "d.exr", tmp_path / "s.exr", face_size=16)
+        assert panoconv.read_image_info(tmp_path / "s.exr").attributes["compression"] == "dwaa"
+        panoconv.convert(tmp_path / "d.exr", tmp_path / "p.exr", face_size=16,
+                         compression="piz")
+        assert panoconv.read_image_info(tmp_path / "p.exr").attributes["compression"] == "piz"
+
+    def test_compression_is_for_exr(self, tb_exr, tmp_path) -> None:
+        with pytest.raises(OptionError, match="compression"):
+            panoconv.convert(tb_exr, tmp_path / "s.jpg", face_size=16, compression="zip")
+        with pytest.raises(OptionError, match="compression"):
+            panoconv.convert(tb_exr, tmp_path / "s.exr", face_size=16, compression="lzw")
+        assert not (tmp_path / "s.jpg").exists() and not (tmp_path / "s.exr").exists()
+
+
+def test_face_set_written_by_panoconv_reads_back_without_notes(tmp_path) -> None:
+    panoconv.write_image(tmp_path / "e.exr", field_equirect(64))
+    panoconv.convert(tmp_path / "e.exr", tmp_path / "f.exr", to="faces", face_size=8)
+    result = panoconv.convert(tmp_path / "f.exr", tmp_path / "back.exr", to="equirect")
+    assert result.notes == () and len(result.inputs) == 6
+
+
+@pytest.mark.parametrize("ext", [".jpg", ".exr", ".png"])
+def test_non_utf8_output_names(tmp_path, ext) -> None:
+    # A file name in another locale's bytes (Latin-1 "café"): written and read back.
+    import os
+
+    panoconv.write_image(tmp_path / "in.exr", field_equirect(64))
+    name = os.path.join(str(tmp_path), os.fsdecode(b"caf\xe9" + ext.encode()))
+    result = panoconv.convert(tmp_path / "in.exr", name, face_size=8)
+    assert os.fsencode(name) in {os.fsencode(os.path.join(str(tmp_path), n))
+                                 for n in os.listdir(str(tmp_path))}
+    assert panoconv.read_image(name).shape[:2] == (48, 8) and result.outputs == (name,)
+    assert not [n for n in os.listdir(str(tmp_path)) if n.startswith(".")]

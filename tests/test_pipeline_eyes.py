@@ -31,8 +31,8 @@ class TestConvertEyeInputs:
     def test_same_as_packed_input(self, eyes, layout) -> None:
         folder, paths = eyes
         packed = panoconv.convert(folder / "both_TB.exr", folder / "a.exr", face_size=N,
-                                  layout=layout)
-        split = panoconv.convert(paths, folder / "b.exr", face_size=N, layout=layout)
+                                  to=layout)
+        split = panoconv.convert(paths, folder / "b.exr", face_size=N, to=layout)
         assert split.inputs == (str(paths["left"]), str(paths["right"]))
         assert len(split.outputs) == len(packed.outputs) == (12 if layout == "faces" else 1)
         for a, b in zip(packed.outputs, split.outputs):
@@ -120,11 +120,19 @@ class TestConvertEyeOutputs:
         panoconv.write_image(folder / "mono.exr", field_equirect(W))
         panoconv.convert(folder / "mono.exr", folder / "m.exr", face_size=N)
         out = {"left": folder / "l.exr", "right": folder / "r.exr"}
-        with pytest.raises(LayoutError, match="stereo cube"):
+        with pytest.raises(LayoutError, match="need a stereo input"):
             panoconv.convert(folder / "m.exr", out, to="equirect")
         assert not (folder / "l.exr").exists() and not (folder / "r.exr").exists()
 
-    def test_cube_output_per_eye_refused(self, eyes) -> None:
+    def test_cube_output_per_eye(self, eyes) -> None:
+        # Any stereo output can be split: a Gear VR strip per eye, each mono.
         folder, paths = eyes
-        with pytest.raises(OptionError, match="equirect outputs"):
-            panoconv.convert(folder / "both_TB.exr", paths, face_size=N)
+        whole = panoconv.convert(folder / "both_TB.exr", folder / "s.exr", face_size=N,
+                                 colour=FLOAT)
+        out = {"left": folder / "sl.exr", "right": folder / "sr.exr"}
+        panoconv.convert(folder / "both_TB.exr", out, face_size=N, colour=FLOAT)
+        strip = panoconv.read_image(whole.outputs[0])
+        assert np.array_equal(panoconv.read_image(out["right"]), strip[: 6 * N])
+        assert np.array_equal(panoconv.read_image(out["left"]), strip[6 * N :])
+        attrs = panoconv.read_image_info(out["left"]).attributes
+        assert attrs["panoconv:stereo"] == "mono" and attrs["panoconv:eye"] == "left"

@@ -49,24 +49,25 @@ class TestEquirectToCubeTable:
             equirect_to_cube_table(64, 32, 0)
         with pytest.raises(OptionError):
             equirect_to_cube_table(64, 32, 8, convention="nope")
-        with pytest.raises(OptionError, match="wide"):
+        with pytest.raises(OptionError, match="32766 pixels a side"):
             equirect_to_cube_table(40000, 20000, 8)
 
     def test_pole_cap_crosses_seam_and_pole(self) -> None:
         w, h = 64, 32
         t = equirect_to_cube_table(w, h, 8)
-        cap_rows, cap_cols = t.cap_src.shape
+        assert t.patch is not None
+        cap_rows, cap_cols = t.patch.cap_src.shape
         assert (cap_rows, cap_cols) == (2 * (PAD + remap.CAP), w + 2 * PAD)
-        src_r, src_c = t.cap_src // w, t.cap_src % w
+        src_r, src_c = t.patch.cap_src // w, t.patch.cap_src % w
         # Cap row 0 is eye row −PAD: eye row PAD−1 half a turn round.
         assert (src_r[0] == PAD - 1).all()
         assert src_c[0, PAD + 3] == (3 + w // 2) % w
         # The column left of column 0 is column W−1, same row.
         assert src_c[PAD + 2, PAD - 1] == w - 1 and src_r[PAD + 2, PAD - 1] == 2
         # Only pixels near the poles are patched: a small share of the strip.
-        rows = t.patch_dst // t.shape[1]
+        rows = t.patch.dst // t.shape[1]
         assert set(np.unique(rows // 8)) <= {2, 3}  # the +Y and −Y faces
-        assert 0 < len(t.patch_dst) < 0.1 * t.map_x.size
+        assert 0 < len(t.patch.dst) < 0.1 * t.map_x.size
 
 
 class TestCubeToEquirectTable:
@@ -86,10 +87,12 @@ class TestCubeToEquirectTable:
     def test_padding_reads_neighbour_texels(self) -> None:
         # Pad column just right of +X's row j is the neighbouring face's texel
         # whose direction is closest to the folded point; check via geometry.
+        from panoconv.projections.cube import atlas_padding
+
         n = 8
-        t = cube_to_equirect_table(n, 32, 16)
-        assert len(t.pad_src) == len(t.pad_dst) == 6 * ((n + 2 * PAD) ** 2 - n * n)
-        assert len(np.unique(t.pad_dst)) == len(t.pad_dst)
+        pad_src, pad_dst = atlas_padding(n)
+        assert len(pad_src) == len(pad_dst) == 6 * ((n + 2 * PAD) ** 2 - n * n)
+        assert len(np.unique(pad_dst)) == len(pad_dst)
 
 
 class TestRemapTableSaveLoad:
@@ -98,9 +101,10 @@ class TestRemapTableSaveLoad:
         path = tmp_path / "table.npz"
         t.save(path)
         u = RemapTable.load(path)
-        assert u.source == "equirect" and u.target == "hstrip" and u.shape == t.shape
-        for name in ("map_x", "map_y", "patch_dst", "patch_x", "patch_y", "cap_src"):
-            assert np.array_equal(getattr(u, name), getattr(t, name))
+        assert u.source == t.source and u.target.format == "hstrip" and u.shape == t.shape
+        assert np.array_equal(u.map_x, t.map_x) and np.array_equal(u.map_y, t.map_y)
+        for name in ("dst", "x", "y", "cap_src"):
+            assert np.array_equal(getattr(u.patch, name), getattr(t.patch, name))
         equi = np.random.default_rng(0).random((32, 64, 3)).astype(np.float32)
         assert np.array_equal(apply_remap(equi, u), apply_remap(equi, t))
         assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
@@ -143,11 +147,11 @@ def cached(tmp_path, monkeypatch):
     """A fresh cache folder; no table in the process's own cache before or after."""
     monkeypatch.setenv("PANOCONV_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.delenv("PANOCONV_CACHE_MAX", raising=False)
-    remap.equirect_to_cube_table.cache_clear()
-    remap.cube_to_equirect_table.cache_clear()
+    remap._remap_table.cache_clear()
+    remap._remap_table.cache_clear()
     yield tmp_path / "cache"
-    remap.equirect_to_cube_table.cache_clear()
-    remap.cube_to_equirect_table.cache_clear()
+    remap._remap_table.cache_clear()
+    remap._remap_table.cache_clear()
 
 
 @pytest.fixture(scope="module")
@@ -163,14 +167,14 @@ def equi_job(tmp_path_factory):
 
 def _convert(src, dst, off: bool = False, **options) -> np.ndarray:
     """Convert as a fresh process would (no table in memory); the output's pixels."""
-    remap.equirect_to_cube_table.cache_clear()
-    remap.cube_to_equirect_table.cache_clear()
+    remap._remap_table.cache_clear()
+    remap._remap_table.cache_clear()
     with pytest.MonkeyPatch.context() as mp:
         if off:
             mp.setenv("PANOCONV_CACHE_DIR", "off")
         panoconv.convert(src, dst, **options)
-    remap.equirect_to_cube_table.cache_clear()
-    remap.cube_to_equirect_table.cache_clear()
+    remap._remap_table.cache_clear()
+    remap._remap_table.cache_clear()
     return panoconv.read_image(dst)
 
 
@@ -217,7 +221,7 @@ def _index_out_of_range(blob) -> None:
 
 def _other_job(path, tmp_path) -> None:
     """Replace the entry by a symlink to another job's entry (face 440)."""
-    remap.equirect_to_cube_table.cache_clear()
+    remap._remap_table.cache_clear()
     equirect_to_cube_table(2 * N, N, 440)
     [theirs] = [p for p in _entries(path.parent.parent) if p != path]
     path.unlink()
@@ -228,7 +232,7 @@ TABLE_DAMAGE = {
     "8 bytes changed in map_x": lambda p, t: _poke_array(p, "map_x", _flip8),
     "a page of fixed_m1 zeroed": lambda p, t: _poke_array(p, "fixed_m1", _zero_page),
     "meta edited": lambda p, t: _poke_array(p, "meta", lambda b: b.__setitem__(
-        slice(None), bytes(b).replace(b"[420, 840]", b"[421, 840]"))),
+        slice(None), bytes(b).replace(b'"width": 840', b'"width": 842'))),
     "symlinked to another job's table": _other_job,
     "0-byte file": lambda p, t: p.write_bytes(b""),
     "truncated": lambda p, t: os.truncate(p, os.path.getsize(p) - 4096),
@@ -243,8 +247,8 @@ class TestDiskCache:
         src, want = equi_job
         built = equirect_to_cube_table(2 * N, N, N)
         [entry] = _entries(cached)
-        assert entry.parent.name == "e2c" and entry.stat().st_size > 14 << 20
-        remap.equirect_to_cube_table.cache_clear()  # as a new process would start
+        assert entry.parent.name == "remap" and entry.stat().st_size > 14 << 20
+        remap._remap_table.cache_clear()  # as a new process would start
         loaded = equirect_to_cube_table(2 * N, N, N)
         assert loaded is not built and mapped(loaded.map_x) and mapped(loaded.fixed_point_maps()[0])
         assert np.array_equal(loaded.map_x, built.map_x)
@@ -258,7 +262,7 @@ class TestDiskCache:
         TABLE_DAMAGE[damage](entry, tmp_path)
         assert np.array_equal(_convert(src, tmp_path / "damaged.exr", face_size=N), want)
         assert entry.is_file() and not entry.is_symlink()  # replaced by a good entry …
-        remap.equirect_to_cube_table.cache_clear()
+        remap._remap_table.cache_clear()
         healed = equirect_to_cube_table(2 * N, N, N)  # … that later runs load
         assert mapped(healed.map_x) and np.array_equal(healed.map_x, _built(N).map_x)
 
@@ -299,9 +303,9 @@ def _built(face_size: int) -> RemapTable:
     """The table as built, with the cache off."""
     with pytest.MonkeyPatch.context() as mp:
         mp.setenv("PANOCONV_CACHE_DIR", "off")
-        remap.equirect_to_cube_table.cache_clear()
+        remap._remap_table.cache_clear()
         table = equirect_to_cube_table(2 * N, N, face_size)
-        remap.equirect_to_cube_table.cache_clear()
+        remap._remap_table.cache_clear()
     return table
 
 
@@ -320,10 +324,13 @@ class TestToStmap:
         top_left = t.to_stmap("top-left")
         assert np.allclose(top_left[..., 1], 1 - st[..., 1]) and (st[..., 3] == 1).all()
 
-    @pytest.mark.parametrize("to", ["cube", "equirect"])
+    @pytest.mark.parametrize("to", ["cube", "equirect", "hstrip", "cube3x2"])
     def test_oiio_st_warp_reproduces_our_remap(self, to: str) -> None:
         import OpenImageIO as oiio
-        from conftest import field_cube, field_equirect
+        from conftest import field_equirect
+        from test_projections import truth_of
+
+        from panoconv.projections import make_projection
 
         w, n = 256, 64
         if to == "cube":
@@ -331,20 +338,22 @@ class TestToStmap:
             src = field_equirect(w)
             ours = panoconv.equi2cube(src, face_size=n)
         else:
-            table = cube_to_equirect_table(n, w, w // 2)
-            src = field_cube(n)
-            ours = panoconv.cube2equi(src)
+            layout = "strip" if to == "equirect" else to
+            table = panoconv.remap_table(make_projection(layout, n),
+                                         make_projection("equirect", w))
+            src = truth_of(layout, n)
+            ours = panoconv.reproject(src, source=layout, target="equirect", width=w)
         st = table.to_stmap("bottom-left")
         buf = oiio.ImageBufAlgo.st_warp(oiio.ImageBuf(src), oiio.ImageBuf(st), "triangle",
                                         flip_t=True, roi=oiio.ImageBuf(st).roi)
         theirs = np.asarray(buf.get_pixels(oiio.FLOAT))[..., :3]
-        # Away from where an STMap cannot wrap (the seam, face edges in the strip),
+        # Away from where an STMap cannot wrap (the seam, face edges in the packing),
         # OpenImageIO's triangle filter and our bilinear remap agree.
         x, y = table.source_coordinates()
         if to == "cube":
             inside = (x > 1) & (x < w - 2) & (y > 1) & (y < w // 2 - 2)
         else:
-            fx, fy = x, y % n
+            fx, fy = x % n, y % n
             inside = (fx > 1) & (fx < n - 2) & (fy > 1) & (fy < n - 2)
         assert inside.mean() > 0.8
         # OpenCV quantises positions to 1/32 pixel and OpenImageIO widens its filter

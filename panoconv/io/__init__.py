@@ -7,7 +7,7 @@ only once complete, so a killed process never leaves a half-written output.
 
 Reading takes one part of a file (or one eye of a multi-view EXR), only the
 channels asked for, placed in the file's display window; a file its decoder
-reports as damaged is refused unless ``allow_damaged=True`` (CONVENTIONS.md §12).
+reports as damaged is refused unless ``allow_damaged=True`` (CONVENTIONS.md §15).
 
 Modules: :mod:`.info` (what a file holds: windows, parts), :mod:`.views` (the
 eyes of a multi-view EXR), :mod:`.reader` (decoding), :mod:`.writer` (encoding),

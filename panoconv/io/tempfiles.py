@@ -14,13 +14,15 @@ be alive.
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 import re
 import secrets
 import socket
 from dataclasses import dataclass
 
-__all__ = ["TempOwner", "owner_is_gone", "parse_temp_name", "temp_path", "temp_stem"]
+__all__ = [
+    "format_probe","TempOwner", "owner_is_gone", "parse_temp_name", "temp_path", "temp_stem"]
 
 _MARK = ".panoconv-"
 _NAME_MAX = 255  # bytes in one path component on every filesystem we meet
@@ -41,14 +43,20 @@ class TempOwner:
 
 
 def _proc_start(pid: int) -> int | None:
-    """Start time of process ``pid`` in clock ticks since boot, or None if it is not running."""
+    """Start time of process ``pid`` in clock ticks since boot, or None if it is not running.
+
+    A zombie (ended, not yet reaped) counts as not running.
+    """
     try:
         with open(f"/proc/{pid}/stat", "rb") as fh:
             stat = fh.read()
     except (FileNotFoundError, ProcessLookupError):
         return None
-    # Field 22; the command name (field 2) may hold spaces and parentheses.
-    return int(stat[stat.rindex(b")") + 2:].split()[19])
+    # The command name (field 2) may hold spaces and parentheses.
+    fields = stat[stat.rindex(b")") + 2:].split()
+    if fields[0] in (b"Z", b"X"):  # a zombie writes nothing more; its parent may never reap it
+        return None
+    return int(fields[19])  # field 22
 
 
 @functools.lru_cache(maxsize=1)
@@ -107,7 +115,26 @@ def temp_path(path: str | os.PathLike[str], ext: str | None = None) -> str:
     encoded = stem.encode(errors="surrogateescape")
     if len(encoded) > room:
         stem = encoded[:room].decode(errors="ignore")
+    # OpenImageIO takes only UTF-8 names: a stem that is not (bytes from another
+    # locale) stands in as its hex digest; the rename puts the real name in place.
+    if not _is_utf8(stem):
+        stem = "x" + hashlib.sha1(encoded).hexdigest()[:12]
     return os.path.join(folder, f".{stem}{tail}")
+
+
+def _is_utf8(text: str) -> bool:
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def format_probe(path: str | os.PathLike[str]) -> str:
+    """A name OpenImageIO accepts that has ``path``'s extension (it picks the writer
+    by extension, and takes only UTF-8 names)."""
+    path = os.fspath(path)
+    return path if _is_utf8(path) else "x" + os.path.splitext(path)[1]
 
 
 def parse_temp_name(name: str) -> TempOwner | None:

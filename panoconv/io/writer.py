@@ -26,8 +26,8 @@ import OpenImageIO as oiio
 from .._typing import Image
 from ..errors import ImageIOError, OptionError, ShapeError
 from .commit import commit_files, os_reason, recover_folder
-from .info import clear_oiio_error
-from .tempfiles import temp_path
+from .info import clear_oiio_error, display_path
+from .tempfiles import format_probe, temp_path
 
 __all__ = ["EXR_COMPRESSIONS", "ImageWriter", "check_exr_compression", "check_quality",
            "output_format", "write_image", "write_images"]
@@ -46,7 +46,7 @@ _TRAILERS = {"jpeg": b"\xff\xd9", "png": b"IEND\xaeB`\x82"}
 
 def output_format(path: str | os.PathLike[str]) -> str:
     """OpenImageIO's format name for writing ``path`` (``"jpeg"``, ``"openexr"`` …), or ``""``."""
-    out = oiio.ImageOutput.create(os.fspath(path))
+    out = oiio.ImageOutput.create(format_probe(path))
     if out is None:
         clear_oiio_error()
         return ""
@@ -275,10 +275,10 @@ class ImageWriter:
         self._closed = False
         self._committed = False
         self._memory: tuple[int, str] | None = None
-        out = oiio.ImageOutput.create(self.path)
+        out = oiio.ImageOutput.create(format_probe(self.path))
         if out is None:
             clear_oiio_error()
-            raise ImageIOError(f"no image writer for {self.path}")
+            raise ImageIOError(f"no image writer for {display_path(self.path)}")
         self._format = str(out.format_name())
         if self._format == "jpeg" and self.dtype != np.uint8:
             raise ImageIOError(f"JPEG stores 8-bit pixels; got {self.dtype} for {self.path}")
@@ -295,7 +295,12 @@ class ImageWriter:
                 target = self._memory[1]
             else:
                 self._check_free_space(folder)
-        if not out.open(target, spec):
+        try:
+            opened = out.open(target, spec)
+        except BaseException:  # a signal right after the file was created
+            self._release()
+            raise
+        if not opened:
             reason = _one_line(out.geterror() or clear_oiio_error())
             self._release()
             raise ImageIOError(f"cannot write {self.path}: {reason}")
@@ -468,6 +473,7 @@ def write_images(
     attributes: Mapping[str, Any] | None = None,
     channel_names: Sequence[str] | None = None,
     compression: str | None = None,
+    file_attributes: Sequence[Mapping[str, Any]] | None = None,
 ) -> None:
     """Write several images all-or-nothing: every file is complete, or none is replaced.
 
@@ -487,6 +493,9 @@ def write_images(
         given: no colour conversion here.
     quality, attributes, channel_names, compression
         As for :class:`ImageWriter`.
+    file_attributes
+        One mapping per path, added to ``attributes`` for that file only (e.g.
+        which eye a file of a stereo pair holds).
 
     Raises
     ------
@@ -499,6 +508,9 @@ def write_images(
     """
     if len(paths) != len(images):
         raise ShapeError(f"one image per path: {len(paths)} paths, {len(images)} images")
+    extra = list(file_attributes) if file_attributes is not None else [{}] * len(paths)
+    if len(extra) != len(paths):
+        raise OptionError("one file_attributes mapping per path", parameter="file_attributes")
     arrays = [np.asarray(image) for image in images]
     shapes = [_image_shape(a) for a in arrays]
     quality = check_quality(quality)
@@ -512,9 +524,10 @@ def write_images(
         recover_folder(folder)
     writers: list[ImageWriter] = []
     try:
-        for path, image, shape in zip(targets, arrays, shapes):
+        for path, image, shape, own in zip(targets, arrays, shapes, extra):
             writer = ImageWriter(path, shape, image.dtype, quality=quality,
-                                 attributes=attributes, channel_names=channel_names,
+                                 attributes={**(attributes or {}), **own},
+                                 channel_names=channel_names,
                                  compression=compression, recover=False)
             writers.append(writer)
             writer.write_rows(image)

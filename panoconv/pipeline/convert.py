@@ -1,154 +1,211 @@
-"""File → file conversion: read, detect the layout, reproject, encode, write.
+"""File → file conversion between any two formats: read, detect, reproject, encode, write.
 
-:func:`convert` is what ``panoconv equi2cube`` and ``cube2equi`` call. An
-equirect → cube job streams (decode ‖ remap ‖ encode, :func:`_to_cube`); a
-cube → equirect job reads the faces, reprojects, then writes (:func:`_to_equirect`).
-Stereo can also come as two files, one per eye (``{"left": …, "right": …}``):
-an equirect or cube input, or an equirect output.
+:func:`convert` is what ``panoconv convert``, ``equi2cube`` and ``cube2equi``
+call. Its path:
+
+1. :func:`_inputs` — which files: one image, a face set (``NAME_px.jpg`` …), or
+   one file per eye;
+2. :func:`panoconv.detect.describe_input` — what the input is (option, then
+   panoconv's metadata, then the name, then the aspect);
+3. :func:`panoconv.colourplan.plan_colour` — what happens to colour;
+4. :func:`_stream` — a single-file input into a single-file output is resampled
+   band by band while it decodes, each band encoded and written as soon as it is
+   done; other jobs (:func:`_whole`) read their inputs, reproject, then write
+   all their outputs at once (all-or-nothing).
 """
 
 from __future__ import annotations
 
 import os
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any, Union
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from ..colourplan import ColourOptions, plan_colour
+from ..channels import ChannelPlan, plan_channels
+from ..colourplan import ColourOptions, ColourPlan, output_dtype, plan_colour
+from ..detect import InputDescription, describe_input, describe_side
 from ..errors import LayoutError, OptionError, check_positive_int, validate_choice
 from ..io import (
+    ImageInfo,
     ImageReader,
     ImageWriter,
+    check_exr_compression,
     check_output_path,
+    check_quality,
     output_format,
-    read_pixels,
+    read_image_info,
     write_images,
 )
-from ..layouts import (
-    STEREO_PACKINGS,
-    CubeLayout,
-    cube_eye_slices,
-    cube_shape,
-    detect_cube_layout,
-    detect_equirect_packing,
-    equirect_eye_slices,
-    face_paths,
-    parse_face_path,
-)
+from ..layouts import face_paths, parse_face_path
+from ..metadata import panorama_attributes
+from ..options import ANTIALIAS, FORMATS, PACKINGS
+from ..projections import FORMATS as FORMAT_INFO
+from ..resources import check_memory, parse_size
 from .common import ConvertResult, gpano_attributes, out_paths, write_attributes
 
-__all__ = ["convert"]
+__all__ = ["convert", "job_table"]
 
-PathArg = Union[str, "os.PathLike[str]"]
-EyePaths = Mapping[str, PathArg]
-"""Two files of one stereo frame: ``{"left": path, "right": path}``."""
-
-
-def _eye_paths(parameter: str, value: PathArg | EyePaths) -> dict[str, str] | None:
-    """``{"left", "right"}`` → paths for a per-eye argument, or None for one path."""
-    if not isinstance(value, Mapping):
-        return None
-    if set(value) != {"left", "right"}:
-        raise OptionError(f"{parameter} per eye needs the keys 'left' and 'right', "
-                          f"got {sorted(map(str, value))}", parameter=parameter)
-    paths = {eye: os.fspath(value[eye]) for eye in ("left", "right")}
-    if os.path.realpath(paths["left"]) == os.path.realpath(paths["right"]):
-        raise OptionError(f"{parameter} names the same file for both eyes: {paths['left']}",
-                          parameter=parameter)
-    return paths
+PathLike = str | os.PathLike[str]
+EyePaths = Mapping[str, PathLike]
 
 
-def _resolve_cube_input(
-    in_path: str, in_layout: str, stereo: bool | None
-) -> tuple[str, list[str], bool | None]:
-    """Decide whether the input is a face set; return (layout, files, stereo)."""
+@dataclass(frozen=True)
+class _Inputs:
+    """The files of a job's input: ``kind`` is ``"file"``, ``"faces"`` or ``"eyes"``."""
+
+    kind: str
+    paths: tuple[str, ...]
+    stereo: bool | None = None
+
+
+def _face_set(in_path: str, stereo: bool | None) -> _Inputs | None:
+    """The face set ``in_path`` names (``NAME.ext`` or a member), if it names one."""
     parsed = parse_face_path(in_path)
     looks_like_set = parsed is not None or not os.path.exists(in_path) and any(
         os.path.exists(face_paths(in_path, stereo_set)[0]) for stereo_set in (False, True)
     )
-    if in_layout == "faces" or (in_layout == "auto" and looks_like_set):
-        if stereo is None:
-            stereo = os.path.exists(face_paths(in_path, True)[0]) or (
-                parsed is not None and parsed[2] is not None
-            )
-        paths = face_paths(in_path, stereo)
-        missing = [p for p in paths if not os.path.exists(p)]
-        if missing:
-            raise LayoutError(
-                f"face set incomplete: {len(missing)} of {len(paths)} files missing, "
-                f"first {missing[0]}"
-            )
-        return "faces", paths, stereo
-    return in_layout, [in_path], stereo
+    if not looks_like_set:
+        return None
+    if stereo is None:
+        stereo = os.path.exists(face_paths(in_path, True)[0]) or (
+            parsed is not None and parsed[2] is not None
+        )
+    paths = face_paths(in_path, stereo)
+    missing = [p for p in paths if not os.path.exists(p)]
+    if missing:
+        raise LayoutError(
+            f"face set incomplete: {len(missing)} of {len(paths)} files missing, "
+            f"first {missing[0]}"
+        )
+    return _Inputs("faces", tuple(paths), stereo)
 
 
-def _resolve_eye_cubes(eyes: dict[str, str], in_layout: str,
-                       stereo: bool | None) -> tuple[str, list[str]]:
-    """Per-eye mono cubes: (layout, files), right eye's first as in a stereo cube."""
-    if stereo is False:
-        raise LayoutError("per-eye cube inputs make a stereo frame; stereo=False contradicts it")
-    layouts, files = set(), []
-    for eye in ("right", "left"):
-        eye_layout, eye_files, _ = _resolve_cube_input(eyes[eye], in_layout, False)
-        layouts.add(eye_layout)
-        files += eye_files
-    if len(layouts) != 1:
-        raise LayoutError(f"both eyes' cubes must share one layout, got {sorted(layouts)}")
-    return layouts.pop(), files
+def _inputs(in_path: PathLike | EyePaths, source: str | None,
+            candidates: Sequence[str] | None, stereo: bool | None) -> _Inputs:
+    if isinstance(in_path, Mapping):
+        if set(in_path) != {"left", "right"}:
+            raise OptionError(f"per-eye inputs need 'left' and 'right', got {sorted(in_path)}",
+                              "in_path")
+        if stereo is False:
+            raise OptionError("stereo=False contradicts per-eye input files", "stereo")
+        left, right = os.fspath(in_path["left"]), os.fspath(in_path["right"])
+        if os.path.realpath(left) == os.path.realpath(right):
+            raise OptionError(f"the left and right eyes name the same file: {left}", "in_path")
+        return _Inputs("eyes", (left, right), True)
+    path = os.fspath(in_path)
+    faces_possible = source in (None, "faces") and (candidates is None or "faces" in candidates)
+    if faces_possible:
+        found = _face_set(path, stereo)
+        if found is not None:
+            return found
+        if source == "faces":
+            raise LayoutError(f"no face set named by {path}: expected {face_paths(path, False)[0]} …")
+    return _Inputs("file", (path,), stereo)
+
+
+def _outputs(out_path: PathLike | EyePaths, target: str, stereo: bool) -> list[str]:
+    if isinstance(out_path, Mapping):
+        if set(out_path) != {"left", "right"}:
+            raise OptionError(f"per-eye outputs need 'left' and 'right', got {sorted(out_path)}",
+                              "out_path")
+        return [os.fspath(out_path["left"]), os.fspath(out_path["right"])]
+    return out_paths(os.fspath(out_path), target, stereo)
 
 
 def convert(
-    in_path: PathArg | EyePaths,
-    out_path: PathArg | EyePaths,
+    in_path: PathLike | EyePaths,
+    out_path: PathLike | EyePaths,
     *,
-    to: str = "cube",
+    to: str = "strip",
+    source: str | None = None,
+    candidates: Sequence[str] | None = None,
     stereo: bool | None = None,
-    in_stereo: str = "auto",
-    in_layout: str = "auto",
-    face_size: int = 1536,
-    layout: str = "strip",
-    convention: str = "gearvr",
-    out_stereo: str = "tb",
+    packing: str | None = None,
+    out_packing: str | None = None,
+    face_size: int | None = None,
     width: int | None = None,
+    convention: str | None = None,
+    out_convention: str | None = None,
     interp: str = "bilinear",
+    rotation: tuple[float, float, float] | None = None,
+    antialias: str = "auto",
     quality: int = 95,
     colour: ColourOptions | None = None,
+    compression: str | None = None,
+    max_memory: int | str | None = None,
+    channels: str | Sequence[str] | None = None,
+    part: int | str | None = None,
+    allow_damaged: bool = False,
 ) -> ConvertResult:
-    """Convert a panorama file: equirect → cube (``to="cube"``) or back (``"equirect"``).
+    """Convert a panorama file into another format.
 
     Parameters
     ----------
     in_path
-        Input image. For a face-set input, ``NAME.ext`` or any member file. A
-        stereo frame stored as two files is ``{"left": path, "right": path}``:
-        two mono 2:1 equirects (``to="cube"``), or two mono cubes of one layout.
+        Input image; for a face set, ``NAME.ext`` or any member file; for one
+        file per eye, ``{"left": path, "right": path}``.
     out_path
-        Output image; its extension picks the format. For ``layout="faces"`` the
-        name is a template: ``NAME_px.ext`` … (stereo ``NAME_r_px.ext`` …).
-        ``{"left": path, "right": path}`` (``to="equirect"``, stereo cube input)
-        writes each eye as its own mono equirect, all-or-nothing.
+        Output image; its extension picks the file format. For ``to="faces"``
+        a name template (``NAME_px.ext`` …, stereo ``NAME_r_px.ext`` …); for one
+        file per eye of a stereo output, ``{"left": path, "right": path}``.
     to
-        ``"cube"`` or ``"equirect"``.
+        Target format, a :data:`panoconv.options.FORMATS` name.
+    source
+        The input's format if known; else detected (metadata, then aspect).
+    candidates
+        Formats the input may be when ``source`` is None (``equi2cube`` says
+        equirect, ``cube2equi`` the Gear VR cubes); default: every format.
     stereo
         ``True``/``False`` to require a stereo/mono input, ``None`` to detect it.
-    in_stereo
-        Equirect input packing ``"tb"``, ``"bt"``, ``"lr"``, ``"rl"`` or
-        ``"auto"`` (filename suffix ``_TB`` …, else aspect: 2:1 mono, 1:1 tb,
-        4:1 lr).
-    in_layout
-        Cube input layout ``"strip"``, ``"hstrip"``, ``"faces"`` or ``"auto"``.
-    face_size, layout, convention, interp
-        As for :func:`~panoconv.equi2cube`.
-    out_stereo, width
-        As for :func:`~panoconv.cube2equi`.
+    packing
+        The input's stereo packing ``"tb"``, ``"bt"``, ``"lr"``, ``"rl"``;
+        default: metadata, then a ``_TB``… name suffix, then the aspect.
+    out_packing
+        The output's stereo packing; default the target format's (Gear VR
+        strips: right eye first; equirect, EAC and other cubes: ``tb``; VR180:
+        ``lr``).
+    face_size, width
+        The output's size: face edge (cube formats; default 1536 from an
+        equirect, else the source's) or one eye's width (equirect, VR180;
+        default 4 × the source's face size, or the source's width).
+    convention, out_convention
+        Gear VR conventions of the input (default: its metadata, else gearvr)
+        and output (default: the input's).
+    interp
+        ``"nearest"``, ``"bilinear"``, ``"bicubic"`` or ``"lanczos"``.
+    rotation
+        ``(yaw, pitch, roll)`` degrees the camera turns (CONVENTIONS.md §11).
+    antialias
+        ``"auto"`` (default): output texels covering more than about two input
+        pixels get the input's area average over them; ``"off"``: plain
+        interpolation (see :func:`panoconv.reproject`).
     quality
         JPEG quality 1–100.
     colour
         Colour options (config, colour spaces, view, exposure, dither, depth …);
         default: the minimal path of CONVENTIONS.md §8 with dithered 8-bit output.
+    compression
+        EXR outputs: ``zip``, ``dwaa:45`` … (:data:`panoconv.io.EXR_COMPRESSIONS`);
+        default the input EXR's compression, else ``zip``.
+    max_memory
+        Refuse the job if it needs more memory than this (bytes, or ``"4G"`` …);
+        default: the memory available now.
+    channels
+        What to convert: channel names (``"R,G,B,A"``) or a layer (``"diffuse"``);
+        default every channel the output can hold (EXR and float TIFF hold render
+        passes and data; 8/16-bit outputs the picture's R G B A). See
+        :mod:`panoconv.channels` for how each kind is treated.
+    part
+        One part of a multi-part EXR, by index or name; default: a stereo
+        multi-view EXR is read as its two eyes, the parts of another multi-part
+        EXR are all converted into an output that holds data (else the first).
+    allow_damaged
+        Convert a damaged (truncated, corrupt) input anyway, with a note; by
+        default it is refused.
 
     Returns
     -------
@@ -156,220 +213,440 @@ def convert(
 
     Raises
     ------
+    ResourceError
+        If the job needs more memory than allowed (checked before it allocates).
     PanoconvError
         Any input, option or I/O problem, before an output file is touched.
     """
     start = time.perf_counter()
-    validate_choice("target", to, ("cube", "equirect"))
-    if not 1 <= int(quality) <= 100:
-        raise OptionError(f"JPEG quality must be 1..100, got {quality}")
-    in_eyes = _eye_paths("in_path", in_path)
-    out_eyes = _eye_paths("out_path", out_path)
-    if out_eyes is not None and to == "cube":
-        raise OptionError("out_path per eye is for equirect outputs (to='equirect')",
-                          parameter="out_path")
-    if to == "cube":
-        validate_choice("input stereo packing", in_stereo, STEREO_PACKINGS + ("auto",))
-        face_size = check_positive_int("face_size", face_size)
-        if in_eyes is not None and (in_stereo != "auto" or stereo is False):
-            raise OptionError("per-eye inputs are two mono equirects: in_stereo must be "
-                              "'auto' and stereo not False", parameter="in_stereo")
-        inputs = list(in_eyes.values()) if in_eyes else [os.fspath(in_path)]  # type: ignore[arg-type]
+    inputs, job = _prepare(in_path, to=to, source=source, candidates=candidates,
+                           stereo=stereo, packing=packing, out_packing=out_packing,
+                           face_size=face_size, width=width, convention=convention,
+                           out_convention=out_convention, interp=interp, rotation=rotation,
+                           antialias=antialias, quality=quality, colour=colour,
+                           compression=compression,
+                           max_memory=max_memory, channels=channels, part=part,
+                           allow_damaged=allow_damaged)
+    # Output checks come before reading a single pixel (a cheap, early error):
+    # every name the output may take, mono or stereo, against every input.
+    names = {p for stereo_set in (False, True) if inputs.stereo in (None, stereo_set)
+             for p in _outputs(out_path, to, stereo_set)}
+    for candidate in sorted(names):
+        check_output_path(candidate, inputs.paths)
+    if inputs.kind == "file" and not isinstance(out_path, Mapping) and to != "faces":
+        done = _stream(inputs.paths[0], os.fspath(out_path), job)
     else:
-        validate_choice("input layout", in_layout, ("auto", "strip", "hstrip", "faces"))
-        if in_eyes is not None:
-            in_layout, inputs = _resolve_eye_cubes(in_eyes, in_layout, stereo)
-            stereo = True
-        else:
-            in_layout, inputs, stereo = _resolve_cube_input(os.fspath(in_path),  # type: ignore[arg-type]
-                                                            in_layout, stereo)
-        if out_eyes is not None and stereo is False:
-            raise LayoutError("per-eye outputs need a stereo cube; stereo=False contradicts it")
-    # Output checks come before reading a single pixel (a cheap, early error).
-    out_stereo_guess = bool(stereo) if stereo is not None else in_eyes is not None
-    targets = list(out_eyes.values()) if out_eyes else out_paths(
-        os.fspath(out_path), layout if to == "cube" else "strip", out_stereo_guess)  # type: ignore[arg-type]
-    for candidate in targets:
-        check_output_path(candidate, inputs)
-    options = dict(convention=convention, interp=interp, quality=quality,
-                   colour=colour or ColourOptions())
-    if to == "cube":
-        packing = None if in_stereo == "auto" else in_stereo
-        source = in_eyes or inputs[0]
-        done = _to_cube(source, os.fspath(out_path), stereo, packing, face_size, layout,  # type: ignore[arg-type]
-                        **options)
-    else:
-        target = out_eyes or targets[0]
-        done = _to_equirect(inputs, target, in_layout, stereo, out_stereo, width,
-                            eyes_in=in_eyes is not None, **options)
-    return ConvertResult(inputs=tuple(inputs), seconds=time.perf_counter() - start, **done)
+        done = _whole(inputs, out_path, job)
+    return ConvertResult(inputs=inputs.paths, seconds=time.perf_counter() - start, **done)
 
 
-def _to_cube(in_path: str | dict[str, str], out_path: str, stereo: bool | None,
-             packing: str | None, face_size: int, layout: str, **options: Any) -> dict[str, Any]:
-    paths = in_path if isinstance(in_path, dict) else {"": in_path}
-    readers: dict[str, ImageReader] = {}
+def _prepare(in_path: PathLike | EyePaths, *, to: str, source: str | None,
+             candidates: Sequence[str] | None, stereo: bool | None, packing: str | None,
+             out_packing: str | None, face_size: int | None, width: int | None,
+             convention: str | None, out_convention: str | None, interp: str,
+             rotation: tuple[float, float, float] | None, quality: int,
+             colour: ColourOptions | None, compression: str | None,
+             antialias: str = "auto",
+             max_memory: int | str | None, channels: str | Sequence[str] | None = None,
+             part: int | str | None = None, allow_damaged: bool = False
+             ) -> tuple[_Inputs, _Job]:
+    """Check a conversion's options and find its input files (reads no pixels)."""
+    validate_choice("format", to, FORMATS, "to")
+    validate_choice("antialias", antialias, ANTIALIAS, "antialias")
+    limit = None if max_memory is None else parse_size(max_memory)
+    for name, value in (("packing", packing), ("out_packing", out_packing)):
+        if value is not None:
+            validate_choice("stereo packing", value, PACKINGS, name)
+    if stereo is not None and not isinstance(stereo, bool):
+        raise OptionError(f"stereo must be True, False or None (detect), got {stereo!r}",
+                          "stereo")
+    quality = check_quality(quality)
+    if compression is not None:
+        compression = check_exr_compression(compression)
+    for name, value in (("face_size", face_size), ("width", width)):
+        if value is not None:
+            check_positive_int(name, value)
+    if to == "equirect" and width is not None and width % 2:
+        raise OptionError(f"width must be a positive even integer, got {width}", "width")
+    inputs = _inputs(in_path, source, candidates, stereo)
+    job = _Job(to=to, source=source, candidates=candidates, stereo=inputs.stereo,
+               packing=packing, out_packing=out_packing, face_size=face_size, width=width,
+               convention=convention, out_convention=out_convention, interp=interp,
+               rotation=rotation, antialias=antialias, quality=quality,
+               colour=colour or ColourOptions(),
+               compression=compression, max_memory=limit, channels=channels, part=part,
+               allow_damaged=bool(allow_damaged))
+    return inputs, job
+
+
+def job_table(in_path: PathLike | EyePaths, **options: Any) -> tuple[Any, Any, Any]:
+    """The remap table a :func:`convert` of ``in_path`` would use, from headers only.
+
+    Parameters
+    ----------
+    in_path, options
+        As for :func:`convert` (``out_path`` aside).
+
+    Returns
+    -------
+    tuple
+        ``(source projection, target projection, rotation)`` for
+        :func:`panoconv.remap.remap_table`: a batch builds it once for all frames.
+    """
+    from ..io import read_image_info
+
+    defaults = dict(to="strip", source=None, candidates=None, stereo=None, packing=None,
+                    out_packing=None, face_size=None, width=None, convention=None,
+                    out_convention=None, interp="bilinear", rotation=None, antialias="auto",
+                    quality=95,
+                    colour=None, compression=None, max_memory=None, channels=None,
+                    part=None, allow_damaged=False)
+    inputs, job = _prepare(in_path, **{**defaults, **options})
+    info = read_image_info(inputs.paths[0])
+    height, width = info.height * len(inputs.paths), info.width
+    job = _for_inputs(job, inputs)
+    found = _describe(inputs.paths[0], info, height, width, job)
+    return found.side.projection, job.target(found).projection, job.rotation
+
+
+def _for_inputs(job: _Job, inputs: _Inputs) -> _Job:
+    """A face set is read as its strip, per-eye files as a tb frame."""
+    if inputs.kind == "faces":
+        return _replace(job, source="strip", packing="bt" if inputs.stereo else None,
+                        stereo=bool(inputs.stereo))
+    if inputs.kind == "eyes":
+        return _replace(job, packing="tb", stereo=True)
+    return job
+
+
+@dataclass(frozen=True)
+class _Job:
+    """The options of one conversion, checked."""
+
+    to: str
+    source: str | None
+    candidates: Sequence[str] | None
+    stereo: bool | None
+    packing: str | None
+    out_packing: str | None
+    face_size: int | None
+    width: int | None
+    convention: str | None
+    out_convention: str | None
+    interp: str
+    rotation: tuple[float, float, float] | None
+    antialias: str
+    quality: int
+    colour: ColourOptions
+    compression: str | None = None
+    max_memory: int | None = None
+    channels: str | Sequence[str] | None = None
+    part: int | str | None = None
+    allow_damaged: bool = False
+
+    def target(self, found: InputDescription) -> Any:
+        """The target side of this job for a detected input."""
+        from ..reprojection import target_side
+
+        info = FORMAT_INFO[self.to]
+        size = self.face_size if info.size == "face_size" else self.width
+        if size is None:
+            size = _default_size(found, self.to)
+        conv = self.out_convention or found.convention or "gearvr"
+        if self.to == "equirect" and size % 2:
+            raise OptionError(f"width must be a positive even integer, got {size}", "width")
+        return target_side(self.to, stereo=found.packing is not None, packing=self.out_packing,
+                           size=size, convention=conv)
+
+
+def _default_size(found: InputDescription, to: str) -> int:
+    projection = found.side.projection
+    face = getattr(projection, "face_size", None)
+    if FORMAT_INFO[to].size == "face_size":
+        return 1536 if face is None else int(face)
+    if face is not None:
+        return 4 * int(face)
+    width = projection.shape[1]
+    if found.format == "vr180" and to == "equirect":
+        return 2 * width
+    if found.format == "equirect" and to == "vr180":
+        return width // 2
+    return width
+
+
+def _check_memory(job: _Job, source: Any, target: Any, channels: int, working: np.dtype,
+                  input_bytes: int, whole: bool) -> None:
+    """Refuse, before allocating, a job that cannot fit (see :mod:`panoconv.resources`)."""
+    out_pixels = target.shape[0] * target.shape[1]
+    eye_pixels = target.projection.shape[0] * target.projection.shape[1]
+    sampled = int(np.prod(source.projection.sampler().shape))
+    # Per source pixel per output texel: how much the job shrinks (area).
+    shrink = sampled / max(1, eye_pixels)
+    needs = {
+        "input": input_bytes,
+        "output": out_pixels * channels * working.itemsize,
+        # maps (2 × float32), fixed-point maps (6 B) and build temporaries (~12 B)
+        "remap table": eye_pixels * 26,
+        "sampling copy": sampled * channels * 4,
+    }
+    if job.antialias == "auto" and shrink > 1.5:
+        # Footprint taps (6 B each; measured ≤ ~9 per texel at any shrink, the
+        # pole regions of an equirect source) and the pyramid (≤ ⅓ of the source).
+        needs["antialiasing"] = int(eye_pixels * 6 * min(9.0, 0.6 * shrink)
+                                    + (sampled * channels * 4 / 3 if shrink > 12 else 0))
+    if whole:  # encoded copies of every output file exist at once
+        needs["encoded output"] = out_pixels * channels * 4
+    check_memory(needs, job.max_memory)
+
+
+def _describe(path: str, info: ImageInfo, height: int, width: int,
+              job: _Job) -> InputDescription:
+    return describe_input(height, width, filename=path, attributes=info.attributes,
+                          source="strip" if job.source == "faces" else job.source,
+                          candidates=job.candidates, stereo=job.stereo, packing=job.packing,
+                          convention=job.convention)
+
+
+def _panorama(target: Any, plan: ColourPlan, out_format: str, fmt: str) -> dict[str, str]:
+    """panoconv's keys plus GPano where a standard exists (mono equirect, VR180)."""
+    convention = getattr(target.projection, "convention", "") or ""
+    attrs = panorama_attributes(fmt, target.packing, convention, out_format)
+    h, w = target.shape
+    if target.packing is None and out_format in ("jpeg", "png"):
+        if fmt == "equirect":
+            attrs.update(gpano_attributes(w, h))
+        elif fmt == "vr180":
+            attrs.update(gpano_attributes(w, h, full_width=2 * w))
+    return attrs
+
+
+def _compression(job: _Job, info: ImageInfo, out_format: str) -> str | None:
+    """An EXR output's compression: the option, else the input EXR's (dwaa stays
+    dwaa; names OpenEXR's writer does not know fall back to the default)."""
+    if out_format != "openexr":
+        if job.compression is not None:
+            raise OptionError(f"compression applies to EXR outputs, not {out_format}",
+                              "compression")
+        return None
+    if job.compression is not None:
+        return job.compression
+    carried = str(info.attributes.get("compression", "")) if info.file_format == "openexr" else ""
     try:
-        for eye, path in paths.items():  # per-eye files decode side by side
-            readers[eye] = ImageReader(path).start()
-        return _to_cube_from(readers, out_path, stereo, packing, face_size, layout, **options)
+        return check_exr_compression(carried) if carried else None
+    except OptionError:
+        return None
+
+
+def _layout_words(side: Any, fmt: str, whole: tuple[int, int] | None = None) -> str:
+    """The result's description, phrased as earlier versions did for the Gear VR family."""
+    projection = side.projection
+    stereo = "stereo" if side.packing is not None else "mono"
+    if fmt == "equirect":
+        h, w = whole if whole is not None else side.shape
+        return f"equirect {side.packing or 'mono'} {w}×{h}"
+    if fmt in ("strip", "hstrip", "faces"):
+        return f"cube {fmt} {stereo}, face {projection.face_size}, {projection.convention}"
+    return describe_side(side, fmt)
+
+
+@dataclass(frozen=True)
+class _Reading:
+    """What to read of one input file: which part or eyes, which channels."""
+
+    part: int | str | None
+    eye: str | None
+    layout: ChannelPlan
+    job: _Job
+    notes: tuple[str, ...] = ()
+
+
+def _reading(path: str, out_path: str, job: _Job) -> _Reading:
+    """Decide from the header what a job reads of ``path`` (no pixels read)."""
+    header = read_image_info(path, part=job.part)
+    out_format = output_format(out_path)
+    holds_data = output_dtype(out_format, header, job.colour.depth).kind == "f"
+    notes: list[str] = []
+    eye = None
+    names = header.channels
+    if job.part is None and set(header.eyes) == {"left", "right"}:
+        eye, names = "both", header.eyes["left"].names  # a stereo multi-view EXR
+        if job.packing not in (None, "tb") or job.stereo is False:
+            raise OptionError("a multi-view EXR holds its eyes as views: its packing "
+                              "cannot be chosen", "packing")
+        job = _replace(job, packing="tb", stereo=True)
+        notes.append(f"read the {header.eyes['left'].view!r} and "
+                     f"{header.eyes['right'].view!r} views as the left and right eyes")
+    elif job.part is None and len(header.parts) > 1:
+        notes.append(f"converted part {header.parts[0].name or 0!r} of {len(header.parts)} "
+                     "(choose one with part=, or --part)")
+    layout = plan_channels(names, select=job.channels, holds_data=holds_data)
+    data = [n for n in layout.dropped if job.channels is None]
+    if data:
+        notes.append(f"{out_format} output holds the picture only: dropped "
+                     f"{', '.join(data)} (EXR or float TIFF keep render passes and data)")
+    return _Reading(job.part, eye, layout, job, tuple(notes))
+
+
+def _stream(in_path: str, out_path: str, job: _Job) -> dict[str, Any]:
+    reading = _reading(in_path, out_path, job)
+    reader = ImageReader(in_path, part=reading.part, eye=reading.eye,
+                         channels=list(reading.layout.names),
+                         allow_damaged=job.allow_damaged).start()
+    try:
+        return _stream_from(reader, in_path, out_path, reading)
     finally:
-        for reader in readers.values():
-            reader.cancel()  # a no-op once decoded; stops the thread after an error
+        reader.cancel()  # stops and joins the decode thread after an error
 
 
-def _check_eye_readers(readers: dict[str, ImageReader]) -> None:
-    """Per-eye equirects: two mono 2:1 images of one size and pixel type."""
-    left, right = readers["left"], readers["right"]
-    if left.shape != right.shape or left.info.pixel_type != right.info.pixel_type:
-        raise LayoutError(
-            f"both eyes must share one size and pixel type, got left "
-            f"{left.shape[1]}×{left.shape[0]} {left.info.pixel_type}, right "
-            f"{right.shape[1]}×{right.shape[0]} {right.info.pixel_type}"
-        )
-    detect_equirect_packing(left.shape[0], left.shape[1], stereo=False)
-
-
-def _eye_bands(readers: dict[str, ImageReader], out: np.ndarray, *, layout: str,
-               **kwargs: Any) -> Iterator[tuple[int, int]]:
-    """:func:`equi2cube_bands` for per-eye files: each eye's mono cube into its block."""
-    from ..reproject import equi2cube_bands
-
-    blocks = cube_eye_slices(kwargs["face_size"], layout, True)
-    shared_rows = blocks["right"][0] == blocks["left"][0]  # hstrip: eyes side by side
-    for k, (eye, (rows, cols)) in enumerate(blocks.items()):
-        reader = readers[eye]
-        for r0, r1 in equi2cube_bands(reader.pixels, out[rows, cols], packing=None,
-                                      layout=layout, ready=reader.wait_rows, **kwargs):
-            if not shared_rows or k == len(blocks) - 1:  # rows complete once every eye is
-                yield rows.start + r0, rows.start + r1
-
-
-def _to_cube_from(readers: dict[str, ImageReader], out_path: str, stereo: bool | None,
-                  packing: str | None, face_size: int, layout: str, *, convention: str,
-                  interp: str, quality: int, colour: ColourOptions) -> dict[str, Any]:
+def _stream_from(reader: ImageReader, in_path: str, out_path: str,
+                 reading: _Reading) -> dict[str, Any]:
     # Imported once decoding runs: OpenCV's import overlaps the decode.
-    from ..reproject import equi2cube_bands
+    from ..reprojection import reproject_bands
 
-    per_eye = "" not in readers
-    reader = readers["left" if per_eye else ""]
+    job = reading.job
     info = reader.info
     h, w, channels = reader.shape
-    if per_eye:
-        _check_eye_readers(readers)
-        is_stereo, packing = True, None
-        in_paths = [r.info.path for r in readers.values()]
-    else:
-        packing = detect_equirect_packing(h, w, filename=info.path, stereo=stereo,
-                                          packing=packing)
-        is_stereo = packing is not None
-        in_paths = [info.path]
-    outputs = out_paths(out_path, layout, is_stereo)
-    for candidate in outputs[1:]:  # the stereo names of a face set
-        check_output_path(candidate, in_paths)
-    plan = plan_colour(info, channels, output_format(out_path), out_path, colour)
-    attributes = write_attributes(info, plan, layout=layout, convention=convention,
-                                   stereo="right-first" if is_stereo else "mono")
-    names = info.channels[: plan.keep]
-    packed = "strip" if layout == "faces" else layout
-    out = np.empty(cube_shape(face_size, packed, is_stereo) + (channels,), plan.working_dtype)
-    sampling = dict(face_size=face_size, convention=convention, interp=interp,
-                    prepare=plan.prepare, band_rows=face_size)
-    if per_eye:
-        bands = _eye_bands(readers, out, layout=packed, **sampling)
-    else:
-        bands = equi2cube_bands(reader.pixels, out, packing=packing, layout=packed,
-                                ready=reader.wait_rows, **sampling)
-    if layout == "faces":
-        for _ in bands:
-            pass
-        faces = out.reshape((-1, face_size, face_size, channels))
-        encoded = [plan.encode(f) for f in faces]
-        write_images(outputs, encoded, quality=quality, attributes=attributes,
-                     channel_names=names)
-        shape, dtype = encoded[0].shape, encoded[0].dtype
-    else:
-        # Stream: resample band by band (the left eye of a tb frame while its
-        # bottom half still decodes) and encode + write each band as it is done.
-        shape, dtype = out.shape[:2] + (plan.keep,), plan.encoder.out_dtype
-        with ImageWriter(out_path, shape, dtype, quality=quality, attributes=attributes,
-                         channel_names=names) as writer, ThreadPoolExecutor(1) as pool:
-            def write(r0: int, r1: int) -> None:
-                writer.write_rows(plan.encode(out[r0:r1], r0))
+    found = _describe(in_path, info, h, w, job)
+    target = job.target(found)
+    outputs = _outputs(out_path, job.to, target.packing is not None)
+    out_format = output_format(out_path)
+    plan = plan_colour(info, channels, out_format, out_path, job.colour,
+                       layout=reading.layout)
+    _check_memory(job, found.side, target, channels, plan.working_dtype,
+                  reader.pixels.nbytes, whole=False)
+    attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to),
+                                  out_format)
+    compression = _compression(job, info, out_format)
+    names = reading.layout.names[: plan.keep]
+    out = np.empty(target.shape + (channels,), plan.working_dtype)
+    band = getattr(target.projection, "face_size", None) or max(1, (1 << 20) // target.shape[1])
+    bands = reproject_bands(reader.pixels, out, found.side, target,
+                            interp=reading.layout.interps(job.interp),
+                            rotation=job.rotation, antialias=job.antialias,
+                            ready=reader.wait_rows, prepare=plan.prepare, band_rows=band)
+    # Resample band by band (the left eye of a tb frame while its bottom half
+    # still decodes) and encode + write each band as it is done.
+    shape, dtype = out.shape[:2] + (plan.keep,), plan.encoder.out_dtype
+    with ImageWriter(out_path, shape, dtype, quality=job.quality, attributes=attributes,
+                     channel_names=names, compression=compression) as writer, \
+            ThreadPoolExecutor(1) as pool:
+        def write(r0: int, r1: int) -> None:
+            writer.write_rows(plan.encode(out[r0:r1], r0))
 
-            pending = [pool.submit(write, r0, r1) for r0, r1 in bands]
-            for job in pending:
-                job.result()
-            writer.commit()
+        pending = [pool.submit(write, r0, r1) for r0, r1 in bands]
+        for done in pending:
+            done.result()
+        writer.commit()
     return dict(
         outputs=tuple(outputs), shape=tuple(shape), dtype=str(np.dtype(dtype)),
-        source_layout=f"equirect {'per-eye files' if per_eye else packing or 'mono'} {w}×{h}",
-        target_layout=f"cube {layout} {'stereo' if is_stereo else 'mono'}, "
-                      f"face {face_size}, {convention}",
-        notes=tuple(plan.finish_notes()), colour=plan.summary,
+        source_layout=_layout_words(found.side, found.format, (h, w)),
+        target_layout=_layout_words(target, job.to),
+        notes=reading.notes + tuple(reader.notes) + tuple(found.notes)
+        + tuple(plan.finish_notes()) + tuple(_resolution_notes(found, target, job)),
+        colour=plan.summary,
     )
 
 
-def _to_equirect(inputs: list[str], out_path: str | dict[str, str], in_layout: str,
-                 stereo: bool | None, out_stereo: str, width: int | None, *, eyes_in: bool,
-                 convention: str, interp: str, quality: int,
-                 colour: ColourOptions) -> dict[str, Any]:
-    from ..reproject import cube2equi
+def _resolution_notes(found: InputDescription, target: Any, job: _Job) -> list[str]:
+    """A note when the job invents resolution or aliases it away (:mod:`panoconv.resolution`)."""
+    from ..resolution import resolution_notes
 
-    out_eyes = out_path if isinstance(out_path, dict) else None
-    targets = list(out_eyes.values()) if out_eyes else [out_path]
-    images = [read_pixels(p) for p in inputs]
-    pixels, info = images[0]
-    out_format = output_format(targets[0])
-    plans = [plan_colour(info, pixels.shape[2], output_format(t), t, colour) for t in targets]
-    plan = plans[0]  # prepares the input; each output file has its own (seeded) encoder
-    if in_layout == "faces":
-        shapes = {p.shape for p, _ in images}
-        if len(shapes) != 1:
-            raise LayoutError(f"faces of a set must share one size, got {sorted(shapes)}")
-        n, m = pixels.shape[:2]
+    antialias = "off" if job.interp == "nearest" else job.antialias
+    return resolution_notes(found.side.projection, target.projection, job.to, antialias)
+
+
+def _read_inputs(inputs: _Inputs, reading: _Reading
+                 ) -> tuple[np.ndarray, ImageInfo, tuple[str, ...]]:
+    """The whole input as one image: a face set as its strip, eyes stacked ``tb``;
+    and the readers' notes."""
+    readers = [ImageReader(p, part=reading.part, eye=reading.eye,
+                           channels=list(reading.layout.names),
+                           allow_damaged=reading.job.allow_damaged) for p in inputs.paths]
+    try:
+        images = [r.result() for r in readers]
+    finally:
+        for r in readers:
+            r.cancel()
+    info = readers[0].info
+    notes = tuple(note for r in readers for note in r.notes)
+    shapes = {im.shape for im in images}
+    if len(shapes) != 1:
+        what = "faces of a set" if inputs.kind == "faces" else "both eyes' files"
+        raise LayoutError(f"{what} must share one size and channel count, got {sorted(shapes)}")
+    if inputs.kind == "faces":
+        n, m = images[0].shape[:2]
         if n != m:
-            raise LayoutError(f"cube faces must be square, got {m}×{n} in {inputs[0]}")
-        cube = np.stack([plan.prepare(p) for p, _ in images])
-        found = CubeLayout("faces", len(images) == 12, n)
-    elif eyes_in:  # two mono cubes, right eye first: pack them as one stereo cube
-        layout = None if in_layout == "auto" else in_layout
-        eyes = [detect_cube_layout(p.shape[0], p.shape[1], layout=layout, stereo=False)
-                for p, _ in images]
-        if eyes[0] != eyes[1] or images[0][0].shape != images[1][0].shape:
-            raise LayoutError(f"both eyes' cubes must share one layout and size, got "
-                              f"{images[0][0].shape} and {images[1][0].shape}")
-        axis = 0 if eyes[0].layout == "strip" else 1
-        cube = np.concatenate([plan.prepare(p) for p, _ in images], axis=axis)
-        found = CubeLayout(eyes[0].layout, True, eyes[0].face_size)
-        stereo = True
+            raise LayoutError(f"cube faces must be square, got {m}×{n} in {inputs.paths[0]}")
+    if len(images) > 1:  # faces make their strip, eyes a tb frame
+        return np.concatenate(images, axis=0), info, notes
+    return images[0], info, notes
+
+
+def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[str, Any]:
+    from ..reprojection import reproject_bands
+
+    first_out = out_path["left"] if isinstance(out_path, Mapping) else out_path
+    reading = _reading(inputs.paths[0], os.fspath(_outputs(first_out, job.to, False)[0]), job)
+    pixels, info, read_notes = _read_inputs(inputs, reading)
+    h, w, channels = pixels.shape
+    job = _for_inputs(reading.job, inputs)
+    found = _describe(inputs.paths[0], info, h, w, job)
+    target = job.target(found)
+    per_eye = isinstance(out_path, Mapping)
+    if per_eye and target.packing is None:
+        raise LayoutError(f"per-eye output files need a stereo input; the input is "
+                          f"{_layout_words(found.side, found.format, (h, w))}")
+    outputs = _outputs(out_path, job.to, target.packing is not None)
+    out_format = output_format(outputs[0])
+    plan = plan_colour(info, channels, out_format, outputs[0], job.colour, frame_pixels=h * w,
+                       layout=reading.layout)
+    _check_memory(job, found.side, target, channels, plan.working_dtype, pixels.nbytes,
+                  whole=True)
+    # A file per eye holds one eye: it says so (mono), and which eye in panoconv:eye.
+    described = replace_side(target, None) if per_eye else target
+    attributes = write_attributes(info, plan, _panorama(described, plan, out_format, job.to),
+                                  out_format)
+    compression = _compression(job, info, out_format)
+    out = np.empty(target.shape + (channels,), plan.working_dtype)
+    for _ in reproject_bands(pixels, out, found.side, target,
+                             interp=reading.layout.interps(job.interp),
+                             rotation=job.rotation, antialias=job.antialias,
+                             prepare=plan.prepare):
+        pass
+    del pixels
+    if job.to == "faces":
+        n = target.projection.shape[1]
+        parts = list(out.reshape((-1, n, n, channels)))
+    elif isinstance(out_path, Mapping):
+        regions = target.regions()
+        parts = [out[regions["left"]], out[regions["right"]]]
     else:
-        found = detect_cube_layout(pixels.shape[0], pixels.shape[1],
-                                   layout=None if in_layout == "auto" else in_layout,
-                                   stereo=stereo)
-        cube = plan.prepare(pixels)
-    if out_eyes is not None and not found.stereo:
-        raise LayoutError(f"per-eye outputs need a stereo cube, got a mono {found.layout}")
-    result = cube2equi(cube, stereo=stereo, out_stereo=out_stereo, width=width,
-                       layout=found.layout, convention=convention, interp=interp)
-    packing = out_stereo if found.stereo and out_eyes is None else None
-    if out_eyes is not None:  # one mono equirect per eye
-        eyes = equirect_eye_slices(result.shape[0], result.shape[1], out_stereo)
-        encoded = [p.encode(np.ascontiguousarray(result[eyes[e]])) for p, e in
-                   zip(plans, out_eyes)]
-    else:
-        encoded = [plan.encode(result)]
-    attributes = write_attributes(info, plan, layout=f"equirect-{packing or 'mono'}")
-    if packing is None and out_format in ("jpeg", "png"):
-        attributes.update(gpano_attributes(encoded[0].shape[1], encoded[0].shape[0]))
-    write_images(targets, encoded, quality=quality, attributes=attributes,
-                 channel_names=info.channels[: plan.keep])
-    kind = "stereo" if found.stereo else "mono"
-    target = f"equirect {packing or 'mono'}" + (" per eye" if out_eyes else "")
+        parts = [out]
+    encoded = [plan.encode(p) for p in parts]
+    eyes = [{"panoconv:eye": eye} for eye in ("left", "right")] if per_eye else None
+    write_images(outputs, encoded, quality=job.quality, attributes=attributes,
+                 channel_names=reading.layout.names[: plan.keep], compression=compression,
+                 file_attributes=eyes)
+    source_words = _layout_words(found.side, "faces" if inputs.kind == "faces" else found.format,
+                                 (h, w))
+    if inputs.kind == "eyes":
+        source_words = f"per-eye files, {source_words}"
     return dict(
-        outputs=tuple(targets), shape=tuple(encoded[0].shape), dtype=str(encoded[0].dtype),
-        source_layout=f"cube {found.layout} {kind}{' per-eye files' if eyes_in else ''}, "
-                      f"face {found.face_size}, {convention}",
-        target_layout=f"{target} {encoded[0].shape[1]}×{encoded[0].shape[0]}",
-        notes=tuple(plan.finish_notes()), colour=plan.summary,
+        outputs=tuple(outputs), shape=tuple(encoded[0].shape), dtype=str(encoded[0].dtype),
+        source_layout=source_words, target_layout=_layout_words(target, job.to),
+        notes=reading.notes + read_notes + tuple(found.notes) + tuple(plan.finish_notes())
+        + tuple(_resolution_notes(found, target, job)), colour=plan.summary,
     )
+
+
+def replace_side(side: Any, packing: str | None) -> Any:
+    """The same projection with another packing (a file per eye is mono)."""
+    from ..reprojection import Side
+
+    return Side(side.projection, packing)
+
+
+def _replace(job: _Job, **changes: Any) -> _Job:
+    from dataclasses import replace
+
+    return replace(job, **changes)

@@ -52,7 +52,7 @@ class TestEqui2cube:
 
     @pytest.mark.parametrize("packing", PACKINGS)
     def test_right_eye_first(self, packing: str) -> None:
-        strip = panoconv.equi2cube(_stereo_equirect(packing), stereo=packing, face_size=N)
+        strip = panoconv.equi2cube(_stereo_equirect(packing), packing=packing, face_size=N)
         assert strip.shape == (12 * N, N, 3)
         right_truth = field_cube(N, eye_shift=RIGHT_SHIFT)
         left_truth = field_cube(N, eye_shift=LEFT_SHIFT)
@@ -61,9 +61,9 @@ class TestEqui2cube:
 
     def test_layouts_hold_the_same_faces(self) -> None:
         equi = _stereo_equirect("tb")
-        strip = panoconv.equi2cube(equi, stereo="tb", face_size=N)
-        hstrip = panoconv.equi2cube(equi, stereo="tb", face_size=N, layout="hstrip")
-        faces = panoconv.equi2cube(equi, stereo="tb", face_size=N, layout="faces")
+        strip = panoconv.equi2cube(equi, packing="tb", face_size=N)
+        hstrip = panoconv.equi2cube(equi, packing="tb", face_size=N, layout="hstrip")
+        faces = panoconv.equi2cube(equi, packing="tb", face_size=N, layout="faces")
         assert hstrip.shape == (N, 12 * N, 3) and faces.shape == (12, N, N, 3)
         for k in range(12):
             assert np.array_equal(faces[k], strip[k * N : (k + 1) * N])
@@ -142,13 +142,17 @@ class TestEqui2cube:
         with pytest.raises(OptionError, match="strip"):
             panoconv.equi2cube(equi, layout="cross")
         with pytest.raises(OptionError, match="tb"):
-            panoconv.equi2cube(equi, stereo="sbs")
+            panoconv.equi2cube(equi, packing="sbs")
+        with pytest.raises(OptionError, match="stereo must be True, False or None"):
+            panoconv.equi2cube(equi, stereo="yes")
 
     def test_bad_shapes(self) -> None:
         with pytest.raises(LayoutError, match="2:1"):
-            panoconv.equi2cube(np.zeros((16, 16, 3)))  # 1:1 without stereo="tb"
+            panoconv.equi2cube(np.zeros((16, 16, 3)), stereo=False)  # 1:1 is not mono
+        with pytest.raises(LayoutError, match="2:1"):
+            panoconv.equi2cube(np.zeros((16, 24, 3)))  # fits no packing
         with pytest.raises(LayoutError):
-            panoconv.equi2cube(np.zeros((8, 16, 3)), stereo="tb")
+            panoconv.equi2cube(np.zeros((8, 16, 3)), packing="tb")
         with pytest.raises(ShapeError):
             panoconv.equi2cube(np.zeros((8, 16, 3), np.int32))
         with pytest.raises(ShapeError):
@@ -162,11 +166,11 @@ class TestCube2equi:
         assert equi.shape == (W // 2, W, 3)
         assert psnr(equi, field_equirect(W)) > 55  # measured 58.7 dB
 
-    @pytest.mark.parametrize("out_stereo", PACKINGS)
-    def test_eye_order_out(self, out_stereo: str) -> None:
+    @pytest.mark.parametrize("out_packing", PACKINGS)
+    def test_eye_order_out(self, out_packing: str) -> None:
         strip = np.concatenate([field_cube(N, eye_shift=RIGHT_SHIFT), field_cube(N)])
-        equi = panoconv.cube2equi(strip, out_stereo=out_stereo)
-        expected = _stereo_equirect(out_stereo)
+        equi = panoconv.cube2equi(strip, out_packing=out_packing)
+        expected = _stereo_equirect(out_packing)
         assert equi.shape == expected.shape
         assert psnr(equi, expected) > 55
 
@@ -235,13 +239,42 @@ class TestRoundTrip:
     @pytest.mark.parametrize(("interp", "bound"), [("nearest", 28), ("bicubic", 45),
                                                    ("lanczos", 52)])
     def test_other_interpolations(self, interp: str, bound: float) -> None:
+        # The kernels themselves: antialiasing would replace them near the poles.
         equi = field_equirect(W, 2.5)
-        cube = panoconv.equi2cube(equi, face_size=N, interp=interp)
-        back = panoconv.cube2equi(cube, interp=interp)
+        cube = panoconv.equi2cube(equi, face_size=N, interp=interp, antialias="off")
+        back = panoconv.cube2equi(cube, interp=interp, antialias="off")
         assert psnr(back, equi) >= bound  # measured 30.3, 47.7, 57.6 dB
 
     def test_stereo_tb_round_trip_keeps_eyes(self) -> None:
         equi = _stereo_equirect("tb", detail=2.5)
-        back = panoconv.cube2equi(panoconv.equi2cube(equi, stereo="tb", face_size=N))
+        back = panoconv.cube2equi(panoconv.equi2cube(equi, packing="tb", face_size=N))
         assert psnr(back[: W // 2], equi[: W // 2]) >= 38
         assert psnr(back[W // 2 :], equi[W // 2 :]) >= 38
+
+
+class TestReprojectBands:
+    @pytest.mark.parametrize("face", [64, 8])  # 1:1 (no pyramid); 10:1 (a pyramid: whole eyes)
+    def test_samples_bands_as_their_rows_arrive(self, face: int) -> None:
+        from panoconv.reprojection import reproject_bands, source_side, target_side
+
+        equi = np.concatenate([field_equirect(256, 3.0), field_equirect(256, 3.0) * 0.5])
+        src = source_side(*equi.shape[:2], "equirect", packing="tb")
+        tgt = target_side("strip", stereo=True, size=face)
+        asked: list[int] = []
+        prepared: list[tuple[int, int]] = []
+
+        def prepare(rows: np.ndarray) -> np.ndarray:
+            prepared.append(rows.shape[:2])
+            return rows * np.float32(2)  # a new array, as decoding to linear returns
+
+        out = np.empty(tgt.shape + (3,), np.float32)
+        done = list(reproject_bands(equi, out, src, tgt, ready=asked.append, prepare=prepare,
+                                    band_rows=face))
+        assert done[-1][1] == out.shape[0] and all(a[1] == b[0] for a, b in zip(done, done[1:]))
+        whole = panoconv.equi2cube(equi * 2, packing="tb", face_size=face)
+        assert np.array_equal(out, whole)
+        if face == 64:  # bands started before their eye had decoded
+            assert asked[0] < 128 and asked == sorted(asked) and len(prepared) > 2
+            assert sum(r for r, _ in prepared) == 256  # each row prepared once
+        else:
+            assert asked == [128, 256] and len(prepared) == 2
