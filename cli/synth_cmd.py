@@ -5,16 +5,23 @@ from __future__ import annotations
 import click
 
 import panoconv
+from panoconv.options import FORMATS
 
 from .common import CONVENTIONS, common, print_result, report, rotation_of, rotation_options
 
 
+# The equirect packings, then every format (equirect itself is its packings).
+SYNTH_CHOICES = ("tb", "bt", "lr", "rl", "mono") + tuple(
+    f for f in FORMATS if f != "equirect") + ("persp",)
+
+
 @click.command("synth")
 @click.argument("out_path", metavar="OUT", type=click.Path(dir_okay=False))
-@click.option("--layout", type=click.Choice(("tb", "bt", "lr", "rl", "mono", "strip", "hstrip",
-                                             "faces", "persp")), default=None,
-              help="Layout to render (mono = mono equirect; persp = a flat pinhole view, "
-                   "the ground truth of 'panoconv persp') [default: tb; mono with --mono].")
+@click.option("--layout", type=click.Choice(SYNTH_CHOICES), default=None,
+              help="Layout to render: an equirect packing (mono = mono equirect), any "
+                   "format of 'panoconv formats' (both eyes in its own packing), or persp "
+                   "(a flat pinhole view, the ground truth of 'panoconv persp') "
+                   "[default: tb; mono with --mono].")
 @click.option("--width", type=click.IntRange(min=2), default=None,
               help="Equirect width of one eye [default: 2048]; persp: the view's width "
                    "[default: 1920].")

@@ -35,12 +35,15 @@ from .layouts import (
     STEREO_PACKINGS,
     cube_eye_slices,
     equirect_eye_slices,
+    eye_regions,
+    packed_shape,
 )
 
 __all__ = [
     "EYES",
     "POLE_MERGES",
     "SYNTH_LAYOUTS",
+    "FormatRays",
     "RayLayout",
     "houdini_lens_rays",
     "merge_factor",
@@ -416,6 +419,122 @@ class RayLayout:
         h, w = self.shape
         rows, cols = np.ogrid[0:h, 0:w]
         return self.rays(rows, cols, **kwargs)  # type: ignore[arg-type]
+
+
+@dataclass(frozen=True)
+class FormatRays:
+    """The pixel grid of any format, for rendering, through its projection.
+
+    Where :class:`RayLayout` is the tuned grid of the equirect and Gear VR
+    layouts (the fixtures' renderer), this covers every format of
+    :data:`panoconv.options.FORMATS` — EAC, VR180, the 3×2/6×1 cubes, crosses
+    — with the directions the format's own :class:`~panoconv.projections.Projection`
+    gives (:meth:`~panoconv.projections.Projection.directions_at`), so a render
+    is the ground truth of a conversion into that format.
+
+    Parameters
+    ----------
+    format
+        A :data:`panoconv.options.FORMATS` name (``faces`` renders as a strip).
+    size
+        The format's size parameter: the eye width (equirect, VR180) or the
+        face size (cubes, EAC).
+    packing
+        Stereo packing of both eyes (:data:`panoconv.options.PACKINGS`), or
+        None for one eye.
+    convention
+        Gear VR convention (``strip``, ``hstrip``, ``faces``).
+    eye
+        The eye of a mono grid: ``"left"``, ``"right"`` or ``"centre"``
+        (default); refused with a packing.
+    rotation
+        ``(yaw, pitch, roll)`` camera turn, degrees (CONVENTIONS.md §11): the
+        rays a conversion with that rotation samples.
+    """
+
+    format: str
+    size: int
+    packing: str | None = None
+    convention: str = "gearvr"
+    eye: str | None = None
+    rotation: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        from .options import PACKINGS
+
+        if self.packing is not None:
+            validate_choice("packing", self.packing, PACKINGS)
+            if self.eye is not None:
+                raise OptionError(f"eye {self.eye!r} applies only to one eye: a {self.packing} "
+                                  "image holds left and right", parameter="eye")
+        elif self.eye is None:
+            object.__setattr__(self, "eye", "centre")
+        else:
+            validate_choice("eye", self.eye, EYES)
+        object.__setattr__(self, "_projection", self.projection())  # validates format and size
+
+    def projection(self) -> object:
+        """One eye's :class:`~panoconv.projections.Projection`."""
+        from .projections import make_projection
+
+        fmt = "strip" if self.format == "faces" else self.format
+        return make_projection(fmt, self.size, self.convention)
+
+    @property
+    def is_stereo(self) -> bool:
+        """True if the image holds both eyes."""
+        return self.packing is not None
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(H, W)`` of the rendered image (both eyes when stereo)."""
+        return packed_shape(*self._projection.shape, self.packing)  # type: ignore[attr-defined]
+
+    def eye_blocks(self) -> dict[str, tuple[slice, slice]]:
+        """Where each eye's picture sits: ``{eye: (rows, cols)}`` slices of the image."""
+        blocks = eye_regions(*self.shape, self.packing)
+        return {(str(self.eye) if k == "mono" else k): v for k, v in blocks.items()}
+
+    def covered(self) -> np.ndarray:
+        """``(H, W)`` bool: the pixels that show a direction (False in blank cells)."""
+        h, w = self._projection.shape  # type: ignore[attr-defined]
+        rows, cols = np.mgrid[0:h, 0:w]
+        valid = self._projection.directions_at(cols, rows).valid  # type: ignore[attr-defined]
+        one = np.ones((h, w), bool) if valid is None else np.broadcast_to(valid, (h, w))
+        out = np.zeros(self.shape, bool)
+        for rs, cs in self.eye_blocks().values():
+            out[rs, cs] = one
+        return out
+
+    def directions(self, rows: FloatArray, cols: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Directions and eye signs at continuous pixel coordinates (centres at integers).
+
+        As :meth:`RayLayout.directions`: ``rows`` and ``cols`` broadcast together;
+        returns ``(direction (..., 3), eye_sign (...))`` float64, directions
+        unnormalised and zero outside the image. Cells the format leaves blank
+        (a cross's corners) get an arbitrary direction: :meth:`covered` says
+        which pixels to blank after rendering.
+        """
+        rows, cols = np.broadcast_arrays(np.asarray(rows, np.float64),
+                                         np.asarray(cols, np.float64))
+        out = np.zeros(rows.shape + (3,), np.float64)
+        sign = np.zeros(rows.shape, np.float64)
+        for eye, (rs, cs) in self.eye_blocks().items():
+            # Pixel r covers [r − ½, r + ½): a block owns its pixels' whole area.
+            inside = ((rows >= rs.start - 0.5) & (rows < rs.stop - 0.5)
+                      & (cols >= cs.start - 0.5) & (cols < cs.stop - 0.5))
+            if not inside.any():
+                continue
+            found = self._projection.directions_at(  # type: ignore[attr-defined]
+                cols[inside] - cs.start, rows[inside] - rs.start)
+            d = np.stack(np.broadcast_arrays(found.x, found.y, found.z), -1)
+            if found.valid is not None:  # any direction: covered() blanks these pixels
+                d[~np.broadcast_to(found.valid, d.shape[:-1])] = (0.0, 0.0, -1.0)
+            out[inside] = d
+            sign[inside] = _EYE_SIGN[eye]
+        if self.rotation is not None:
+            out = out @ geometry.camera_rotation(*self.rotation).T
+        return out, sign
 
 
 def _as_index(positions: np.ndarray) -> slice | np.ndarray:

@@ -12,8 +12,7 @@ import pytest
 from conftest import psnr
 
 import panoconv
-from panoconv import geometry
-from panoconv.ods import RayLayout
+from panoconv.ods import FormatRays, RayLayout
 from panoconv.options import FORMATS
 from panoconv.projections import FORMATS as INFO
 from panoconv.projections import make_projection
@@ -21,25 +20,6 @@ from panoconv.synth import render, render_probe
 
 N = 128  # faces; equirects 4N wide (matched resolution)
 S = 4  # stratified S×S rays per pixel, for every render here
-SIGN = {"left": -1.0, "right": 1.0}
-
-
-class ProjectionLayout:
-    """One eye of any projection as a ray layout (its pixels' directions)."""
-
-    def __init__(self, projection, eye: str, rotation=None) -> None:
-        self.projection, self.sign = projection, SIGN[eye]
-        self.turn = None if rotation is None else geometry.camera_rotation(*rotation)
-        self.shape = projection.shape
-
-    def directions(self, rows, cols):
-        found = self.projection.directions_at(cols, rows)
-        d = np.stack(np.broadcast_arrays(found.x, found.y, found.z), -1).astype(np.float64)
-        if found.valid is not None:
-            d[~found.valid] = (0.0, 0.0, -1.0)  # blank cells: any direction, zeroed below
-        if self.turn is not None:
-            d = d @ self.turn.T
-        return d, np.full(d.shape[:-1], self.sign)
 
 
 def _size(fmt: str) -> int:
@@ -66,7 +46,7 @@ def equirects():
     """The room (clipped to 0…1: its lamp is HDR) and the probe, per eye."""
     out = {}
     for eye in ("left", "right"):
-        layout = ProjectionLayout(make_projection("equirect", 4 * N), eye)
+        layout = FormatRays("equirect", 4 * N, eye=eye)
         out["room", eye] = np.clip(render(layout, samples=S), 0, 1)
         out["probe", eye] = render_probe(layout, samples=S)
     return out
@@ -78,7 +58,7 @@ FORMATS_BUT_EQUIRECT = [f for f in FORMATS if f not in ("equirect", "faces")]
 @pytest.mark.parametrize("fmt", FORMATS_BUT_EQUIRECT)
 def test_room_rendered_straight_into_the_format(equirects, fmt) -> None:
     for eye in ("left", "right"):
-        layout = ProjectionLayout(make_projection(fmt, _size(fmt)), eye)
+        layout = FormatRays(fmt, _size(fmt), eye=eye)
         truth = _blank(fmt, np.clip(render(layout, samples=S), 0, 1))
         converted = panoconv.reproject(equirects["room", eye], source="equirect",
                                        target=fmt, **_kw(fmt))
@@ -91,8 +71,8 @@ def test_room_rendered_straight_into_the_format(equirects, fmt) -> None:
 def test_probe_words_and_eye_marks(equirects, fmt) -> None:
     # The probe's sharp words keep PSNR lower; the eye's own L/R marks must fit
     # clearly better than the other eye's (a swapped eye or face would not).
-    truths = {eye: _blank(fmt, render_probe(ProjectionLayout(make_projection(
-        fmt, _size(fmt)), eye), samples=S)) for eye in ("left", "right")}
+    truths = {eye: _blank(fmt, render_probe(FormatRays(fmt, _size(fmt), eye=eye),
+                                         samples=S)) for eye in ("left", "right")}
     converted = panoconv.reproject(equirects["probe", "left"], source="equirect",
                                    target=fmt, **_kw(fmt))
     own, other = psnr(converted, truths["left"]), psnr(converted, truths["right"])
@@ -103,7 +83,7 @@ def test_gearvr_conventions_through_the_ray_generator(equirects) -> None:
     # The ray generator's own cube layouts (RayLayout) and the projection model agree.
     for convention in ("gearvr", "lefthanded", "kartavr"):
         rays = RayLayout("strip", N, stereo=False, convention=convention, eye="right")
-        ours = ProjectionLayout(make_projection("strip", N, convention), "right")
+        ours = FormatRays("strip", N, convention=convention, eye="right")
         d1, _ = rays.directions(*np.mgrid[0 : 6 * N, 0:N])
         d2, _ = ours.directions(*np.mgrid[0 : 6 * N, 0:N])
         assert np.allclose(d1 / np.linalg.norm(d1, axis=-1, keepdims=True),
@@ -113,7 +93,7 @@ def test_gearvr_conventions_through_the_ray_generator(equirects) -> None:
 @pytest.mark.parametrize("turn", [(30.0, 0.0, 0.0), (0.0, 20.0, 0.0), (15.0, -10.0, 25.0)])
 def test_rotation_matches_rotated_rays(equirects, turn) -> None:
     # Converting with a camera turn = rendering the scene through the turned rays.
-    layout = ProjectionLayout(make_projection("strip", N), "left", rotation=turn)
+    layout = FormatRays("strip", N, eye="left", rotation=turn)
     truth = np.clip(render(layout, samples=S), 0, 1)
     turned = panoconv.reproject(equirects["room", "left"], source="equirect", target="strip",
                                 face_size=N, rotation=turn)

@@ -7,7 +7,7 @@ import pytest
 
 from panoconv import geometry
 from panoconv.errors import OptionError, ShapeError
-from panoconv.ods import RayLayout, houdini_lens_rays, merge_factor, ods_rays
+from panoconv.ods import FormatRays, RayLayout, houdini_lens_rays, merge_factor, ods_rays
 from panoconv.synth import Room, Sphere, trace
 
 IPD = 0.064
@@ -216,6 +216,43 @@ def _centroid_longitude(origin_fn, azimuth_deg: float, rho: float, width: int = 
     lat_px = (rows[:, None] * img).sum() / img.sum()
     lon_deg = ((2 * (lon_px + 0.5) / width - 1) * 180 + 180) % 360 - 180
     return lon_deg, lat_px, 360 / width
+
+
+class TestFormatRays:
+    @pytest.mark.parametrize("fmt, layout, packing, size", [
+        ("equirect", "tb", "tb", 32), ("equirect", "rl", "rl", 32),
+        ("strip", "strip", "bt", 8), ("hstrip", "hstrip", "rl", 8)])
+    def test_agrees_with_the_tuned_layouts(self, fmt, layout, packing, size) -> None:
+        ours, tuned = FormatRays(fmt, size, packing), RayLayout(layout, size)
+        assert ours.shape == tuned.shape
+        rows, cols = np.mgrid[0 : ours.shape[0], 0 : ours.shape[1]] + 0.25  # inside pixels
+        (d1, s1), (d2, s2) = ours.directions(rows, cols), tuned.directions(rows, cols)
+        unit = lambda d: d / np.linalg.norm(d, axis=-1, keepdims=True)  # noqa: E731
+        assert np.array_equal(s1, s2) and np.allclose(unit(d1), unit(d2), atol=1e-9)
+
+    def test_blank_cells_and_eyes(self) -> None:
+        grid = FormatRays("cross", 4, "tb")
+        assert grid.shape == (24, 16) and grid.covered().sum() == 2 * 6 * 16
+        _, sign = grid.directions(*np.mgrid[0:24, 0:16])
+        assert (sign[:12] == -1).all() and (sign[12:] == 1).all()  # left eye on top
+        mono = FormatRays("eac", 8, eye="right")
+        assert mono.shape == (16, 24) and (mono.directions(*np.mgrid[0:16, 0:24])[1] == 1).all()
+
+    def test_rotation_turns_the_rays(self) -> None:
+        centre = (np.array([[1.0]]), np.array([[2.0]]))  # the middle of a 4-wide equirect
+        d, _ = FormatRays("equirect", 4, rotation=(90.0, 0.0, 0.0)).directions(*centre)
+        turn = geometry.camera_rotation(90.0, 0.0, 0.0)
+        d0, _ = FormatRays("equirect", 4).directions(*centre)
+        assert np.allclose(d, d0 @ turn.T) and not np.allclose(d, d0)
+
+    @pytest.mark.parametrize("kwargs", [dict(format="nope", size=4),
+                                        dict(format="eac", size=0),
+                                        dict(format="eac", size=4),  # its pads fill it
+                                        dict(format="eac", size=4, packing="tb", eye="left"),
+                                        dict(format="eac", size=4, packing="ud")])
+    def test_refused(self, kwargs) -> None:
+        with pytest.raises(OptionError):
+            FormatRays(**kwargs)
 
 
 class TestDisparity:

@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
+import numpy as np
+import pytest
+from conftest import psnr
+
 import panoconv
+
+# The formats rendered through their own projection (not RayLayout's).
+PROJECTED = ["vr180", "eac", "cube3x2", "cbmp", "horizon", "meta6x1", "cross"]
 
 
 class TestSynthCmd:
@@ -25,4 +32,45 @@ class TestSynthCmd:
                            (("--probe", "--pole-merge", "cos"), "--pole-merge")):
             code, _, err = run_cli("synth", tmp_path / "x.exr", "--width", 16, *args)
             assert code == 2 and flag in err and err.count("\n") == 1, err
+        assert list(tmp_path.iterdir()) == []
+
+
+@pytest.fixture(scope="module")
+def truth(tmp_path_factory):
+    """The room as a tb equirect 256 wide: what every format's render converts back to."""
+    path = tmp_path_factory.mktemp("truth") / "tb.exr"
+    panoconv.synthesize(path, layout="tb", width=256, samples=2)
+    return np.clip(panoconv.read_image(path), 0, 1)
+
+
+class TestEveryFormat:
+    @pytest.mark.parametrize("fmt", PROJECTED)
+    def test_rendered_straight_into_the_format(self, run_cli, tmp_path, truth, fmt) -> None:
+        size = ("--width", 128) if fmt == "vr180" else ("--face-size", 64)
+        code, out, err = run_cli("synth", tmp_path / "s.exr", "--layout", fmt, *size,
+                                 "--samples", 2)
+        assert code == 0, err
+        found = panoconv.describe_file(tmp_path / "s.exr").panorama
+        assert (found.format, found.packing) == (fmt, panoconv.projections.FORMATS[fmt].stereo)
+        assert found.evidence["format"] == "metadata"
+        code, _, err = run_cli("convert", tmp_path / "s.exr", tmp_path / "e.exr", "--to",
+                               "equirect", "--width", 256, "--out-stereo", "tb")
+        assert code == 0, err
+        back = np.clip(panoconv.read_image(tmp_path / "e.exr"), 0, 1)
+        if fmt == "vr180":  # the front half of each eye, sampled alike: exact
+            assert np.array_equal(back[:, 64:192], truth[:, 64:192])
+        else:  # measured 36.6–36.7 dB; a turned or swapped face gives < 25
+            assert psnr(back, truth) > 35, fmt
+
+    def test_mono_and_blank_cells(self, run_cli, tmp_path) -> None:
+        code, out, err = run_cli("synth", tmp_path / "c.exr", "--layout", "cross", "--mono",
+                                 "--eye", "left", "--face-size", 8, "--samples", 1, "--probe")
+        assert code == 0 and "cross mono" in out and "eye left" in out, err
+        image = panoconv.read_image(tmp_path / "c.exr")
+        assert image.shape == (24, 32, 3)
+        assert (image[:8, :8] == 0).all() and (image[8:16, :8] > 0).any()  # blank, then LEFT
+
+    def test_size_option_of_the_format(self, run_cli, tmp_path) -> None:
+        code, _, err = run_cli("synth", tmp_path / "x.exr", "--layout", "eac", "--width", 64)
+        assert code == 2 and "face_size" in err.replace("-", "_") and err.count("\n") == 1
         assert list(tmp_path.iterdir()) == []

@@ -6,16 +6,21 @@ import os
 import time
 
 from ..colourplan import plan_colour
-from ..errors import OptionError, check_positive_int
+from ..errors import OptionError, check_positive_int, validate_choice
 from ..io import ImageInfo, check_output_path, output_format, write_images
 from ..layouts import STEREO_PACKINGS
 from ..metadata import panorama_attributes
+from ..ods import SYNTH_LAYOUTS, FormatRays, RayLayout
+from ..options import FORMATS, GEARVR_LAYOUTS
+from ..projections import FORMATS as FORMAT_INFO
 from .common import ConvertResult, gpano_attributes, out_paths, write_attributes
 
 __all__ = ["synthesize"]
 
 _ROOM_IPD = 0.064
 _ROOM_POLE_MERGE = "none"
+# Formats rendered through their projection (FormatRays): all but the RayLayout ones.
+_FORMATS_ONLY = tuple(f for f in FORMATS if f not in SYNTH_LAYOUTS + ("equirect",))
 
 
 def _source_date() -> str:
@@ -67,15 +72,18 @@ def synthesize(
         the sRGB curve. For ``layout="faces"`` a name template, as in :func:`convert`.
     layout
         ``"mono"``, ``"tb"``, ``"bt"``, ``"lr"``, ``"rl"``, ``"strip"``,
-        ``"hstrip"``, ``"faces"``, or ``"persp"``: a flat pinhole view
+        ``"hstrip"``, ``"faces"``; any other format of
+        :data:`panoconv.options.FORMATS` (``"eac"``, ``"vr180"``, ``"cube3x2"``,
+        ``"cross"`` …), both eyes in its own packing (``panoconv formats``);
+        or ``"persp"``: a flat pinhole view
         (:class:`~panoconv.views.PinholeLayout`), the ground truth of
         ``panoconv persp``. Default: ``"tb"``, or ``"mono"`` (a mono equirect)
         with ``stereo=False``.
     width
-        Equirect width of one eye (default 2048); the view's width for
-        ``"persp"`` (default 1920).
+        Equirect (or VR180) width of one eye (default 2048); the view's width
+        for ``"persp"`` (default 1920).
     face_size
-        Cube face size (default 512).
+        Face size of cube formats and EAC (default 512).
     stereo
         Both eyes or one; default: what the layout holds (cubes: twelve faces,
         right eye first). ``False`` with a cube layout renders six faces, and
@@ -115,7 +123,6 @@ def synthesize(
     panoconv reads them back as what they are; mono equirect JPEG/PNG outputs
     also carry GPano XMP.
     """
-    from ..ods import RayLayout
     from ..synth import render, render_probe
 
     start = time.perf_counter()
@@ -146,16 +153,8 @@ def synthesize(
     for name, value in (("height", height), ("fov", fov), ("rotation", rotation)):
         if value is not None:
             raise OptionError(f"{name} is for the persp layout", name)
-    equirect = layout in ("mono",) + STEREO_PACKINGS
-    if equirect and face_size is not None:
-        raise OptionError("equirect layouts take width, not a cube face size",
-                          parameter="width")
-    if not equirect and width is not None:
-        raise OptionError("cube layouts take face_size, not an equirect width",
-                          parameter="face_size")
-    size = (width or 2048) if equirect else (face_size or 512)
-    grid = RayLayout(layout, size, stereo=stereo, convention=convention, eye=eye)
-    is_stereo = grid.is_stereo
+    grid, fmt, packing, size = _grid(layout, width, face_size, stereo, eye, convention)
+    is_stereo = packing is not None
     outputs = out_paths(os.fspath(out_path), layout, is_stereo)
     for candidate in outputs:
         check_output_path(candidate)
@@ -165,28 +164,26 @@ def synthesize(
     out_format = output_format(outputs[0])
     plan = plan_colour(info, 3, out_format, outputs[0])  # before rendering: fail early
     what = _describe(probe, is_stereo, str(grid.eye), samples, ipd, pole_merge, convergence)
-    packing = layout if layout in STEREO_PACKINGS else None
-    if equirect:
-        where = dict(format="equirect", packing=packing)
-        target = f"equirect {packing or 'mono'} {w}×{h}"
-    else:
-        # The right eye first: above in a strip or face set, left in an hstrip.
-        where = dict(format=layout, packing=("rl" if layout == "hstrip" else "bt")
-                     if is_stereo else None,
-                     convention=convention)
-        target = f"cube {layout} {'stereo' if is_stereo else 'mono'}, face {size}, {convention}"
+    cube = FORMAT_INFO[fmt].size == "face_size"
+    where = dict(format=fmt, packing=packing,
+                 convention=convention if fmt in GEARVR_LAYOUTS else "")
+    target = (f"{fmt} {packing or 'mono'}" + (", " if cube else " ")
+              + (f"face {size}" if cube else f"{w}×{h}")
+              + (f", {convention}" if fmt in GEARVR_LAYOUTS else ""))
     attributes = write_attributes(info, plan, panorama_attributes(**where, synth=what),
                                   out_format)
     if out_format == "openexr":
         attributes["compression"] = "zip:9"  # fixtures: written once, read many times
-    if layout == "mono" and out_format in ("jpeg", "png"):
-        attributes.update(gpano_attributes(w, h))
+    if packing is None and out_format in ("jpeg", "png") and fmt in ("equirect", "vr180"):
+        attributes.update(gpano_attributes(w, h, full_width=2 * w if fmt == "vr180" else None))
 
     if probe:
         image = render_probe(grid, samples=samples)
     else:
         image = render(grid, samples=samples, ipd=ipd, pole_merge=pole_merge,
                        convergence=convergence)
+    if isinstance(grid, FormatRays):
+        image[~grid.covered()] = 0.0  # a cross's blank cells, as conversions leave them
     frames = list(image.reshape(-1, size, size, 3)) if layout == "faces" else [image]
     encoded = [plan.encode(f) for f in frames]
     write_images(outputs, encoded, quality=quality, attributes=attributes,
@@ -232,3 +229,34 @@ def _synthesize_view(out_path: str | os.PathLike[str], *, width: int, height: in
                          target_layout=f"perspective view, {view}", shape=tuple(encoded.shape),
                          dtype=str(encoded.dtype), seconds=time.perf_counter() - start,
                          notes=tuple(plan.finish_notes()), colour=plan.summary)
+
+
+def _grid(layout: str, width: int | None, face_size: int | None, stereo: bool | None,
+          eye: str | None, convention: str) -> tuple[RayLayout | FormatRays, str, str | None, int]:
+    """The pixel grid of a synth layout, its format, stereo packing (None: mono) and size.
+
+    The equirect packings and Gear VR layouts use :class:`RayLayout` (the
+    fixtures' renderer); every other format its projection (:class:`FormatRays`),
+    both eyes in the format's own packing unless ``stereo`` is False.
+    """
+    if layout in SYNTH_LAYOUTS:
+        fmt = "equirect" if layout in ("mono",) + STEREO_PACKINGS else layout
+    else:
+        validate_choice("layout", layout, SYNTH_LAYOUTS + _FORMATS_ONLY + ("persp",))
+        fmt = layout
+    takes = FORMAT_INFO[fmt].size
+    if takes == "width" and face_size is not None:
+        raise OptionError(f"{fmt} layouts take width, not a cube face size", parameter="width")
+    if takes == "face_size" and width is not None:
+        raise OptionError(f"{fmt} layouts take face_size, not an equirect width",
+                          parameter="face_size")
+    size = (width or 2048) if takes == "width" else (face_size or 512)
+    if layout in SYNTH_LAYOUTS:
+        grid = RayLayout(layout, size, stereo=stereo, convention=convention, eye=eye)
+        if not grid.is_stereo:
+            return grid, fmt, None, size
+        # The right eye first: above in a strip or face set, left in an hstrip.
+        packing = layout if fmt == "equirect" else ("rl" if layout == "hstrip" else "bt")
+        return grid, fmt, packing, size
+    packing = None if stereo is False else FORMAT_INFO[fmt].stereo
+    return FormatRays(fmt, size, packing, convention, eye), fmt, packing, size

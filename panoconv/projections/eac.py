@@ -24,7 +24,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .._typing import FloatArray
-from ..errors import check_positive_int
+from ..errors import OptionError, check_positive_int
 from .base import Block, Coverage, Projection
 
 __all__ = ["EAC"]
@@ -66,6 +66,9 @@ class EAC(Projection):
 
     def __post_init__(self) -> None:
         check_positive_int("face_size", self.face_size)
+        if self.face_size <= 2 * _PAD:  # the pads would fill the face
+            raise OptionError(f"an EAC face must be over {2 * _PAD:g} pixels (its pads are "
+                              f"{_PAD:g} each side), got {self.face_size}", "face_size")
 
     @property
     def shape(self) -> tuple[int, int]:
