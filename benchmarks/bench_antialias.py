@@ -34,38 +34,15 @@ import time
 import numpy as np
 
 import panoconv
-from _timing import median_time
+from _timing import CODEC_SCRIPT, PEAK_SCRIPT, median_time
 from panoconv import footprint, pyramid, remap
 
-_PEAK = (
-    "import sys, atexit\n"
-    "def peak():\n"
-    "    for line in open('/proc/self/status'):\n"
-    "        if line.startswith('VmHWM'): sys.stderr.write('PEAK ' + line.split()[1] + '\\n')\n"
-    "atexit.register(peak)\n"
-    "from panoconv_cli.main import main\n"
-    "sys.exit(main(sys.argv[1:]))\n"
-)
-
-_CODEC = (
-    "import sys, time, OpenImageIO as oiio\n"
-    "t = time.perf_counter()\n"
-    "inp = oiio.ImageInput.open(sys.argv[1]); inp.read_image(0, 0, 0, 3, 'uint8'); inp.close()\n"
-    "decode = time.perf_counter() - t\n"
-    "inp = oiio.ImageInput.open(sys.argv[2]); strip = inp.read_image(0, 0, 0, 3, 'uint8')\n"
-    "spec = oiio.ImageSpec(strip.shape[1], strip.shape[0], 3, 'uint8')\n"
-    "spec.attribute('Compression', 'jpeg:95'); spec.attribute('jpeg:subsampling', '4:4:4')\n"
-    "t = time.perf_counter()\n"
-    "out = oiio.ImageOutput.create(sys.argv[3]); out.open(sys.argv[3], spec)\n"
-    "out.write_image(strip); out.close()\n"
-    "print(decode, time.perf_counter() - t)\n"
-)
 
 
 def _cli(args: list[str], env: dict[str, str]) -> tuple[float, float]:
     """Wall time of ``panoconv ARGS`` in a fresh process, and its peak RSS in MB."""
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-c", _PEAK, *args], capture_output=True, text=True,
+    done = subprocess.run([sys.executable, "-c", PEAK_SCRIPT, *args], capture_output=True, text=True,
                           env=env)
     wall = time.perf_counter() - start
     if done.returncode:
@@ -146,7 +123,7 @@ def _end_to_end(size: int, repeat: int, tmp: str, env: dict[str, str]) -> None:
     for _ in range(repeat):
         runs.append(_cli(cli, env))
         runs_off.append(_cli([*cli, "--antialias", "off"], env))
-        codec = subprocess.run([sys.executable, "-c", _CODEC, src, strip,
+        codec = subprocess.run([sys.executable, "-c", CODEC_SCRIPT, src, strip,
                                 os.path.join(tmp, "enc.jpg")], check=True, capture_output=True,
                                text=True).stdout.split()
         decodes.append(float(codec[0]))

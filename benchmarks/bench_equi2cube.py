@@ -30,7 +30,7 @@ import cv2
 import numpy as np
 
 import panoconv
-from _timing import median_time
+from _timing import CODEC_SCRIPT, PEAK_SCRIPT, median_time
 from panoconv import remap
 
 
@@ -50,31 +50,6 @@ def _make_input(path: str, size: int) -> np.ndarray:
     return img
 
 
-_PEAK = (
-    "import sys, atexit\n"
-    "def peak():\n"
-    "    for line in open('/proc/self/status'):\n"
-    "        if line.startswith('VmHWM'): sys.stderr.write('PEAK ' + line.split()[1] + '\\n')\n"
-    "atexit.register(peak)\n"
-    "from panoconv_cli.main import main\n"
-    "sys.exit(main(sys.argv[1:]))\n"
-)
-
-
-_CODEC = (
-    "import sys, time, OpenImageIO as oiio\n"
-    "t = time.perf_counter()\n"
-    "inp = oiio.ImageInput.open(sys.argv[1]); inp.read_image(0, 0, 0, 3, 'uint8'); inp.close()\n"
-    "decode = time.perf_counter() - t\n"
-    "inp = oiio.ImageInput.open(sys.argv[2]); strip = inp.read_image(0, 0, 0, 3, 'uint8')\n"
-    "spec = oiio.ImageSpec(strip.shape[1], strip.shape[0], 3, 'uint8')\n"
-    "spec.attribute('Compression', 'jpeg:95'); spec.attribute('jpeg:subsampling', '4:4:4')\n"
-    "t = time.perf_counter()\n"
-    "out = oiio.ImageOutput.create(sys.argv[3]); out.open(sys.argv[3], spec)\n"
-    "out.write_image(strip); out.close()\n"
-    "print(decode, time.perf_counter() - t)\n"
-)
-
 _TIMER = (
     "import subprocess, sys, time\n"
     "t = time.perf_counter()\n"
@@ -92,7 +67,7 @@ def _child_run(args: list[str]) -> tuple[float, float]:
     read at exit (ru_maxrss of children would include memory inherited at fork).
     """
     if args[:3] == [sys.executable, "-m", "panoconv"]:
-        args = [sys.executable, "-c", _PEAK, *args[3:]]
+        args = [sys.executable, "-c", PEAK_SCRIPT, *args[3:]]
     done = subprocess.run([sys.executable, "-c", _TIMER, *args], check=True,
                           capture_output=True, text=True)
     lines = done.stdout.splitlines()
@@ -150,7 +125,7 @@ def main() -> None:
     strip_path = os.path.join(tmp, "strip.png")
     panoconv.write_image(strip_path, strip)
     cli = [sys.executable, "-m", "panoconv", "equi2cube", src, os.path.join(tmp, "out.jpg"), "-q"]
-    codec = [sys.executable, "-c", _CODEC, src, strip_path, os.path.join(tmp, "enc.jpg")]
+    codec = [sys.executable, "-c", CODEC_SCRIPT, src, strip_path, os.path.join(tmp, "enc.jpg")]
     # Interleave the two so that the machine's drifting speed hits both alike.
     runs, decodes, encodes = [], [], []
     for _ in range(args.repeat):

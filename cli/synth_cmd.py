@@ -7,8 +7,14 @@ import click
 import panoconv
 from panoconv.options import FORMATS
 
-from .common import CONVENTIONS, common, print_result, report, rotation_of, rotation_options
-
+from .common import (
+    CONVENTIONS,
+    common,
+    print_result,
+    report,
+    rotation_of,
+    rotation_options,
+)
 
 # The equirect packings, then every format (equirect itself is its packings).
 SYNTH_CHOICES = ("tb", "bt", "lr", "rl", "mono") + tuple(

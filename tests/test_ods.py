@@ -7,7 +7,13 @@ import pytest
 
 from panoconv import geometry
 from panoconv.errors import OptionError, ShapeError
-from panoconv.ods import FormatRays, RayLayout, houdini_lens_rays, merge_factor, ods_rays
+from panoconv.ods import (
+    FormatRays,
+    RayLayout,
+    houdini_lens_rays,
+    merge_factor,
+    ods_rays,
+)
 from panoconv.synth import Room, Sphere, trace
 
 IPD = 0.064
@@ -227,7 +233,7 @@ class TestFormatRays:
         assert ours.shape == tuned.shape
         rows, cols = np.mgrid[0 : ours.shape[0], 0 : ours.shape[1]] + 0.25  # inside pixels
         (d1, s1), (d2, s2) = ours.directions(rows, cols), tuned.directions(rows, cols)
-        unit = lambda d: d / np.linalg.norm(d, axis=-1, keepdims=True)  # noqa: E731
+        unit = lambda d: d / np.linalg.norm(d, axis=-1, keepdims=True)
         assert np.array_equal(s1, s2) and np.allclose(unit(d1), unit(d2), atol=1e-9)
 
     def test_blank_cells_and_eyes(self) -> None:
@@ -245,11 +251,12 @@ class TestFormatRays:
         d0, _ = FormatRays("equirect", 4).directions(*centre)
         assert np.allclose(d, d0 @ turn.T) and not np.allclose(d, d0)
 
-    @pytest.mark.parametrize("kwargs", [dict(format="nope", size=4),
-                                        dict(format="eac", size=0),
-                                        dict(format="eac", size=4),  # its pads fill it
-                                        dict(format="eac", size=4, packing="tb", eye="left"),
-                                        dict(format="eac", size=4, packing="ud")])
+    @pytest.mark.parametrize("kwargs", [
+        {"format": "nope", "size": 4},
+        {"format": "eac", "size": 0},
+        {"format": "eac", "size": 4},  # its pads fill it
+        {"format": "eac", "size": 8, "packing": "tb", "eye": "left"},
+        {"format": "eac", "size": 8, "packing": "ud"}])
     def test_refused(self, kwargs) -> None:
         with pytest.raises(OptionError):
             FormatRays(**kwargs)

@@ -47,7 +47,7 @@ class TestEveryFormat:
     @pytest.mark.parametrize("fmt", PROJECTED)
     def test_rendered_straight_into_the_format(self, run_cli, tmp_path, truth, fmt) -> None:
         size = ("--width", 128) if fmt == "vr180" else ("--face-size", 64)
-        code, out, err = run_cli("synth", tmp_path / "s.exr", "--layout", fmt, *size,
+        code, _, err = run_cli("synth", tmp_path / "s.exr", "--layout", fmt, *size,
                                  "--samples", 2)
         assert code == 0, err
         found = panoconv.describe_file(tmp_path / "s.exr").panorama

@@ -165,8 +165,8 @@ def synthesize(
     plan = plan_colour(info, 3, out_format, outputs[0])  # before rendering: fail early
     what = _describe(probe, is_stereo, str(grid.eye), samples, ipd, pole_merge, convergence)
     cube = FORMAT_INFO[fmt].size == "face_size"
-    where = dict(format=fmt, packing=packing,
-                 convention=convention if fmt in GEARVR_LAYOUTS else "")
+    where = {"format": fmt, "packing": packing,
+             "convention": convention if fmt in GEARVR_LAYOUTS else ""}
     target = (f"{fmt} {packing or 'mono'}" + (", " if cube else " ")
               + (f"face {size}" if cube else f"{w}×{h}")
               + (f", {convention}" if fmt in GEARVR_LAYOUTS else ""))
