@@ -199,6 +199,7 @@ def reproject_bands(
     ready: Callable[[int], None] | None = None,
     prepare: Callable[[np.ndarray], np.ndarray] | None = None,
     band_rows: int | None = None,
+    release: Callable[[slice], None] | None = None,
 ) -> Iterator[tuple[int, int]]:
     """Fill ``out`` band by band, yielding finished output rows in order.
 
@@ -230,6 +231,10 @@ def reproject_bands(
     band_rows
         Output rows per band; default one eye's whole block (fastest: OpenCV
         parallelises large remaps better). Streaming callers pass smaller bands.
+    release
+        ``release(rows)`` is called with a source eye's rows of ``image`` once
+        nothing more is sampled from them (a reader may then drop them: one eye
+        of a huge frame in memory at a time).
 
     Yields
     ------
@@ -267,6 +272,15 @@ def reproject_bands(
     streaming = ready is not None and len(groups) == 1 and _streams(table, groups[0][1],
                                                                      antialias)
     rows_of: dict[str, _EyeRows] = {}  # a mono source feeds both target eyes
+    uses = {src: sum(from_eye(e) == src for e in blocks) for src in map(from_eye, blocks)}
+
+    def used(eye: str) -> None:
+        """One target eye done with its source eye: release that when none needs it."""
+        src = from_eye(eye)
+        uses[src] -= 1
+        if uses[src] == 0 and release is not None:
+            release(src_regions[src][0])
+
     for eye in sorted(blocks, key=lambda e: src_regions[from_eye(e)][0].stop):
         region = src_regions[from_eye(eye)]
         if streaming and not table.copies_faces:
@@ -289,6 +303,7 @@ def reproject_bands(
                             antialias=antialias, levels=[rows.array])
                 if (done := finished(out_rows)) is not None:
                     yield done
+            used(eye)
             continue
         if ready is not None:
             ready(region[0].stop)
@@ -299,6 +314,7 @@ def reproject_bands(
         if table.copies_faces:  # cube → cube: move the faces, resample nothing
             source.projection.repack(eye_pixels.astype(out.dtype, copy=False),  # type: ignore[attr-defined]
                                      target.projection, out[block_rows, block_cols])
+            used(eye)
             if (done := finished(block_rows)) is not None:
                 yield done
             continue
@@ -329,6 +345,7 @@ def reproject_bands(
             if (done := finished(rows)) is not None:
                 yield done
         del sampled, parts
+        used(eye)
 
 
 def _channel_groups(interp: str | Sequence[str]) -> list[tuple[slice | None, str]]:

@@ -10,6 +10,7 @@ import os
 import shutil
 import socket
 import threading
+import time
 
 import numpy as np
 import OpenImageIO as oiio
@@ -458,3 +459,41 @@ class TestReaderThread:
         with pytest.raises(ImageIOError, match="cancelled"):
             reader.result()
         assert reader.start() is reader and self._threads() == []
+
+
+class TestHoldAndDiscard:
+    """One eye of a huge over/under frame in memory at a time (the 16K path)."""
+
+    def test_decode_waits_at_the_hold_and_rows_go_back(self, tmp_path) -> None:
+        h, w = 1536, 4096  # 72 MiB as float32: held in its own mapping
+        pixels = RNG.random((h, w, 3)).astype(np.float16)
+        _write(tmp_path / "tb.exr", pixels, _spec(w, h, 3))
+        with ImageReader(tmp_path / "tb.exr", chunk_rows=64) as reader:
+            reader.hold(256)
+            reader.start().wait_rows(256)
+            time.sleep(0.3)  # time to run on, were it not held
+            assert not reader.pixels[512:].any()  # at most the band across the hold
+            assert np.array_equal(reader.pixels[:256], pixels[:256].astype(np.float32))
+            freed = reader.discard(0, 256)
+            assert freed >= 255 * w * 3 * 4 and not reader.pixels[1:255].any()
+            reader.hold(None)
+            assert np.array_equal(reader.result()[256:], pixels[256:].astype(np.float32))
+
+    def test_small_images_keep_their_rows(self, tmp_path) -> None:
+        _write(tmp_path / "s.exr", np.ones((8, 8, 3), np.float16), _spec(8, 8, 3))
+        with ImageReader(tmp_path / "s.exr") as reader:
+            assert reader.discard(0, 8) == 0 and reader.result().all()
+
+    def test_waiting_past_the_hold_lifts_it(self, tmp_path) -> None:
+        _write(tmp_path / "s.exr", np.ones((64, 8, 3), np.float16), _spec(8, 64, 3))
+        with ImageReader(tmp_path / "s.exr", chunk_rows=4) as reader:
+            reader.hold(8)
+            assert reader.start().result().all()  # no deadlock
+
+    def test_cancel_wakes_a_held_decoder(self, tmp_path) -> None:
+        _write(tmp_path / "s.exr", np.ones((64, 8, 3), np.float16), _spec(8, 64, 3))
+        reader = ImageReader(tmp_path / "s.exr", chunk_rows=4)
+        reader.hold(0)
+        reader.start()
+        reader.cancel()
+        assert [t for t in threading.enumerate() if t.name == "panoconv-read"] == []

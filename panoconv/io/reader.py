@@ -17,6 +17,7 @@ leak reports) when an error or a signal ended a conversion mid-decode
 from __future__ import annotations
 
 import dataclasses
+import mmap
 import os
 import re
 import threading
@@ -38,6 +39,11 @@ from .info import (
 )
 
 __all__ = ["ImageReader", "read_image", "read_pixels"]
+
+# Images from this size on live in their own anonymous mapping, so that
+# :meth:`ImageReader.discard` can return rows to the system (glibc maps such
+# sizes anyway; this only keeps the mapping in hand).
+_MAPPED_BYTES = 64 << 20
 
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -195,6 +201,7 @@ class ImageReader:
         self._lost, self._first_lost = 0, -1
         self._stream_lost = False
         self._damage: tuple[str, ...] = ()
+        self._hold: int | None = None  # rows the decoder fills before it waits
 
     # -- set-up: what to read -------------------------------------------------
 
@@ -257,7 +264,13 @@ class ImageReader:
         dtype = {"uint8": np.uint8, "uint16": np.uint16}.get(self._fmt, np.float32)
         shape = (info.height * len(sources), info.width, len(picked))
         whole = all(p.display == p.data for p in self._parts)
-        self.pixels = np.empty(shape, dtype) if whole else np.zeros(shape, dtype)
+        self._map: mmap.mmap | None = None
+        nbytes = int(np.prod(shape)) * np.dtype(dtype).itemsize
+        if nbytes >= _MAPPED_BYTES:  # zero pages that :meth:`discard` can give back
+            self._map = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+            self.pixels = np.frombuffer(self._map, dtype).reshape(shape)
+        else:
+            self.pixels = np.empty(shape, dtype) if whole else np.zeros(shape, dtype)
         notes = tuple(n for p in self._parts for n in infos[p.index].notes)
         self.info = dataclasses.replace(info, channels=names, notes=notes)
         if eye is not None:
@@ -397,6 +410,7 @@ class ImageReader:
         ox0, ox1 = part.cols[0] - part.display.x, part.cols[1] - part.display.x
         every = list(range(part.channels[1] - part.channels[0]))
         for y0, y1 in self._bands(part):
+            self._wait_for_hold(first_row0 + max(y0, top) - part.display.y)
             if self._cancelled:
                 raise ImageIOError(f"reading {self._path} was cancelled")
             rows = self._read_band(part, y0, y1)
@@ -429,7 +443,46 @@ class ImageReader:
         finally:
             self._file.close()  # by the thread that used it
 
+    def _wait_for_hold(self, row: int) -> None:
+        """Before decoding into ``row``: wait while it is at or past the hold."""
+        with self._cond:
+            while self._hold is not None and row >= self._hold and not self._cancelled:
+                self._cond.wait()
+
     # -- control --------------------------------------------------------------
+
+    def hold(self, stop: int | None) -> None:
+        """Decode no row at or past ``stop`` until the hold is raised (None: no hold).
+
+        With :meth:`discard`, a caller that works on one eye of an over/under
+        frame at a time keeps only one eye in memory: hold at the first eye's
+        end, work on it, discard it, then lift the hold. :meth:`wait_rows` for
+        rows past the hold lifts it (waiting can never deadlock). Files whose
+        eyes are decoded together (two views in one part) fill both blocks
+        band by band: for them a hold at the second block's start is past
+        every band, so it holds nothing back.
+        """
+        with self._cond:
+            self._hold = None if stop is None else int(stop)
+            self._cond.notify_all()
+
+    def discard(self, r0: int, r1: int) -> int:
+        """Give rows ``[r0, r1)`` of :attr:`pixels` back to the system; they read as 0.
+
+        Only whole memory pages inside the rows are returned, and only for
+        images large enough to be held in their own mapping; the caller must
+        not need those rows again. Returns the bytes given back.
+        """
+        if self._map is None or r1 <= r0:
+            return 0
+        row_bytes = self.pixels.strides[0]
+        page = mmap.PAGESIZE
+        start = -(-(r0 * row_bytes) // page) * page
+        stop = (r1 * row_bytes) // page * page
+        if stop <= start:
+            return 0
+        self._map.madvise(mmap.MADV_DONTNEED, start, stop - start)
+        return stop - start
 
     def start(self) -> ImageReader:
         """Start decoding in a background thread; returns self."""
@@ -454,6 +507,9 @@ class ImageReader:
             self._started = True
             self._run()
         with self._cond:
+            if self._hold is not None and stop > self._hold:
+                self._hold = None  # the caller needs rows past the hold: lift it
+                self._cond.notify_all()
             while self._done < stop and self._error is None:
                 self._cond.wait()
             if self._error is not None:
@@ -465,7 +521,9 @@ class ImageReader:
         Rows already decoded stay valid. Safe to call at any time, more than once;
         after it returns no thread of this reader is running and the file is closed.
         """
-        self._cancelled = True
+        with self._cond:
+            self._cancelled = True
+            self._cond.notify_all()  # a decoder waiting at a hold
         if not self._started:
             self._file.close()
         elif self._thread is not None and self._thread is not threading.current_thread():

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -491,7 +491,7 @@ def _stream(in_path: str, out_path: str, job: _Job) -> dict[str, Any]:
     reading = _reading(in_path, out_path, job)
     reader = ImageReader(in_path, part=reading.part, eye=reading.eye,
                          channels=list(reading.layout.names),
-                         allow_damaged=job.allow_damaged).start()
+                         allow_damaged=job.allow_damaged)  # started once described
     try:
         return _stream_from(reader, in_path, out_path, reading)
     finally:
@@ -500,20 +500,22 @@ def _stream(in_path: str, out_path: str, job: _Job) -> dict[str, Any]:
 
 def _stream_from(reader: ImageReader, in_path: str, out_path: str,
                  reading: _Reading) -> dict[str, Any]:
-    # Imported once decoding runs: OpenCV's import overlaps the decode.
-    from ..reprojection import reproject_bands
-
     job = reading.job
     info = reader.info
     h, w, channels = reader.shape
     found = _describe(in_path, info, h, w, job)
+    release = _one_eye_at_a_time(reader, found.side, job.max_memory)
+    reader.start()
+    # Imported once decoding runs: OpenCV's import overlaps the decode.
+    from ..reprojection import reproject_bands
+
     target = job.target(found)
     outputs = _outputs(out_path, job.to, target.packing is not None)
     out_format = output_format(out_path)
     plan = plan_colour(info, channels, out_format, out_path, job.colour,
                        layout=reading.layout)
-    _check_memory(job, found.side, target, channels, plan.working_dtype,
-                  reader.pixels.nbytes, whole=False)
+    held = reader.pixels.nbytes // (2 if release is not None else 1)
+    _check_memory(job, found.side, target, channels, plan.working_dtype, held, whole=False)
     attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to),
                                   out_format)
     compression = _compression(job, info, out_format)
@@ -523,7 +525,8 @@ def _stream_from(reader: ImageReader, in_path: str, out_path: str,
     bands = reproject_bands(reader.pixels, out, found.side, target,
                             interp=reading.layout.interps(job.interp),
                             rotation=job.rotation, antialias=job.antialias,
-                            ready=reader.wait_rows, prepare=plan.prepare, band_rows=band)
+                            ready=reader.wait_rows, prepare=plan.prepare, band_rows=band,
+                            release=release)
     # Resample band by band (the left eye of a tb frame while its bottom half
     # still decodes) and encode + write each band as it is done.
     shape, dtype = out.shape[:2] + (plan.keep,), plan.encoder.out_dtype
@@ -545,6 +548,37 @@ def _stream_from(reader: ImageReader, in_path: str, out_path: str,
         + tuple(plan.finish_notes()) + tuple(_resolution_notes(found, target, job)),
         colour=plan.summary,
     )
+
+
+# From this size of decoded input on, an over/under frame is held one eye at a
+# time (a 16384² half EXR decodes to 3.2 GB of float32; one eye is half of it).
+_EYE_AT_A_TIME_BYTES = 1 << 30
+
+
+def _one_eye_at_a_time(reader: ImageReader, side: Any, limit: int | None
+                       ) -> Callable[[slice], None] | None:
+    """For a huge over/under input (1 GiB decoded, or half the ``max_memory`` limit):
+    decode its top eye only, and the bottom one once the top one is sampled and
+    given back (peak memory: one eye, not two).
+
+    Returns the ``release`` callback of :func:`~panoconv.reprojection.reproject_bands`,
+    or None when the whole frame is held as usual. The decode of the second eye
+    then waits for the first eye's resampling instead of overlapping it.
+    """
+    if side.packing not in ("tb", "bt"):
+        return None
+    frame = reader.pixels.nbytes
+    if frame < _EYE_AT_A_TIME_BYTES and (limit is None or frame <= limit // 2):
+        return None
+    top = side.regions()
+    first = min(rows.stop for rows, _ in top.values())
+    reader.hold(first)
+
+    def release(rows: slice) -> None:
+        reader.discard(rows.start, rows.stop)
+        reader.hold(None)
+
+    return release
 
 
 def _resolution_notes(found: InputDescription, target: Any, job: _Job) -> list[str]:
