@@ -158,7 +158,8 @@ def shared_options(func: Callable[..., None]) -> Callable[..., None]:
                               "all the output holds; EXR keeps passes and data]."),
             click.option("--part", metavar="NAME|INDEX", default=None,
                          help="One part of a multi-part EXR [default: a stereo multi-view "
-                              "EXR's two eyes, else the first part]."),
+                              "EXR's two eyes; else every part, each into a part of an EXR "
+                              "output, or the first part for other outputs]."),
             click.option("--allow-damaged", is_flag=True,
                          help="Convert a truncated or corrupt input anyway (with a note)."),
             click.option("--max-memory", metavar="SIZE", default=None,

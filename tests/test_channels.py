@@ -177,26 +177,67 @@ class TestMultiViewAndParts:
         mono_right = panoconv.equi2cube(right, face_size=32)
         assert np.abs(strip[: 6 * 32] - mono_right).max() < 1e-2  # right eye first
 
-    def test_multi_part_converts_the_first_with_a_note(self, tmp_path) -> None:
-        path = str(tmp_path / "mp.exr")
-        beauty, other = field_equirect(W), field_equirect(W, eye_shift=0.5)
+    @staticmethod
+    def _multi_part(path: str) -> None:
+        """A mono multi-part EXR: RGB beauty (half), a depth part (float Z)."""
+        beauty = field_equirect(W).astype(np.float16)
+        yy = np.mgrid[0 : W // 2, 0:W][0]
+        depth = (1.0 + yy / 4.0).astype(np.float32)[..., None]  # 1 … 16.75
         specs = []
-        for name in ("beauty", "extra"):
-            spec = oiio.ImageSpec(W, W // 2, 3, "float")
+        for name, names, fmt in (("beauty", ("R", "G", "B"), "half"), ("depth", ("Z",), "float")):
+            spec = oiio.ImageSpec(W, W // 2, len(names), fmt)
+            spec.channelnames = names
             spec.attribute("name", name)
             specs.append(spec)
         out = oiio.ImageOutput.create(path)
         out.open(path, specs)
         out.write_image(beauty)
         out.open(path, specs[1], "AppendSubimage")
-        out.write_image(other)
+        out.write_image(depth)
         out.close()
-        first = panoconv.convert(path, tmp_path / "a.exr", face_size=16)
-        assert any("part 'beauty' of 2" in n for n in first.notes)
-        chosen = panoconv.convert(path, tmp_path / "b.exr", face_size=16, part="extra")
-        assert not any("part" in n for n in chosen.notes)
-        a, b = panoconv.read_image(tmp_path / "a.exr"), panoconv.read_image(tmp_path / "b.exr")
-        assert not np.allclose(a, b)
+
+    def test_every_part_into_an_exr(self, tmp_path) -> None:
+        path = str(tmp_path / "mp.exr")
+        self._multi_part(path)
+        every = panoconv.convert(path, tmp_path / "all.exr", face_size=16, interp="lanczos")
+        assert any("all 2 parts" in n for n in every.notes)
+        parts = panoconv.read_image_info(tmp_path / "all.exr").parts
+        assert [(p.name, p.channels, p.pixel_type) for p in parts] == [
+            ("beauty", ("R", "G", "B"), "half"), ("depth", ("Z",), "float")]
+        for name in ("beauty", "depth"):  # each part as its own conversion makes it
+            one = panoconv.convert(path, tmp_path / f"{name}.exr", face_size=16, part=name,
+                                   interp="lanczos")
+            assert not any("part" in n for n in one.notes)
+            assert np.array_equal(panoconv.read_image(tmp_path / "all.exr", part=name),
+                                  panoconv.read_image(tmp_path / f"{name}.exr"))
+        depth = panoconv.read_image(tmp_path / "all.exr", part="depth")
+        assert 1.0 <= depth.min() and depth.max() <= 16.75  # data: no lanczos overshoot
+
+    def test_other_outputs_take_the_first_part_with_a_note(self, tmp_path) -> None:
+        path = str(tmp_path / "mp.exr")
+        self._multi_part(path)
+        first = panoconv.convert(path, tmp_path / "a.png", face_size=16)
+        assert any("part 'beauty' of 2" in n and "EXR output keeps every part" in n
+                   for n in first.notes)
+        rgb = panoconv.convert(path, tmp_path / "c.exr", face_size=16, channels="R,G,B")
+        assert panoconv.read_image_info(tmp_path / "c.exr").parts[0].channels == ("R", "G", "B")
+        assert len(panoconv.read_image_info(tmp_path / "c.exr").parts) == 1 and rgb.notes
+
+    def test_a_part_that_cannot_be_converted_is_named(self, tmp_path) -> None:
+        path = str(tmp_path / "mp.exr")
+        specs = [oiio.ImageSpec(W, W // 2, 3, "float"), oiio.ImageSpec(W, W // 2, 12, "float")]
+        for spec, name in zip(specs, ("beauty", "aovs")):
+            spec.attribute("name", name)
+        out = oiio.ImageOutput.create(path)
+        out.open(path, specs)
+        out.write_image(field_equirect(W))
+        out.open(path, specs[1], "AppendSubimage")
+        out.write_image(np.zeros((W // 2, W, 12), np.float32))
+        out.close()
+        # 278 KB for the beauty, 908 KB for the twelve channels (measured refusals).
+        with pytest.raises(panoconv.errors.ResourceError, match="part 'aovs'.*--part"):
+            panoconv.convert(path, tmp_path / "x.exr", face_size=16, max_memory="400K")
+        assert list(tmp_path.iterdir()) == [tmp_path / "mp.exr"]  # nothing written
 
 
 def test_info_lists_parts_and_eyes(tmp_path, run_cli) -> None:

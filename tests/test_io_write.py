@@ -26,6 +26,7 @@ from panoconv.errors import ImageIOError, OptionError, ShapeError
 from panoconv.io import (
     EXR_COMPRESSIONS,
     ImageWriter,
+    PartLayout,
     check_output_path,
     read_image,
     read_image_info,
@@ -249,6 +250,38 @@ class TestImageWriter:
             writer.commit()
         assert np.array_equal(read_image(tmp_path / "s.tif"), image)
         assert _hidden(tmp_path) == []
+
+
+class TestMultiPart:
+    def test_parts_written_and_read_back(self, tmp_path) -> None:
+        rgb = np.full((4, 8, 3), 0.25, np.float16)
+        z = np.arange(32, dtype=np.float32).reshape(4, 8, 1)
+        depth = PartLayout((4, 8, 1), np.float32, ("Z",), {"name": "depth"}, "zip")
+        with ImageWriter(tmp_path / "m.exr", rgb.shape, np.float16, channel_names=("R", "G", "B"),
+                         attributes={"name": "beauty"}, more_parts=[depth]) as writer:
+            writer.write_rows(rgb)
+            writer.next_part()
+            writer.write_rows(z)
+            writer.commit()
+        parts = read_image_info(tmp_path / "m.exr").parts
+        assert [(p.name, p.channels) for p in parts] == [("beauty", ("R", "G", "B")),
+                                                         ("depth", ("Z",))]
+        assert np.array_equal(read_image(tmp_path / "m.exr", part="depth"), z)
+
+    def test_missing_rows_or_parts_write_nothing(self, tmp_path) -> None:
+        more = [PartLayout((4, 8, 1), np.float32, ("Z",))]
+        with ImageWriter(tmp_path / "a.exr", (4, 8, 3), np.float32, more_parts=more) as writer:
+            writer.write_rows(np.zeros((2, 8, 3), np.float32))
+            with pytest.raises(ImageIOError, match="2 of 4 rows"):
+                writer.next_part()  # the first part is not complete
+        with ImageWriter(tmp_path / "b.exr", (4, 8, 3), np.float32, more_parts=more) as writer:
+            writer.write_rows(np.zeros((4, 8, 3), np.float32))
+            with pytest.raises(ImageIOError, match="part 1 of 2"):
+                writer.commit()  # the second part never written
+        assert list(tmp_path.iterdir()) == []
+        with pytest.raises(OptionError, match="only EXR"):
+            ImageWriter(tmp_path / "c.png", (4, 8, 3), np.uint8, more_parts=more)
+        assert list(tmp_path.iterdir()) == []
 
 
 class TestStaleTemporaries:

@@ -24,6 +24,7 @@ from .reader import ImageReader, read_image, read_pixels
 from .writer import (
     EXR_COMPRESSIONS,
     ImageWriter,
+    PartLayout,
     check_exr_compression,
     check_quality,
     output_format,
@@ -37,6 +38,7 @@ __all__ = [
     "ImageInfo",
     "ImageReader",
     "ImageWriter",
+    "PartLayout",
     "PartInfo",
     "RecoveryReport",
     "Window",

@@ -18,6 +18,7 @@ import numbers
 import os
 import shutil
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -29,8 +30,8 @@ from .commit import commit_files, os_reason, recover_folder
 from .info import clear_oiio_error, display_path
 from .tempfiles import format_probe, temp_path
 
-__all__ = ["EXR_COMPRESSIONS", "ImageWriter", "check_exr_compression", "check_quality",
-           "output_format", "write_image", "write_images"]
+__all__ = ["EXR_COMPRESSIONS", "ImageWriter", "PartLayout", "check_exr_compression",
+           "check_quality", "output_format", "write_image", "write_images"]
 
 #: Compression names every OpenEXR reader since 2.2 knows (``zip`` is the default).
 #: ``zip``/``zips`` take a level 1–9 (``"zip:9"``), ``dwaa``/``dwab`` a positive
@@ -216,6 +217,31 @@ def verify_written(path: str, format_name: str, shape: tuple[int, int, int],
                            f"({reason or 'wrong size'})")
 
 
+@dataclass(frozen=True)
+class PartLayout:
+    """One more part of a multi-part EXR written by :class:`ImageWriter`.
+
+    Attributes
+    ----------
+    shape
+        ``(H, W, C)``.
+    dtype
+        Stored type.
+    channel_names
+        Its channels' names.
+    attributes
+        Its metadata; ``"name"`` names the part.
+    compression
+        EXR compression, as for :class:`ImageWriter`.
+    """
+
+    shape: tuple[int, int, int]
+    dtype: Any
+    channel_names: Sequence[str] | None = None
+    attributes: Mapping[str, Any] = field(default_factory=dict)
+    compression: str | None = None
+
+
 class ImageWriter:
     """Write an image row band by row band into a temporary file; commit renames it.
 
@@ -244,6 +270,9 @@ class ImageWriter:
     recover
         First finish interrupted commits and remove dead processes' leftovers
         in the target's folder (:func:`~panoconv.io.recover_folder`).
+    more_parts
+        Further parts of a multi-part EXR (:class:`PartLayout`), written after
+        the first one, each begun with :meth:`next_part`. EXR only.
 
     Raises
     ------
@@ -266,11 +295,15 @@ class ImageWriter:
         channel_names: Sequence[str] | None = None,
         compression: str | None = None,
         recover: bool = True,
+        more_parts: Sequence[PartLayout] = (),
     ) -> None:
         self.path = os.fspath(path)
         self.shape = _check_shape(shape)
         self.dtype = np.dtype(dtype)
         quality = check_quality(quality)
+        self._parts = [(self.shape, self.dtype)] + [
+            (_check_shape(p.shape), np.dtype(p.dtype)) for p in more_parts]
+        self._part = 0
         self._row = 0
         self._closed = False
         self._committed = False
@@ -284,6 +317,11 @@ class ImageWriter:
             raise ImageIOError(f"JPEG stores 8-bit pixels; got {self.dtype} for {self.path}")
         spec = _spec_for(self.shape, self.dtype, self._format, quality, attributes or {},
                          channel_names, compression)
+        if more_parts and self._format != "openexr":
+            raise OptionError(f"only EXR holds several parts, not {self._format}", "more_parts")
+        self._specs = [spec] + [
+            _spec_for(shape, dtype, self._format, quality, p.attributes, p.channel_names,
+                      p.compression) for (shape, dtype), p in zip(self._parts[1:], more_parts)]
         folder = os.path.dirname(os.path.abspath(self.path))
         if recover:
             recover_folder(folder)
@@ -296,7 +334,7 @@ class ImageWriter:
             else:
                 self._check_free_space(folder)
         try:
-            opened = out.open(target, spec)
+            opened = out.open(target, tuple(self._specs)) if more_parts else out.open(target, spec)
         except BaseException:  # a signal right after the file was created
             self._release()
             raise
@@ -364,6 +402,27 @@ class ImageWriter:
             raise self._fail(errors or clear_oiio_error() or "writing rows failed")
         self._row += n
 
+    def next_part(self) -> None:
+        """Begin the next part (every row of the current one must be written).
+
+        Raises
+        ------
+        ImageIOError
+            If rows are missing, there is no next part, or starting it fails
+            (the writer is aborted).
+        """
+        if self._row != self.shape[0] or self._part + 1 >= len(self._parts):
+            self.abort()
+            raise ImageIOError(f"{self.path}: part {self._part} has {self._row} of "
+                               f"{self.shape[0]} rows, of {len(self._parts)} parts")
+        self._part += 1
+        ok = self._out.open(self._tmp, self._specs[self._part], "AppendSubimage")
+        errors = self._errors()
+        if not ok or errors:
+            raise self._fail(errors or clear_oiio_error() or "starting a part failed")
+        self.shape, self.dtype = self._parts[self._part]
+        self._row = 0
+
     def finish(self) -> None:
         """Close and check the temporary file (all rows must be written); the target is untouched.
 
@@ -374,9 +433,10 @@ class ImageWriter:
         """
         if self._closed:
             return
-        if self._row != self.shape[0]:
+        if self._row != self.shape[0] or self._part + 1 != len(self._parts):
             self.abort()
-            raise ImageIOError(f"{self.path}: {self._row} of {self.shape[0]} rows written")
+            raise ImageIOError(f"{self.path}: {self._row} of {self.shape[0]} rows written"
+                               f" in part {self._part + 1} of {len(self._parts)}")
         ok = self._out.close()
         errors = self._errors()
         if not ok or errors:
@@ -412,7 +472,9 @@ class ImageWriter:
         self._memory = None
 
     def _verify(self) -> None:
-        verify_written(self._tmp, self._format, self.shape, self.path)
+        verify_written(self._tmp, self._format, self._parts[0][0], self.path)
+        if len(self._parts) > 1:
+            _verify_parts(self._tmp, [shape for shape, _ in self._parts], self.path)
 
     def commit(self) -> None:
         """Finish, then move the complete file into place (atomic rename).
@@ -456,6 +518,25 @@ class ImageWriter:
     def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
         if not self._committed:  # an exception, or no commit: discard
             self.abort()
+
+
+def _verify_parts(path: str, shapes: Sequence[tuple[int, int, int]], target: str) -> None:
+    """Every part of a multi-part file is there, of its size, with its last row."""
+    inp = oiio.ImageInput.open(path)
+    if inp is None:
+        raise ImageIOError(f"cannot write {target}: the file written does not read back "
+                           f"({_one_line(oiio.geterror())})")
+    try:
+        for index, (height, width, _) in enumerate(shapes):
+            ok = inp.seek_subimage(index, 0)
+            spec = inp.spec()
+            ok = ok and (spec.width, spec.height) == (width, height)
+            if not ok or inp.read_scanline(height - 1, 0, "float") is None:
+                raise ImageIOError(f"cannot write {target}: part {index} of the file written "
+                                   "does not read back")
+    finally:
+        inp.close()
+        clear_oiio_error()
 
 
 def _image_shape(image: np.ndarray) -> tuple[int, int, int]:

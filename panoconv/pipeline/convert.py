@@ -28,13 +28,20 @@ import numpy as np
 from ..channels import ChannelPlan, plan_channels
 from ..colourplan import ColourOptions, ColourPlan, output_dtype, plan_colour
 from ..detect import InputDescription, describe_input, describe_side
-from ..errors import LayoutError, OptionError, check_positive_int, validate_choice
+from ..errors import (
+    LayoutError,
+    OptionError,
+    PanoconvError,
+    check_positive_int,
+    validate_choice,
+)
 from ..io import (
     ImageInfo,
     ImageReader,
     ImageWriter,
     check_exr_compression,
     check_output_path,
+    PartLayout,
     check_quality,
     output_format,
     read_image_info,
@@ -202,7 +209,9 @@ def convert(
     part
         One part of a multi-part EXR, by index or name; default: a stereo
         multi-view EXR is read as its two eyes, the parts of another multi-part
-        EXR are all converted into an output that holds data (else the first).
+        EXR are all converted, each into a part of the same name, when the
+        output is an EXR (not a face set) and ``channels`` is not given; else
+        the first part, with a note.
     allow_damaged
         Convert a damaged (truncated, corrupt) input anyway, with a note; by
         default it is refused.
@@ -458,11 +467,13 @@ class _Reading:
     layout: ChannelPlan
     job: _Job
     notes: tuple[str, ...] = ()
+    parts: tuple[int, ...] = ()  # all of a multi-part file, each into an output part
 
 
-def _reading(path: str, out_path: str, job: _Job) -> _Reading:
-    """Decide from the header what a job reads of ``path`` (no pixels read)."""
-    header = read_image_info(path, part=job.part)
+def _reading(path: str, out_path: str, job: _Job, part: int | None = None) -> _Reading:
+    """Decide from the header what a job reads of ``path`` (no pixels read); ``part``:
+    that part, as one of all the parts converted."""
+    header = read_image_info(path, part=job.part if part is None else part)
     out_format = output_format(out_path)
     holds_data = output_dtype(out_format, header, job.colour.depth).kind == "f"
     notes: list[str] = []
@@ -476,41 +487,132 @@ def _reading(path: str, out_path: str, job: _Job) -> _Reading:
         job = _replace(job, packing="tb", stereo=True)
         notes.append(f"read the {header.eyes['left'].view!r} and "
                      f"{header.eyes['right'].view!r} views as the left and right eyes")
-    elif job.part is None and len(header.parts) > 1:
+    elif part is None and job.part is None and len(header.parts) > 1:
+        if out_format == "openexr" and job.channels is None and job.to != "faces":
+            return _Reading(None, None, plan_channels(names, select=None, holds_data=True), job,
+                            parts=tuple(range(len(header.parts))))
         notes.append(f"converted part {header.parts[0].name or 0!r} of {len(header.parts)} "
-                     "(choose one with part=, or --part)")
+                     "(choose one with part=, or --part; an EXR output keeps every part)")
     layout = plan_channels(names, select=job.channels, holds_data=holds_data)
     data = [n for n in layout.dropped if job.channels is None]
     if data:
         notes.append(f"{out_format} output holds the picture only: dropped "
                      f"{', '.join(data)} (EXR or float TIFF keep render passes and data)")
-    return _Reading(job.part, eye, layout, job, tuple(notes))
+    return _Reading(job.part if part is None else part, eye, layout, job, tuple(notes))
 
 
 def _stream(in_path: str, out_path: str, job: _Job) -> dict[str, Any]:
     reading = _reading(in_path, out_path, job)
-    reader = ImageReader(in_path, part=reading.part, eye=reading.eye,
-                         channels=list(reading.layout.names),
-                         allow_damaged=job.allow_damaged)  # started once described
+    if reading.parts:
+        return _stream_parts(in_path, out_path, reading)
+    reader = _open_reader(in_path, reading)
     try:
-        return _stream_from(reader, in_path, out_path, reading)
+        part = _plan_part(reader, in_path, out_path, reading, start=True)
+        with ImageWriter(out_path, part.shape, part.dtype, quality=job.quality,
+                         attributes=part.attributes, channel_names=part.names,
+                         compression=part.compression) as writer:
+            _write_part(part, writer)
+            writer.commit()
+        return part.result()
     finally:
         reader.cancel()  # stops and joins the decode thread after an error
 
 
-def _stream_from(reader: ImageReader, in_path: str, out_path: str,
-                 reading: _Reading) -> dict[str, Any]:
+def _open_reader(in_path: str, reading: _Reading) -> ImageReader:
+    return ImageReader(in_path, part=reading.part, eye=reading.eye,
+                       channels=list(reading.layout.names),
+                       allow_damaged=reading.job.allow_damaged)  # started once described
+
+
+def _stream_parts(in_path: str, out_path: str, reading: _Reading) -> dict[str, Any]:
+    """Every part of a multi-part EXR into the parts of one EXR, each converted alike
+    (described, coloured and resampled on its own), one part in memory at a time."""
+    readings = [_reading(in_path, out_path, reading.job, part=k) for k in reading.parts]
+    readers: list[ImageReader] = []
+    try:
+        parts = []
+        for k, part_reading in zip(reading.parts, readings):
+            readers.append(_open_reader(in_path, part_reading))
+            try:
+                parts.append(_plan_part(readers[-1], in_path, out_path, part_reading,
+                                        start=False))
+            except PanoconvError as exc:  # say which part, keep the error's kind
+                name = readers[-1].info.attributes.get("name") or k
+                message = f"part {name!r}: {exc} (convert one part with part=, or --part)"
+                exc.args = (message, *exc.args[1:])
+                raise
+        more = [PartLayout(p.shape, p.dtype, p.names, p.attributes, p.compression)
+                for p in parts[1:]]
+        first = parts[0]
+        with ImageWriter(out_path, first.shape, first.dtype, quality=reading.job.quality,
+                         attributes=first.attributes, channel_names=first.names,
+                         compression=first.compression, more_parts=more) as writer:
+            for k, part in enumerate(parts):
+                if k:
+                    writer.next_part()
+                _write_part(part, writer)
+                part.reader.cancel()  # its decode is over: close the file
+            writer.commit()
+    finally:
+        for reader in readers:
+            reader.cancel()
+    done = first.result()
+    every = (f"converted all {len(parts)} parts of {in_path} into the parts of the output "
+             "(choose one with part=, or --part)")
+    done["notes"] = (every, *(n for p in parts for n in p.result()["notes"]))
+    return done
+
+
+@dataclass
+class _PartJob:
+    """What streaming one part (or the whole file) into an output does, decided from
+    its header before any pixel is resampled."""
+
+    reader: ImageReader
+    reading: _Reading
+    found: InputDescription
+    target: Any
+    outputs: tuple[str, ...]
+    plan: ColourPlan
+    attributes: dict[str, Any]
+    compression: str | None
+    names: tuple[str, ...]
+    release: Callable[[slice], None] | None
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return (*self.target.shape, self.plan.keep)
+
+    @property
+    def dtype(self) -> np.dtype:
+        return np.dtype(self.plan.encoder.out_dtype)
+
+    def result(self) -> dict[str, Any]:
+        job, found, target = self.reading.job, self.found, self.target
+        h, w, _ = self.reader.shape
+        return dict(
+            outputs=self.outputs, shape=self.shape, dtype=str(self.dtype),
+            source_layout=_layout_words(found.side, found.format, (h, w)),
+            target_layout=_layout_words(target, job.to),
+            notes=self.reading.notes + tuple(self.reader.notes) + tuple(found.notes)
+            + tuple(self.plan.finish_notes()) + tuple(_resolution_notes(found, target, job)),
+            colour=self.plan.summary,
+        )
+
+
+def _plan_part(reader: ImageReader, in_path: str, out_path: str, reading: _Reading, *,
+               start: bool) -> _PartJob:
+    """Describe, target, colour-plan and memory-check one input (``start``: begin
+    decoding as soon as it is described, so that the rest overlaps it)."""
     job = reading.job
     info = reader.info
     h, w, channels = reader.shape
     found = _describe(in_path, info, h, w, job)
     release = _one_eye_at_a_time(reader, found.side, job.max_memory)
-    reader.start()
-    # Imported once decoding runs: OpenCV's import overlaps the decode.
-    from ..reprojection import reproject_bands
-
+    if start:
+        reader.start()
     target = job.target(found)
-    outputs = _outputs(out_path, job.to, target.packing is not None)
+    outputs = tuple(_outputs(out_path, job.to, target.packing is not None))
     out_format = output_format(out_path)
     plan = plan_colour(info, channels, out_format, out_path, job.colour,
                        layout=reading.layout)
@@ -518,36 +620,36 @@ def _stream_from(reader: ImageReader, in_path: str, out_path: str,
     _check_memory(job, found.side, target, channels, plan.working_dtype, held, whole=False)
     attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to),
                                   out_format)
-    compression = _compression(job, info, out_format)
-    names = reading.layout.names[: plan.keep]
-    out = np.empty(target.shape + (channels,), plan.working_dtype)
+    if reading.part is not None and job.part is None:  # one of every part: keep its name
+        attributes["name"] = str(info.attributes.get("name") or f"part{reading.part}")
+    return _PartJob(reader, reading, found, target, outputs, plan, attributes,
+                    _compression(job, info, out_format),
+                    tuple(reading.layout.names[: plan.keep]), release)
+
+
+def _write_part(part: _PartJob, writer: ImageWriter) -> None:
+    """Resample one part band by band (the left eye of a tb frame while its bottom
+    half still decodes) and encode + write each band as it is done."""
+    reader, job, plan = part.reader, part.reading.job, part.plan
+    reader.start()
+    # Imported once decoding runs: OpenCV's import overlaps the decode.
+    from ..reprojection import reproject_bands
+
+    target = part.target
+    out = np.empty(target.shape + (reader.shape[2],), plan.working_dtype)
     band = getattr(target.projection, "face_size", None) or max(1, (1 << 20) // target.shape[1])
-    bands = reproject_bands(reader.pixels, out, found.side, target,
-                            interp=reading.layout.interps(job.interp),
+    bands = reproject_bands(reader.pixels, out, part.found.side, target,
+                            interp=part.reading.layout.interps(job.interp),
                             rotation=job.rotation, antialias=job.antialias,
                             ready=reader.wait_rows, prepare=plan.prepare, band_rows=band,
-                            release=release)
-    # Resample band by band (the left eye of a tb frame while its bottom half
-    # still decodes) and encode + write each band as it is done.
-    shape, dtype = out.shape[:2] + (plan.keep,), plan.encoder.out_dtype
-    with ImageWriter(out_path, shape, dtype, quality=job.quality, attributes=attributes,
-                     channel_names=names, compression=compression) as writer, \
-            ThreadPoolExecutor(1) as pool:
+                            release=part.release)
+    with ThreadPoolExecutor(1) as pool:
         def write(r0: int, r1: int) -> None:
             writer.write_rows(plan.encode(out[r0:r1], r0))
 
         pending = [pool.submit(write, r0, r1) for r0, r1 in bands]
         for done in pending:
             done.result()
-        writer.commit()
-    return dict(
-        outputs=tuple(outputs), shape=tuple(shape), dtype=str(np.dtype(dtype)),
-        source_layout=_layout_words(found.side, found.format, (h, w)),
-        target_layout=_layout_words(target, job.to),
-        notes=reading.notes + tuple(reader.notes) + tuple(found.notes)
-        + tuple(plan.finish_notes()) + tuple(_resolution_notes(found, target, job)),
-        colour=plan.summary,
-    )
 
 
 # From this size of decoded input on, an over/under frame is held one eye at a
