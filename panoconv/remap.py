@@ -643,6 +643,7 @@ def _check_consistent(table: RemapTable) -> None:
     patch = table.patch
     if patch is not None and (
             patch.dst.ndim != 1 or not patch.x.shape == patch.y.shape == patch.dst.shape
+            or bool(np.any(np.diff(patch.dst) <= 0))
             or patch.cap_src.ndim != 2 or not within(patch.dst, rows * cols)
             or not within(patch.cap_src, int(np.prod(table.source.shape)))):
         raise ValueError("the pole patch does not fit the table")

@@ -156,18 +156,24 @@ def _patch_poles(eye: np.ndarray, table: RemapTable, flag: int, out: np.ndarray,
     if patch is None:
         return
     cols = table.shape[1]
-    out_rows = patch.dst // cols
-    sel = (out_rows >= rows.start) & (out_rows < rows.stop)
-    if not sel.any():
+    # dst ascends: the band's pixels are one run (most bands have none).
+    lo, hi = np.searchsorted(patch.dst, (rows.start * cols, rows.stop * cols))
+    if lo == hi:
         return
     w = table.source.shape[1]
-    cap = eye[patch.cap_src // w, patch.cap_src % w]  # (cap rows, cap cols[, C])
-    xs = np.ascontiguousarray(patch.x[sel][None, :])
-    ys = np.ascontiguousarray(patch.y[sel][None, :])
+    xs = np.ascontiguousarray(patch.x[lo:hi][None, :])
+    ys = patch.y[lo:hi][None, :]
+    # Only the cap rows these pixels' kernels reach (Lanczos: 3 above, 4 below).
+    r0 = max(0, int(np.floor(ys.min())) - 4)
+    r1 = min(patch.cap_src.shape[0], int(np.ceil(ys.max())) + 5)
+    src = patch.cap_src[r0:r1]
+    cap = eye[src // w, src % w]  # (rows, cap cols[, C])
+    ys = ys - np.float32(r0)  # a new array: the table's may be read-only
     values = np.empty((1, xs.shape[1]) + eye.shape[2:], eye.dtype)
     m1, m2 = cv2.convertMaps(xs, ys, cv2.CV_16SC2, nninterpolation=flag == cv2.INTER_NEAREST)
     _remap(cap, m1, m2 if m2 is not None else np.zeros(0, np.uint16), flag, values)
-    out[out_rows[sel] - rows.start, patch.dst[sel] % cols] = values[0]
+    dst = patch.dst[lo:hi]
+    out[dst // cols - rows.start, dst % cols] = values[0]
 
 
 def _zero_blank(table: RemapTable, out: np.ndarray, rows: slice) -> None:

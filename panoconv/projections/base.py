@@ -93,7 +93,8 @@ class PolePatch:
     Attributes
     ----------
     dst
-        Flat output indices (into one eye's output) of the pixels to resample.
+        Flat output indices (into one eye's output) of the pixels to resample,
+        ascending.
     x, y
         float32 coordinates of those pixels in the cap.
     cap_src
