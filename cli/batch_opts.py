@@ -105,7 +105,8 @@ class _Progress:
     def __call__(self, result: Any) -> None:
         self.count += 1
         if result.status == "failed":
-            message = f"panoconv: error: {_label(result.frame)}: {result.error}"
+            where = "" if result.frame is None else f"{_label(result.frame)}: "
+            message = f"panoconv: error: {where}{result.error}"
             if self.bar is not None:
                 self.bar.write(message, file=sys.stderr)  # above the bar, not through it
             else:
@@ -266,7 +267,8 @@ def _finish(command: str, result: Any, plan: Any, code: int, interrupted: bool,
         click.echo(f"panoconv: interrupted: {len(result.done)} frames done, "
                    f"{len(result.not_run)} not run", err=True)
         return
-    if result.failed or result.not_run:
+    numbered = any(planned.frame is not None for planned in plan.frames)
+    if (result.failed or result.not_run) and numbered:  # one file: its error said it all
         failed = ",".join(str(r.frame) for r in result.failed)
         click.echo(f"panoconv: error: {len(result.failed)} of {len(plan.frames)} frames failed "
                    f"({failed}); {len(result.not_run)} not run", err=True)

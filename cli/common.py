@@ -36,7 +36,8 @@ __all__ = [
 
 # Library parameters whose flag is not the parameter's name with dashes.
 FLAG_NAMES = {"packing": "--in-stereo", "out_packing": "--out-stereo", "source": "--from",
-              "out_convention": "--convention", "to": "--to"}
+              "out_convention": "--convention", "to": "--to",
+              "rotation": "--yaw/--pitch/--roll"}
 
 
 class Failure(Exception):

@@ -50,8 +50,8 @@ SYNTH_CHOICES = ("tb", "bt", "lr", "rl", "mono") + tuple(
 @click.option("--samples", type=click.IntRange(min=1), default=4, show_default=True,
               help="Stratified N×N rays per pixel.")
 @click.option("--probe", is_flag=True, help="Render the orientation probe instead of the room.")
-@click.option("--convention", type=click.Choice(CONVENTIONS), default="gearvr",
-              show_default=True, help="Cube face convention.")
+@click.option("--convention", type=click.Choice(CONVENTIONS), default=None,
+              help="Gear VR cube convention (strip, hstrip, faces) [default: gearvr].")
 @click.option("--quality", type=click.IntRange(1, 100), default=95, show_default=True,
               help="JPEG quality.")
 @rotation_options
@@ -61,7 +61,7 @@ SYNTH_CHOICES = ("tb", "bt", "lr", "rl", "mono") + tuple(
 def synth_cmd(out_path: str, layout: str | None, width: int | None, height: int | None,
               fov: float | None, face_size: int | None, mono: bool, eye: str | None,
               ipd: float | None, pole_merge: str | None, convergence: float | None,
-              samples: int, probe: bool, convention: str, quality: int, quiet: bool,
+              samples: int, probe: bool, convention: str | None, quality: int, quiet: bool,
               **turn: float) -> None:
     """Render the reference ODS room (or --probe) with known ground truth to OUT."""
     result = panoconv.synthesize(

@@ -465,8 +465,9 @@ class FormatRays:
         if self.packing is not None:
             validate_choice("packing", self.packing, PACKINGS)
             if self.eye is not None:
-                raise OptionError(f"eye {self.eye!r} applies only to one eye: a {self.packing} "
-                                  "image holds left and right", parameter="eye")
+                raise OptionError(f"eye {self.eye!r} applies only to mono outputs: a "
+                                  f"{self.packing} {self.format!r} holds left and right",
+                                  parameter="eye")
         elif self.eye is None:
             object.__setattr__(self, "eye", "centre")
         else:

@@ -41,11 +41,13 @@ def parse_size(value: object, parameter: str = "max_memory") -> int:
     return size
 
 
-def format_bytes(size: float) -> str:
-    """``1536 MB``, ``14.2 GB``: sizes for people (powers of 1024)."""
+def format_bytes(size: float, digits: int = 1) -> str:
+    """``1536 MB``, ``14.2 GB``: sizes for people (powers of 1024); ``digits``
+    after the point below 100 of a unit."""
     for unit, scale in (("GB", 1 << 30), ("MB", 1 << 20), ("KB", 1 << 10)):
         if size >= scale:
-            return f"{size / scale:.1f} {unit}" if size < 100 * scale else f"{size / scale:.0f} {unit}"
+            places = digits if size < 100 * scale else 0
+            return f"{size / scale:.{places}f} {unit}"
     return f"{int(size)} B"
 
 
@@ -97,8 +99,11 @@ def check_memory(needs: Mapping[str, int], limit: int | None = None) -> int:
     if cap is not None and total > cap:
         parts = ", ".join(f"{name} {format_bytes(size)}" for name, size in needs.items() if size)
         what = "the max_memory limit" if limit is not None else "available"
-        error = ResourceError(f"this job needs about {format_bytes(total)} of memory ({parts}) "
-                              f"but {format_bytes(cap)} is {what}")
+        digits = 1  # enough digits that the need and the limit do not look equal
+        while format_bytes(total, digits) == format_bytes(cap, digits) and digits < 6:
+            digits += 1
+        error = ResourceError(f"this job needs about {format_bytes(total, digits)} of memory "
+                              f"({parts}) but {format_bytes(cap, digits)} is {what}")
         error.parameter = "max_memory"  # type: ignore[attr-defined]  # for the CLI's flag name
         raise error
     return total

@@ -234,9 +234,9 @@ class TestMultiViewAndParts:
         out.open(path, specs[1], "AppendSubimage")
         out.write_image(np.zeros((W // 2, W, 12), np.float32))
         out.close()
-        # 278 KB for the beauty, 908 KB for the twelve channels (measured refusals).
+        # 470 KB for the beauty, 1.6 MB for the twelve channels (measured refusals).
         with pytest.raises(panoconv.errors.ResourceError, match="part 'aovs'.*--part"):
-            panoconv.convert(path, tmp_path / "x.exr", face_size=16, max_memory="400K")
+            panoconv.convert(path, tmp_path / "x.exr", face_size=16, max_memory="1M")
         assert list(tmp_path.iterdir()) == [tmp_path / "mp.exr"]  # nothing written
 
 

@@ -28,6 +28,10 @@ class TestCheckMemory:
         with pytest.raises(ResourceError, match=r"about 3\.0 GB .*a 1\.0 GB, b 2\.0 GB"):
             check_memory({"a": 1 << 30, "b": 2 << 30}, limit=1 << 30)
 
+    def test_need_and_limit_never_read_alike(self) -> None:
+        with pytest.raises(ResourceError, match=r"about 4\.03 MB .* but 4\.00 MB"):
+            check_memory({"a": (4 << 20) + 30_000}, limit=4 << 20)
+
     def test_default_limit_is_what_is_available(self) -> None:
         free = available_memory()
         assert free is not None and free > 0
@@ -38,3 +42,4 @@ class TestCheckMemory:
 def test_format_bytes() -> None:
     assert format_bytes(1536 << 20) == "1.5 GB" and format_bytes(512) == "512 B"
     assert format_bytes(3 << 20) == "3.0 MB"
+    assert format_bytes((4 << 20) + 30_000, 2) == "4.03 MB"

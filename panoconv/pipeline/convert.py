@@ -32,6 +32,7 @@ from ..errors import (
     LayoutError,
     OptionError,
     PanoconvError,
+    ResourceError,
     check_positive_int,
     validate_choice,
 )
@@ -315,7 +316,13 @@ def job_table(in_path: PathLike | EyePaths, **options: Any) -> tuple[Any, Any, A
     height, width = info.height * len(inputs.paths), info.width
     job = _for_inputs(job, inputs)
     found = _describe(inputs.paths[0], info, height, width, job)
-    return found.side.projection, job.target(found).projection, job.rotation
+    target = job.target(found)
+    # A batch builds the table before any frame: refuse what cannot fit first.
+    working = np.dtype(info.pixel_type if info.pixel_type in ("uint8", "uint16") else "float32")
+    channels = len(info.channels)
+    _check_memory(job, found.side, target, channels, working,
+                  height * width * channels * working.itemsize, whole=False)
+    return found.side.projection, target.projection, job.rotation
 
 
 def _for_inputs(job: _Job, inputs: _Inputs) -> _Job:
@@ -397,6 +404,8 @@ def _check_memory(job: _Job, source: Any, target: Any, channels: int, working: n
         # maps (2 × float32), fixed-point maps (6 B) and build temporaries (~12 B)
         "remap table": eye_pixels * 26,
         "sampling copy": sampled * channels * 4,
+        # a band of decoded rows as the decoder hands it over, and its copy
+        "decoding": 2 * min(256, source.shape[0]) * source.shape[1] * channels * 4,
     }
     if job.antialias == "auto" and shrink > 1.5:
         # Footprint taps (6 B each; measured ≤ ~9 per texel at any shrink, the
@@ -608,16 +617,30 @@ def _plan_part(reader: ImageReader, in_path: str, out_path: str, reading: _Readi
     info = reader.info
     h, w, channels = reader.shape
     found = _describe(in_path, info, h, w, job)
-    release = _one_eye_at_a_time(reader, found.side, job.max_memory)
-    if start:
+    frame = reader.pixels.nbytes
+    halves = found.side.packing in ("tb", "bt")  # eyes in separate rows
+    release = _hold_one_eye(reader, found.side) if halves and frame >= _EYE_AT_A_TIME_BYTES \
+        else None
+    # With a memory limit, the memory check may still choose one eye at a time:
+    # then decoding waits for it.
+    if start and (job.max_memory is None or release is not None):
         reader.start()
     target = job.target(found)
     outputs = tuple(_outputs(out_path, job.to, target.packing is not None))
     out_format = output_format(out_path)
     plan = plan_colour(info, channels, out_format, out_path, job.colour,
                        layout=reading.layout)
-    held = reader.pixels.nbytes // (2 if release is not None else 1)
-    _check_memory(job, found.side, target, channels, plan.working_dtype, held, whole=False)
+    try:
+        _check_memory(job, found.side, target, channels, plan.working_dtype,
+                      frame // (2 if release is not None else 1), whole=False)
+    except ResourceError:
+        if release is not None or not halves or job.max_memory is None:
+            raise
+        _check_memory(job, found.side, target, channels, plan.working_dtype, frame // 2,
+                      whole=False)  # one eye fits: run so
+        release = _hold_one_eye(reader, found.side)
+    if start:
+        reader.start()
     attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to),
                                   out_format)
     if reading.part is not None and job.part is None:  # one of every part: keep its name
@@ -657,23 +680,16 @@ def _write_part(part: _PartJob, writer: ImageWriter) -> None:
 _EYE_AT_A_TIME_BYTES = 1 << 30
 
 
-def _one_eye_at_a_time(reader: ImageReader, side: Any, limit: int | None
-                       ) -> Callable[[slice], None] | None:
-    """For a huge over/under input (1 GiB decoded, or half the ``max_memory`` limit):
-    decode its top eye only, and the bottom one once the top one is sampled and
-    given back (peak memory: one eye, not two).
+def _hold_one_eye(reader: ImageReader, side: Any) -> Callable[[slice], None]:
+    """For a huge over/under input (1 GiB decoded, or more than ``max_memory``
+    allows with both eyes): decode its top eye only, and the bottom one once the
+    top one is sampled and given back (peak memory: one eye, not two).
 
-    Returns the ``release`` callback of :func:`~panoconv.reprojection.reproject_bands`,
-    or None when the whole frame is held as usual. The decode of the second eye
-    then waits for the first eye's resampling instead of overlapping it.
+    Returns the ``release`` callback of :func:`~panoconv.reprojection.reproject_bands`.
+    The decode of the second eye then waits for the first eye's resampling
+    instead of overlapping it.
     """
-    if side.packing not in ("tb", "bt"):
-        return None
-    frame = reader.pixels.nbytes
-    if frame < _EYE_AT_A_TIME_BYTES and (limit is None or frame <= limit // 2):
-        return None
-    top = side.regions()
-    first = min(rows.stop for rows, _ in top.values())
+    first = min(rows.stop for rows, _ in side.regions().values())
     reader.hold(first)
 
     def release(rows: slice) -> None:

@@ -5,7 +5,9 @@ from __future__ import annotations
 import os
 import time
 
-from ..colourplan import plan_colour
+import numpy as np
+
+from ..colourplan import ColourPlan, plan_colour
 from ..errors import OptionError, check_positive_int, validate_choice
 from ..io import ImageInfo, check_output_path, output_format, write_images
 from ..layouts import STEREO_PACKINGS
@@ -13,6 +15,7 @@ from ..metadata import panorama_attributes
 from ..ods import SYNTH_LAYOUTS, FormatRays, RayLayout
 from ..options import FORMATS, GEARVR_LAYOUTS
 from ..projections import FORMATS as FORMAT_INFO
+from ..resources import check_memory
 from .common import ConvertResult, gpano_attributes, out_paths, write_attributes
 
 __all__ = ["synthesize"]
@@ -44,6 +47,14 @@ def _describe(probe: bool, stereo: bool, eye: str, samples: int, ipd: float,
             f"{samples}×{samples} samples")
 
 
+def _check_memory(height: int, width: int, plan: ColourPlan) -> None:
+    """Refuse a render that cannot fit before tracing a ray (:mod:`panoconv.resources`)."""
+    pixels = height * width
+    check_memory({"image": pixels * 3 * 4,
+                  "encoded": pixels * 3 * np.dtype(plan.encoder.out_dtype).itemsize,
+                  "tracing": 1 << 26})  # bands of 65 536 rays and their temporaries
+
+
 def synthesize(
     out_path: str | os.PathLike[str],
     *,
@@ -52,7 +63,7 @@ def synthesize(
     face_size: int | None = None,
     stereo: bool | None = None,
     eye: str | None = None,
-    convention: str = "gearvr",
+    convention: str | None = None,
     ipd: float | None = None,
     pole_merge: str | None = None,
     convergence: float | None = None,
@@ -93,7 +104,8 @@ def synthesize(
         The eye of a mono output: ``"left"``, ``"right"`` or ``"centre"``
         (default). Refused for stereo outputs, which hold both.
     convention
-        Cube face convention (cube layouts).
+        Gear VR cube convention (``strip``, ``hstrip``, ``faces``; default
+        ``"gearvr"``); refused for other layouts.
     ipd, pole_merge, convergence
         ODS rays of the room (see :func:`~panoconv.ods.ods_rays`); default
         0.064 m, ``"none"``, parallel rays. The probe's rays all start at the
@@ -104,11 +116,14 @@ def synthesize(
         Render the orientation probe instead of the room.
     quality
         JPEG quality 1–100.
-    height, fov, rotation
-        ``"persp"`` only: the view's height (default 1080), horizontal field
-        of view in degrees (default 90) and ``(yaw, pitch, roll)`` camera turn
-        in degrees (CONVENTIONS.md §11); ``eye`` picks the ODS eye whose rays
+    height, fov
+        ``"persp"`` only: the view's height (default 1080) and horizontal field
+        of view in degrees (default 90); ``eye`` picks the ODS eye whose rays
         it renders.
+    rotation
+        ``(yaw, pitch, roll)`` camera turn in degrees (CONVENTIONS.md §11): the
+        rays a conversion with that rotation samples, so the render is the
+        ground truth of ``convert(..., rotation=...)``.
 
     Returns
     -------
@@ -145,15 +160,20 @@ def synthesize(
                               "face_size")
         if stereo:
             raise OptionError("a perspective view shows one eye (eye=...)", "stereo")
+        if convention is not None:
+            raise OptionError("convention applies to the Gear VR cubes, not persp",
+                              "convention")
         return _synthesize_view(out_path, width=width or 1920, height=height or 1080,
                                 fov=90.0 if fov is None else fov, rotation=rotation,
                                 eye=eye or "centre", samples=samples, probe=probe, ipd=ipd,
                                 pole_merge=pole_merge, convergence=convergence,
                                 quality=quality, start=start)
-    for name, value in (("height", height), ("fov", fov), ("rotation", rotation)):
+    for name, value in (("height", height), ("fov", fov)):
         if value is not None:
             raise OptionError(f"{name} is for the persp layout", name)
-    grid, fmt, packing, size = _grid(layout, width, face_size, stereo, eye, convention)
+    grid, fmt, packing, size = _grid(layout, width, face_size, stereo, eye, convention,
+                                     rotation)
+    convention = convention or "gearvr"
     is_stereo = packing is not None
     outputs = out_paths(os.fspath(out_path), layout, is_stereo)
     for candidate in outputs:
@@ -163,7 +183,10 @@ def synthesize(
                      file_format="", colorspace="", attributes={"DateTime": _source_date()})
     out_format = output_format(outputs[0])
     plan = plan_colour(info, 3, out_format, outputs[0])  # before rendering: fail early
+    _check_memory(h, w, plan)
     what = _describe(probe, is_stereo, str(grid.eye), samples, ipd, pole_merge, convergence)
+    if rotation is not None:
+        what += ", camera turned yaw {:g} pitch {:g} roll {:g}".format(*rotation)
     cube = FORMAT_INFO[fmt].size == "face_size"
     where = {"format": fmt, "packing": packing,
              "convention": convention if fmt in GEARVR_LAYOUTS else ""}
@@ -212,6 +235,7 @@ def _synthesize_view(out_path: str | os.PathLike[str], *, width: int, height: in
                      attributes={"DateTime": _source_date()})
     out_format = output_format(out)
     plan = plan_colour(info, 3, out_format, out)  # before rendering: fail early
+    _check_memory(height, width, plan)
     if probe:
         image = render_probe(grid, samples=samples)
     else:
@@ -232,18 +256,25 @@ def _synthesize_view(out_path: str | os.PathLike[str], *, width: int, height: in
 
 
 def _grid(layout: str, width: int | None, face_size: int | None, stereo: bool | None,
-          eye: str | None, convention: str) -> tuple[RayLayout | FormatRays, str, str | None, int]:
+          eye: str | None, convention: str | None,
+          rotation: tuple[float, float, float] | None
+          ) -> tuple[RayLayout | FormatRays, str, str | None, int]:
     """The pixel grid of a synth layout, its format, stereo packing (None: mono) and size.
 
     The equirect packings and Gear VR layouts use :class:`RayLayout` (the
-    fixtures' renderer); every other format its projection (:class:`FormatRays`),
-    both eyes in the format's own packing unless ``stereo`` is False.
+    fixtures' renderer); every other format, and every turned camera, its
+    projection (:class:`FormatRays`: the same rays), both eyes in the format's
+    own packing unless ``stereo`` is False.
     """
     if layout in SYNTH_LAYOUTS:
         fmt = "equirect" if layout in ("mono",) + STEREO_PACKINGS else layout
     else:
         validate_choice("layout", layout, SYNTH_LAYOUTS + _FORMATS_ONLY + ("persp",))
         fmt = layout
+    if convention is not None and fmt not in GEARVR_LAYOUTS:
+        raise OptionError(f"convention applies to the Gear VR cubes "
+                          f"({', '.join(GEARVR_LAYOUTS)}), not {fmt}", "convention")
+    convention = convention or "gearvr"
     takes = FORMAT_INFO[fmt].size
     if takes == "width" and face_size is not None:
         raise OptionError(f"{fmt} layouts take width, not a cube face size", parameter="width")
@@ -253,10 +284,15 @@ def _grid(layout: str, width: int | None, face_size: int | None, stereo: bool | 
     size = (width or 2048) if takes == "width" else (face_size or 512)
     if layout in SYNTH_LAYOUTS:
         grid = RayLayout(layout, size, stereo=stereo, convention=convention, eye=eye)
-        if not grid.is_stereo:
-            return grid, fmt, None, size
         # The right eye first: above in a strip or face set, left in an hstrip.
-        packing = layout if fmt == "equirect" else ("rl" if layout == "hstrip" else "bt")
-        return grid, fmt, packing, size
-    packing = None if stereo is False else FORMAT_INFO[fmt].stereo
-    return FormatRays(fmt, size, packing, convention, eye), fmt, packing, size
+        packing = (None if not grid.is_stereo else layout if fmt == "equirect"
+                   else "rl" if layout == "hstrip" else "bt")
+        if rotation is None:
+            return grid, fmt, packing, size
+        eye = None if packing else grid.eye
+    else:
+        packing = None if stereo is False else FORMAT_INFO[fmt].stereo
+    if packing is not None and eye is not None:
+        raise OptionError(f"eye {eye!r} applies only to mono outputs: a stereo {fmt!r} "
+                          "holds left and right", "eye")
+    return FormatRays(fmt, size, packing, convention, eye, rotation), fmt, packing, size
