@@ -74,3 +74,28 @@ class TestEveryFormat:
         code, _, err = run_cli("synth", tmp_path / "x.exr", "--layout", "eac", "--width", 64)
         assert code == 2 and "face_size" in err.replace("-", "_") and err.count("\n") == 1
         assert list(tmp_path.iterdir()) == []
+
+
+class TestOptionsEveryLayout:
+    def test_camera_turn_is_the_rotated_conversion(self, run_cli, tmp_path, truth) -> None:
+        code, out, err = run_cli("synth", tmp_path / "t.exr", "--width", 256, "--samples", 2,
+                                 "--yaw", 30)
+        assert code == 0 and "camera turned yaw 30" in out, err
+        turned = np.clip(panoconv.read_image(tmp_path / "t.exr"), 0, 1)
+        converted = np.clip(panoconv.reproject(truth, source="equirect", target="equirect",
+                                               rotation=(30.0, 0.0, 0.0)), 0, 1)
+        assert psnr(turned, converted) > 35  # measured 39.6 dB; unturned 18.7
+        assert psnr(turned, truth) < 25
+
+    @pytest.mark.parametrize("args, words", [
+        (("--layout", "eac", "--face-size", 8, "--eye", "left"),
+         "--eye 'left' applies only to mono outputs: a stereo 'eac'"),
+        (("--layout", "cross", "--face-size", 8, "--convention", "kartavr"),
+         "--convention applies to the Gear VR cubes"),
+        (("--layout", "persp", "--convention", "kartavr"), "--convention"),
+        (("--layout", "tb", "--width", 2_000_000), "memory"),
+    ])
+    def test_refusals(self, run_cli, tmp_path, args, words) -> None:
+        code, _, err = run_cli("synth", tmp_path / "x.exr", *args)
+        assert code in (1, 2) and words in err and err.count("\n") == 1, err
+        assert list(tmp_path.iterdir()) == []
