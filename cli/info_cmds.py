@@ -73,10 +73,10 @@ def info_cmd(path: str, as_json: bool) -> None:
         keeps = panorama["keeps_resolution"]
         if "face_size" in keeps:
             rows.append(("resolution", f"cube faces of {keeps['face_size']} keep it "
-                                       "(--face-size; ≈ eye width / π)"))
+                                       f"(--face-size; {keeps['rule']})"))
         elif "width" in keeps:
             rows.append(("resolution", f"an equirect {keeps['width']} wide per eye keeps it "
-                                       "(--width; ≈ π·√2 × face)"))
+                                       f"(--width; {keeps['rule']})"))
     if len(info.parts) > 1:
         rows.append(("parts", "; ".join(f"{p.index} {p.name or '(unnamed)'}"
                                         f"{' view ' + p.view if p.view else ''}: "

@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["KEYS", "panorama_attributes", "read_panorama", "with_iptc"]
+__all__ = ["KEEPS_METADATA", "KEYS", "panorama_attributes", "read_panorama", "with_iptc"]
 
 KEYS = ("format", "stereo", "convention", "colorspace", "eye")
 _IPTC = "IPTC:Instructions"
@@ -68,6 +68,10 @@ def with_iptc(attributes: Mapping[str, Any], file_format: str) -> dict[str, Any]
         pairs = [f"{k}={out[_PREFIX + k]}" for k in KEYS if out.get(_PREFIX + k)]
         out[_IPTC] = "panoconv: " + "; ".join(pairs)
     return out
+
+
+KEEPS_METADATA: tuple[str, ...] = ("openexr", "png", "jpeg", "tiff")
+"""OpenImageIO formats whose files carry panoconv's keys (attributes, text chunks, IPTC)."""
 
 
 def read_panorama(attributes: Mapping[str, Any]) -> dict[str, str]:

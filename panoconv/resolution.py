@@ -25,7 +25,7 @@ import math
 
 from .projections import FORMATS, VR180, Equirect, Projection
 
-__all__ = ["TOLERANCE", "matched_size", "resolution_notes"]
+__all__ = ["TOLERANCE", "matched_size", "matched_size_rule", "resolution_notes"]
 
 TOLERANCE = 1.25
 """A job that enlarges or shrinks by less than this (linearly) gets no note."""
@@ -72,6 +72,24 @@ def matched_size(source: Projection, target_format: str) -> int:
     if target_format == "vr180":
         return max(1, round(width / 2))
     return max(2, 2 * round(width / 2))
+
+
+def matched_size_rule(source: Projection, target_format: str) -> str:
+    """The rule :func:`matched_size` applies, in words: ``"≈ eye width / π"`` …"""
+    info = FORMATS[target_format]
+    face = getattr(source, "face_size", None)
+    eac = target_format == "eac"
+    if face is not None and info.size == "face_size" and (source.format == "eac") == eac:
+        return "the same faces"
+    if face is not None:
+        width = "4 × face" if source.format == "eac" else "π·√2 × face"
+    elif isinstance(source, VR180):
+        width = "2 × eye width"  # a VR180 eye is half an equirect
+    else:
+        width = "eye width"
+    if info.size == "face_size":
+        return f"≈ {width} / {'4' if eac else 'π'}"
+    return f"≈ {width} / 2" if target_format == "vr180" else f"≈ {width}"
 
 
 def resolution_notes(source: Projection, target: Projection, target_format: str,

@@ -171,6 +171,16 @@ class TestInfo:
         code, _, err = run_cli("info", tmp_path / "x.exr")
         assert code == 1 and "no such file" in err
 
+    def test_face_set_evidence_is_the_names(self, run_cli, tmp_path) -> None:
+        for name in ("r_px", "l_px"):  # not written by panoconv: no metadata
+            for face in ("px", "nx", "py", "ny", "pz", "nz"):
+                panoconv.write_image(tmp_path / f"s_{name[0]}_{face}.png",
+                                     np.zeros((8, 8, 3), np.uint8))
+        code, out, _ = run_cli("info", tmp_path / "s_r_px.png", "--json")
+        pano = json.loads(out)["panorama"]
+        assert code == 0 and (pano["format"], pano["stereo"]) == ("faces", "bt")
+        assert pano["evidence"]["format"] == pano["evidence"]["stereo"] == "name"
+
 
 class TestProcess:
     def test_python_m_and_exit_codes(self, equi_tb, tmp_path) -> None:
@@ -390,4 +400,5 @@ class TestAntialiasAndResolution:
         code, out, _ = run_cli("info", strip)
         assert "an equirect 72 wide per eye keeps it" in out
         code, out, _ = run_cli("info", tmp_path / "e.exr", "--json")
-        assert json.loads(out)["panorama"]["keeps_resolution"] == {"face_size": 163}
+        assert json.loads(out)["panorama"]["keeps_resolution"] == {
+            "face_size": 163, "rule": "≈ eye width / π"}

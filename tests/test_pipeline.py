@@ -223,6 +223,21 @@ class TestGenericConvert:
         assert src.read_bytes() == before
 
 
+class TestFormatsWithoutMetadata:
+    def test_note_only_when_the_shape_would_mislead(self, tmp_path) -> None:
+        src = tmp_path / "e_TB.exr"
+        panoconv.write_image(src, np.concatenate([field_equirect(64), field_equirect(64, eye_shift=0.4)]))
+        quiet = panoconv.convert(src, tmp_path / "a.hdr", to="strip", face_size=8)
+        assert not any("cannot record" in n for n in quiet.notes)  # a strip reads as one
+        kart = panoconv.convert(src, tmp_path / "b.hdr", to="strip", face_size=8,
+                                out_convention="kartavr")
+        assert any("cannot record its layout (strip bt kartavr)" in n for n in kart.notes)
+        bt = panoconv.convert(src, tmp_path / "c.hdr", to="equirect", out_packing="bt")
+        assert any("(equirect bt)" in n for n in bt.notes)
+        assert not any("cannot record" in n for n in panoconv.convert(
+            src, tmp_path / "d.exr", to="equirect", out_packing="bt").notes)
+
+
 class TestMemoryLimit:
     def test_refused_before_anything_is_written(self, tb_exr, tmp_path) -> None:
         from panoconv.errors import ResourceError

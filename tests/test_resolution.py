@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from panoconv.projections import make_projection
-from panoconv.resolution import TOLERANCE, matched_size, resolution_notes
+from panoconv.resolution import TOLERANCE, matched_size, matched_size_rule, resolution_notes
 
 
 class TestMatchedSize:
@@ -20,6 +20,21 @@ class TestMatchedSize:
         eac = make_projection("eac", 1000)
         assert matched_size(eac, "equirect") == 4000 and matched_size(eac, "eac") == 1000
         assert matched_size(make_projection("vr180", 4096), "equirect") == 8192
+
+
+class TestMatchedSizeRule:
+    def test_each_rule_gives_its_size(self) -> None:
+        # The words info prints, checked against the size they describe.
+        cases = [(make_projection("equirect", 4096), "strip", "≈ eye width / π", 4096 / math.pi),
+                 (make_projection("vr180", 256), "strip", "≈ 2 × eye width / π", 512 / math.pi),
+                 (make_projection("eac", 64), "equirect", "≈ 4 × face", 256),
+                 (make_projection("strip", 64), "equirect", "≈ π·√2 × face",
+                  math.pi * math.sqrt(2) * 64),
+                 (make_projection("equirect", 4096), "eac", "≈ eye width / 4", 1024)]
+        for source, fmt, rule, size in cases:
+            assert matched_size_rule(source, fmt) == rule
+            assert abs(matched_size(source, fmt) - size) <= 1
+        assert matched_size_rule(make_projection("strip", 8), "cross") == "the same faces"
 
 
 class TestResolutionNotes:

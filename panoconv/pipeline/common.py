@@ -10,7 +10,7 @@ from .. import __version__
 from ..colourplan import ColourPlan
 from ..io import ImageInfo
 from ..layouts import face_paths
-from ..metadata import with_iptc
+from ..metadata import KEEPS_METADATA, with_iptc
 
 __all__ = ["ConvertResult", "gpano_attributes", "out_paths", "write_attributes"]
 
@@ -91,3 +91,38 @@ def write_attributes(info: ImageInfo | None, plan: ColourPlan,
     if plan.alpha is not None and plan.encoder.to_integer:
         attributes["oiio:UnassociatedAlpha"] = 1  # the encoder wrote straight alpha
     return with_iptc(attributes, file_format)
+
+
+def lost_metadata_notes(file_format: str, path: str, shape: tuple[int, ...], fmt: str,
+                        packing: str | None, convention: str = "") -> tuple[str, ...]:
+    """A note when an output's format keeps no panoconv keys (HDR, WebP, GIF …) and
+    its shape and name alone would be read as something else (eyes swapped, another
+    convention, an unknown layout); else none.
+
+    Parameters
+    ----------
+    file_format, path
+        The output's OpenImageIO format name and path.
+    shape
+        ``(H, W, …)`` of the output file.
+    fmt, packing, convention
+        What it holds: format, stereo packing (None: mono), Gear VR convention.
+    """
+    if not file_format or file_format in KEEPS_METADATA:
+        return ()
+    from ..detect import describe_input
+    from ..errors import LayoutError
+
+    try:
+        read = describe_input(shape[0], shape[1], filename=path)
+        same = (read.format, read.packing, read.convention or "") == (
+            fmt, packing, convention if read.convention else "")
+    except LayoutError:
+        same = False
+    if same:
+        return ()
+    what = f"{fmt} {packing or 'mono'}" + (f" {convention}" if convention else "")
+    note = (f"{path} ({file_format}) cannot record its layout ({what}); read back, it is "
+            "guessed from its shape and name alone, and differently: write EXR, PNG, JPEG "
+            "or TIFF, or name the layout with --from/--in-stereo/--convention when reading it")
+    return (note,)

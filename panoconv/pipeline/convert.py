@@ -53,7 +53,13 @@ from ..metadata import panorama_attributes
 from ..options import ANTIALIAS, FORMATS, PACKINGS
 from ..projections import FORMATS as FORMAT_INFO
 from ..resources import check_memory, parse_size
-from .common import ConvertResult, gpano_attributes, out_paths, write_attributes
+from .common import (
+    ConvertResult,
+    gpano_attributes,
+    lost_metadata_notes,
+    out_paths,
+    write_attributes,
+)
 
 __all__ = ["convert", "job_table"]
 
@@ -604,7 +610,8 @@ class _PartJob:
             source_layout=_layout_words(found.side, found.format, (h, w)),
             target_layout=_layout_words(target, job.to),
             notes=self.reading.notes + tuple(self.reader.notes) + tuple(found.notes)
-            + tuple(self.plan.finish_notes()) + tuple(_resolution_notes(found, target, job)),
+            + tuple(self.plan.finish_notes()) + tuple(_resolution_notes(found, target, job))
+            + _lost_metadata(self.outputs, self.shape, target, job.to),
             colour=self.plan.summary,
         )
 
@@ -699,6 +706,16 @@ def _hold_one_eye(reader: ImageReader, side: Any) -> Callable[[slice], None]:
     return release
 
 
+def _lost_metadata(outputs: Sequence[str], shape: tuple[int, ...], target: Any,
+                   fmt: str) -> tuple[str, ...]:
+    """The note of a one-file output whose format cannot say what it holds."""
+    if len(outputs) != 1:  # face sets and per-eye files: their names say it
+        return ()
+    convention = getattr(target.projection, "convention", "") or ""
+    return lost_metadata_notes(output_format(outputs[0]), outputs[0], shape, fmt,
+                               target.packing, convention)
+
+
 def _resolution_notes(found: InputDescription, target: Any, job: _Job) -> list[str]:
     """A note when the job invents resolution or aliases it away (:mod:`panoconv.resolution`)."""
     from ..resolution import resolution_notes
@@ -787,7 +804,9 @@ def _whole(inputs: _Inputs, out_path: PathLike | EyePaths, job: _Job) -> dict[st
         outputs=tuple(outputs), shape=tuple(encoded[0].shape), dtype=str(encoded[0].dtype),
         source_layout=source_words, target_layout=_layout_words(target, job.to),
         notes=reading.notes + read_notes + tuple(found.notes) + tuple(plan.finish_notes())
-        + tuple(_resolution_notes(found, target, job)), colour=plan.summary,
+        + tuple(_resolution_notes(found, target, job))
+        + _lost_metadata(tuple(map(os.fspath, outputs)), encoded[0].shape, target, job.to),
+        colour=plan.summary,
     )
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
 from typing import Any
@@ -50,22 +51,23 @@ class FileDescription:
         fmt = "faces" if len(self.files) > 1 else self.panorama.format
         return describe_side(self.panorama.side, fmt)
 
-    def keeps_resolution(self) -> dict[str, int]:
-        """The output sizes that keep this panorama's resolution, per eye (empty if unknown).
+    def keeps_resolution(self) -> dict[str, Any]:
+        """The output size that keeps this panorama's resolution, per eye (empty if unknown).
 
-        For an equirect or VR180 input, ``{"face_size": N}`` of a cube (≈ W/π);
-        for a cube or EAC input, ``{"width": W}`` of an equirect (≈ π·√2·N, EAC
-        4N). See :mod:`panoconv.resolution`.
+        For an equirect or VR180 input, ``{"face_size": N, "rule": …}`` of a
+        cube (≈ W/π; VR180 ≈ 2W/π); for a cube or EAC input, ``{"width": W,
+        "rule": …}`` of an equirect (≈ π·√2·N, EAC 4N). ``rule`` says it in
+        words. See :mod:`panoconv.resolution`.
         """
         if self.panorama is None:
             return {}
         from ..projections import FORMATS as INFO
-        from ..resolution import matched_size
+        from ..resolution import matched_size, matched_size_rule
 
         projection = self.panorama.side.projection
-        if INFO[self.panorama.format].size == "width":
-            return {"face_size": matched_size(projection, "strip")}
-        return {"width": matched_size(projection, "equirect")}
+        key, fmt = (("face_size", "strip") if INFO[self.panorama.format].size == "width"
+                    else ("width", "equirect"))
+        return {key: matched_size(projection, fmt), "rule": matched_size_rule(projection, fmt)}
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready fields; sizes are numbers; the colour space by its canonical name."""
@@ -148,6 +150,9 @@ def describe_file(path: str | os.PathLike[str], *, source: str | None = None,
             found = describe_input(height, width, attributes=info.attributes, source="strip",
                                    packing="bt" if faces.stereo else None,
                                    stereo=bool(faces.stereo), convention=convention)
+            # The face and eye names said it (NAME_r_px …), not an option.
+            found = dataclasses.replace(found, evidence={**found.evidence, "format": "name",
+                                                         "stereo": "name"})
         else:
             found = describe_input(height, width, filename=path, attributes=info.attributes,
                                    source=source, stereo=stereo, packing=packing,

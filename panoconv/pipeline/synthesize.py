@@ -16,7 +16,13 @@ from ..ods import SYNTH_LAYOUTS, FormatRays, RayLayout
 from ..options import FORMATS, GEARVR_LAYOUTS
 from ..projections import FORMATS as FORMAT_INFO
 from ..resources import check_memory
-from .common import ConvertResult, gpano_attributes, out_paths, write_attributes
+from .common import (
+    ConvertResult,
+    gpano_attributes,
+    lost_metadata_notes,
+    out_paths,
+    write_attributes,
+)
 
 __all__ = ["synthesize"]
 
@@ -214,7 +220,10 @@ def synthesize(
     return ConvertResult(
         inputs=(), outputs=tuple(outputs), source_layout=what, target_layout=target,
         shape=tuple(encoded[0].shape), dtype=str(encoded[0].dtype),
-        seconds=time.perf_counter() - start, notes=tuple(plan.finish_notes()),
+        seconds=time.perf_counter() - start,
+        notes=tuple(plan.finish_notes()) + (lost_metadata_notes(
+            out_format, outputs[0], encoded[0].shape, fmt, packing, where["convention"])
+            if len(outputs) == 1 else ()),
         colour=plan.summary,
     )
 
