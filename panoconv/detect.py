@@ -20,7 +20,7 @@ from .layouts import detect_cube_layout, packing_from_filename
 from .metadata import read_panorama
 from .options import CONVENTIONS, FORMATS, PACKINGS
 from .projections import FORMATS as FORMAT_INFO
-from .reprojection import Side, source_side
+from .sides import Side, source_side
 
 __all__ = ["InputDescription", "describe_input"]
 

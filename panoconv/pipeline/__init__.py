@@ -15,11 +15,27 @@ and the colour layer, and never print.
 
 from __future__ import annotations
 
-from .common import ConvertResult
-from .convert import convert
-from .describe import FileDescription, describe_file
-from .stmap import write_stmap
-from .synthesize import synthesize
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __all__ = ["ConvertResult", "FileDescription", "convert", "describe_file", "synthesize",
            "write_stmap"]
+
+# Each command imports only its own path (``panoconv info`` needs no OpenCV).
+_LAZY = {"ConvertResult": "common", "convert": "convert", "FileDescription": "describe",
+         "describe_file": "describe", "write_stmap": "stmap", "synthesize": "synthesize"}
+
+if TYPE_CHECKING:
+    from .common import ConvertResult
+    from .convert import convert
+    from .describe import FileDescription, describe_file
+    from .stmap import write_stmap
+    from .synthesize import synthesize
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'panoconv.pipeline' has no attribute {name!r}")

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .. import __version__
-from ..colourplan import ColourPlan
 from ..io import ImageInfo
 from ..layouts import face_paths
 from ..metadata import KEEPS_METADATA, with_iptc
+
+if TYPE_CHECKING:  # the colour layer is imported by the jobs that encode
+    from ..colourplan import ColourPlan
 
 __all__ = ["ConvertResult", "gpano_attributes", "out_paths", "write_attributes"]
 

@@ -40,15 +40,15 @@ from ..io import (
     ImageInfo,
     ImageReader,
     ImageWriter,
+    PartLayout,
     check_exr_compression,
     check_output_path,
-    PartLayout,
     check_quality,
     output_format,
     read_image_info,
     write_images,
 )
-from ..layouts import face_paths, parse_face_path
+from ..layouts import face_paths
 from ..metadata import panorama_attributes
 from ..options import ANTIALIAS, FORMATS, PACKINGS
 from ..projections import FORMATS as FORMAT_INFO
@@ -60,42 +60,13 @@ from .common import (
     out_paths,
     write_attributes,
 )
+from .inputs import Inputs as _Inputs
+from .inputs import face_set as _face_set
 
 __all__ = ["convert", "job_table"]
 
 PathLike = str | os.PathLike[str]
 EyePaths = Mapping[str, PathLike]
-
-
-@dataclass(frozen=True)
-class _Inputs:
-    """The files of a job's input: ``kind`` is ``"file"``, ``"faces"`` or ``"eyes"``."""
-
-    kind: str
-    paths: tuple[str, ...]
-    stereo: bool | None = None
-
-
-def _face_set(in_path: str, stereo: bool | None) -> _Inputs | None:
-    """The face set ``in_path`` names (``NAME.ext`` or a member), if it names one."""
-    parsed = parse_face_path(in_path)
-    looks_like_set = parsed is not None or not os.path.exists(in_path) and any(
-        os.path.exists(face_paths(in_path, stereo_set)[0]) for stereo_set in (False, True)
-    )
-    if not looks_like_set:
-        return None
-    if stereo is None:
-        stereo = os.path.exists(face_paths(in_path, True)[0]) or (
-            parsed is not None and parsed[2] is not None
-        )
-    paths = face_paths(in_path, stereo)
-    missing = [p for p in paths if not os.path.exists(p)]
-    if missing:
-        raise LayoutError(
-            f"face set incomplete: {len(missing)} of {len(paths)} files missing, "
-            f"first {missing[0]}"
-        )
-    return _Inputs("faces", tuple(paths), stereo)
 
 
 def _inputs(in_path: PathLike | EyePaths, source: str | None,

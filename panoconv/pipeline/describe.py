@@ -10,7 +10,7 @@ from typing import Any
 from ..detect import InputDescription, describe_input, describe_side
 from ..errors import LayoutError
 from ..io import ImageInfo, read_image_info
-from .convert import _face_set
+from .inputs import face_set as _face_set
 
 __all__ = ["FileDescription", "describe_file"]
 
