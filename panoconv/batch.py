@@ -644,8 +644,36 @@ def _pool_context() -> Any:
         ctx = multiprocessing.get_context("forkserver")
         # Workers fork from a server that has imported the pipeline once.
         ctx.set_forkserver_preload(["panoconv.batch", "panoconv.pipeline", "panoconv.reproject"])
+        _start_forkserver(ctx)
         return ctx
     return multiprocessing.get_context("spawn")
+
+
+def _start_forkserver(ctx: Any) -> None:
+    """Start the fork server with SIGTERM and SIGINT ignored.
+
+    A farm manager stops a task by signalling its whole process group. The fork
+    server, and each worker until its initializer installs :func:`_worker_stop`,
+    would die of the default action — a worker dying so breaks the pool for every
+    frame and can hang its shutdown. An ignored disposition survives exec and fork,
+    so they inherit it. This process blocks the two signals meanwhile: one that
+    arrives in the window stays pending and reaches its own handler afterwards.
+    """
+    import threading
+    from multiprocessing import forkserver
+
+    if threading.current_thread() is not threading.main_thread():
+        forkserver.ensure_running()  # signals are the main thread's business
+        return
+    stopping = {signal.SIGTERM, signal.SIGINT}
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, stopping)
+    handlers = {sig: signal.signal(sig, signal.SIG_IGN) for sig in stopping}
+    try:
+        forkserver.ensure_running()
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 
 _POLL = 0.1  # seconds between checks of the caller's stop() while frames run
@@ -699,7 +727,10 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
             for future in finished:
                 job = pending.pop(future)
                 exc = None if future.cancelled() else future.exception()
-                if future.cancelled() or _interrupted(exc):
+                # A pool broken after a stop (a worker ended by the signal) ran no
+                # frame wrongly: the frame did not run.
+                if future.cancelled() or _interrupted(exc) or (abandoned or stop()) and (
+                        type(exc).__name__ == "BrokenProcessPool"):
                     stopped.append(job.frame)
                     continue
                 if exc is None:

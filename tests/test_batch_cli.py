@@ -201,6 +201,37 @@ class TestInterrupts:
         for name in _outputs(out):  # every output complete
             assert panoconv.read_image(out / name).shape == (2 * 6 * 128, 128, 3)
 
+    @pytest.mark.parametrize("when", ["starting", "mid-run"])
+    def test_sigterm_to_the_whole_group(self, slow_seq, when) -> None:
+        # What a farm manager does to a task: TERM every process of its group —
+        # the parent, the pool's workers (perhaps still starting), the forkserver.
+        folder, args, frames = slow_seq
+        out = folder / "out"
+        proc = _start([*args, "--json"], folder)
+        if when == "starting":
+            time.sleep(0.6)  # imports done, workers being forked
+        else:
+            _wait_for_outputs(out, 2, proc)
+        os.killpg(proc.pid, signal.SIGTERM)
+        stdout, errors = proc.communicate(timeout=60)  # ends, and so do its pipes' holders
+        stderr = errors.decode(errors="replace")
+        assert proc.returncode == 143, stderr
+        summary = json.loads(stdout)
+        assert summary["interrupted"] and summary["failed"] == [], summary["failed"][:3]
+        assert len(summary["done"]) + len(summary["not_run"]) + len(summary["skipped"]) \
+            == len(frames)
+        assert "Traceback" not in stderr and stderr.count("\n") <= 2, stderr
+        assert _temporaries(out) == []
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:  # no process of the group outlives the run
+            try:
+                os.killpg(proc.pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.1)
+        else:
+            pytest.fail("processes of the run's group are still alive")
+
     @pytest.mark.parametrize(("sig", "code", "group"), [
         (signal.SIGTERM, 143, False), (signal.SIGINT, 130, True)])
     def test_signal_mid_run(self, slow_seq, sig, code, group) -> None:

@@ -526,7 +526,8 @@ class ImageReader:
             self._cond.notify_all()  # a decoder waiting at a hold
         if not self._started:
             self._file.close()
-        elif self._thread is not None and self._thread is not threading.current_thread():
+        elif (self._thread is not None and self._thread is not threading.current_thread()
+              and self._thread.ident is not None):  # start() may have been interrupted
             self._thread.join()
 
     def __enter__(self) -> ImageReader:
