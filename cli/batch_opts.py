@@ -20,7 +20,7 @@ from typing import Any
 
 import click
 
-from .common import Failure
+from .common import Failure, flag_message
 
 PROGRESS_MODES = ("auto", "plain", "openjd", "none")
 
@@ -106,7 +106,8 @@ class _Progress:
         self.count += 1
         if result.status == "failed":
             where = "" if result.frame is None else f"{_label(result.frame)}: "
-            message = f"panoconv: error: {where}{result.error}"
+            error = flag_message(result.error, result.error_parameter)
+            message = f"panoconv: error: {where}{error}"
             if self.bar is not None:
                 self.bar.write(message, file=sys.stderr)  # above the bar, not through it
             else:

@@ -24,6 +24,7 @@ __all__ = [
     "Failure",
     "colour_options",
     "common",
+    "flag_message",
     "make_colour",
     "print_result",
     "report",
@@ -86,7 +87,12 @@ def report(func: Callable[..., None] | None = None, *,
 def cli_message(exc: PanoconvError, flags: dict[str, str] | None = None) -> str:
     """The error's message with its library parameter named by the command-line flag."""
     message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    parameter = getattr(exc, "parameter", None)
+    return flag_message(message, getattr(exc, "parameter", None), flags)
+
+
+def flag_message(message: str, parameter: str | None, flags: dict[str, str] | None = None
+                 ) -> str:
+    """``message`` with the library ``parameter`` it names written as its flag."""
     if parameter:
         flag = (flags or FLAG_NAMES).get(parameter, "--" + parameter.replace("_", "-"))
         message = re.sub(rf"(?<![\w-]){re.escape(parameter)}(?![\w-])", flag, message)
@@ -164,8 +170,8 @@ def shared_options(func: Callable[..., None]) -> Callable[..., None]:
             click.option("--allow-damaged", is_flag=True,
                          help="Convert a truncated or corrupt input anyway (with a note)."),
             click.option("--max-memory", metavar="SIZE", default=None,
-                         help="Refuse jobs needing more memory, e.g. 8G [default: what is "
-                              "available]."),
+                         help="Refuse jobs needing more memory, e.g. 8G; with -j N the "
+                              "frames running at once share it [default: what is available]."),
             click.option("-q", "--quiet", is_flag=True, help="Print nothing on success."),
         ]
     ):

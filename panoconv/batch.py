@@ -157,6 +157,9 @@ class FrameResult:
         One-line reason when failed or cancelled, else ``""``.
     error_type
         The exception's class name when failed, else ``""``.
+    error_parameter
+        The library parameter the error is about (``""``: none), so that a
+        command line can name its flag.
     table_source, table_seconds
         How this frame's worker got the remap table (``memory``, ``disk``,
         ``built``, or ``""`` when not fetched) and how long it took.
@@ -176,6 +179,7 @@ class FrameResult:
     cpu_seconds: float = 0.0
     error: str = ""
     error_type: str = ""
+    error_parameter: str = ""
     table_source: str = ""
     table_seconds: float = 0.0
     notes: tuple[str, ...] = ()
@@ -204,11 +208,16 @@ def _output_sets(job: FrameJob) -> list[list[str]]:
 
 
 def _is_valid_image(path: str) -> bool:
-    """An image file OpenImageIO can open (panoconv's outputs are complete or absent)."""
+    """A complete image file: it opens, and its end reads (the check every write makes
+    before its rename: end marker, last row) — a copy cut short by a full disk or a
+    killed transfer is not an output to keep."""
     from .io import read_image_info
+    from .io.writer import verify_written
 
     try:
         info = read_image_info(path)
+        verify_written(path, info.file_format, (info.height, info.width, len(info.channels)),
+                       path)
     except PanoconvError:
         return False
     return info.width > 0 and info.height > 0
@@ -308,6 +317,7 @@ def _convert_frame(job: FrameJob, start: float, inputs: tuple[str, ...],
     except PanoconvError as exc:
         message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         return FrameResult(status="failed", error=message, error_type=type(exc).__name__,
+                           error_parameter=str(getattr(exc, "parameter", None) or ""),
                            seconds=time.perf_counter() - start, table_source=source,
                            table_seconds=table_seconds, peak_rss=_peak_rss(), **base)
     except Exception as exc:  # noqa: BLE001 - a bug, not a bad frame: still this frame's failure
@@ -925,11 +935,24 @@ def _run_plan(run: SequenceRun, plan: SequencePlan, *, jobs: int | None, skip_ba
                 run.table_source, run.table_seconds = _fetch_table(spec, temporary)
 
         run_jobs = plan.jobs(spec)
+        limit = plan.options.get("max_memory")
+        if limit is not None and engine == "processes":
+            # The limit is the run's: frames running at once share it.
+            from .resources import parse_size
+
+            share = parse_size(limit) // workers
+            run_jobs = [dataclasses.replace(job, options={**job.options, "max_memory": share})
+                        for job in run_jobs]
         if engine == "dask":
             yield from _run_dask(run_jobs, str(scheduler), not skip_bad_frames, stop, stopped)
         elif engine == "processes":
-            yield from _run_pool(run_jobs, workers, cache, not skip_bad_frames, stop, stopped,
-                                 prepare)
+            for result in _run_pool(run_jobs, workers, cache, not skip_bad_frames, stop,
+                                    stopped, prepare):
+                if limit is not None and result.error_parameter == "max_memory":
+                    result = dataclasses.replace(result, error=(
+                        f"{result.error} (each of the {workers} frames run at once has its "
+                        f"share of max_memory {limit})"))
+                yield result
         else:
             prepare()
             for k, job in enumerate(run_jobs):

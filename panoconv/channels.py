@@ -49,14 +49,14 @@ def channel_kind(name: str) -> str:
 
     Examples
     --------
-    >>> [channel_kind(n) for n in ("R", "diffuse.G", "A", "Z", "N.x", "P.y")]
-    ['colour', 'colour', 'alpha', 'data', 'data', 'data']
+    >>> [channel_kind(n) for n in ("R", "diffuse.G", "A", "Y", "Z", "N.x", "P.y")]
+    ['colour', 'colour', 'alpha', 'colour', 'data', 'data', 'data']
     """
     layer, last = _split(name)
     base = last.lower()
     if _DISCRETE.search(layer or ""):  # crypto00.R is id data, not colour
         return "data"
-    if base in _COLOUR:
+    if base in _COLOUR or (not layer and last == "Y"):  # a bare Y: luminance, a picture
         return "colour"
     if base in _ALPHA:
         return "alpha"
@@ -185,6 +185,10 @@ def plan_channels(file_channels: Sequence[str], *, select: str | Sequence[str] |
         if not beauty and ordered:  # a layer alone: its R G B (A) are the picture
             beauty = [n for n in ordered if channel_kind(n) != "data"][:4]
         kept = beauty
+        if not kept and ordered:
+            raise OptionError(f"{', '.join(ordered)} hold data (depth, normals, ids …), no "
+                              "picture: this output keeps colour and alpha only; write EXR "
+                              "or a float TIFF to keep data", "channels")
     else:
         kept = ordered
     dropped = tuple(n for n in names if n not in kept)

@@ -122,6 +122,35 @@ class TestConvertFrame:
         assert convert_frame(job).status == "done"
         assert panoconv.read_image(out).shape == (12 * FACE, FACE, 3)
 
+    @pytest.mark.parametrize("ext", ["jpg", "exr", "png"])
+    def test_cut_short_existing_output_is_rewritten(self, seq, ext) -> None:
+        folder, _ = seq
+        out = folder / f"out/s.1001.{ext}"
+        job = FrameJob(1001, str(folder / "in_TB.1001.exr"), str(out), OPTS, skip_existing=True)
+        assert convert_frame(job).status == "done"
+        with open(out, "r+b") as fh:  # a header that opens, the pixels cut short
+            fh.truncate(out.stat().st_size * 2 // 3)
+        assert panoconv.read_image_info(out).width == FACE  # the header still reads
+        assert existing_outputs(job) == ()
+        assert convert_frame(job).status == "done"
+        assert panoconv.read_image(out).shape == (12 * FACE, FACE, 3)
+
+    def test_memory_limit_is_shared_by_the_frames_at_once(self, seq) -> None:
+        # Measured: a frame of this sequence needs about 219 KB. One at a time fits
+        # 300 KB; two at once do not, and say why.
+        folder, pattern = seq
+        one = convert_sequence(pattern, str(folder / "out/a.####.exr"), jobs=1,
+                               skip_bad_frames=True, max_memory="300K", **OPTS)
+        assert len(one.done) == len(FRAMES) and not one.failed
+        two = convert_sequence(pattern, str(folder / "out/b.####.exr"), jobs=2,
+                               skip_bad_frames=True, max_memory="300K", **OPTS)
+        assert not two.done and len(two.failed) == len(FRAMES)
+        assert all("share of max_memory 300K" in r.error and r.error_parameter == "max_memory"
+                   for r in two.failed)
+        both = convert_sequence(pattern, str(folder / "out/c.####.exr"), jobs=2,
+                                skip_bad_frames=True, max_memory="600K", **OPTS)
+        assert len(both.done) == len(FRAMES)
+
     def test_table_source(self, seq) -> None:
         folder, _ = seq
         spec = TableSpec((Equirect(64, 32), CubeMap("strip", 24), None))

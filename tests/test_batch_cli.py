@@ -140,6 +140,13 @@ class TestBatchCommand:
         code, _, err = run_cli("equi2cube", pattern, out, *args)
         assert code == 2 and err.startswith("panoconv: error:") and err.count("\n") == 1
 
+    def test_frame_errors_name_the_flags(self, run_cli, seq) -> None:
+        folder, pattern = seq
+        corrupt(folder / "in_TB.1005.exr")
+        code, _, err = run_cli("equi2cube", pattern, folder / "o.####.jpg", "--face-size", 8,
+                               "--skip-bad-frames", "-j", 1)
+        assert code == 1 and "--allow-damaged reads it anyway" in err and "allow_damaged" not in err
+
     def test_nothing_found(self, run_cli, tmp_path) -> None:
         code, _, err = run_cli("equi2cube", tmp_path / "x.####.exr", tmp_path / "o.####.jpg")
         assert code == 1 and "no frames of" in err

@@ -90,6 +90,13 @@ class TestPlanChannels:
         with pytest.raises(OptionError, match="'Q', no channel"):
             plan_channels(NAMES, select="R,Q", holds_data=True)
 
+    def test_data_alone_to_a_picture_is_refused_by_name(self) -> None:
+        with pytest.raises(OptionError, match="Z hold data .* write EXR or a float TIFF"):
+            plan_channels(("Z",), select=None, holds_data=False)
+        assert plan_channels(("Z",), select=None, holds_data=True).names == ("Z",)
+        # A bare Y is luminance: a grey picture, kept as one.
+        assert plan_channels(("Y",), select=None, holds_data=False).names == ("Y",)
+
 
 class TestRenderPasses:
     def test_exr_keeps_every_pass_and_the_sum(self, render, tmp_path) -> None:
@@ -222,6 +229,18 @@ class TestMultiViewAndParts:
         rgb = panoconv.convert(path, tmp_path / "c.exr", face_size=16, channels="R,G,B")
         assert panoconv.read_image_info(tmp_path / "c.exr").parts[0].channels == ("R", "G", "B")
         assert len(panoconv.read_image_info(tmp_path / "c.exr").parts) == 1 and rgb.notes
+
+    def test_channels_are_found_in_their_part(self, tmp_path) -> None:
+        path = str(tmp_path / "mp.exr")
+        self._multi_part(path)
+        depth = panoconv.convert(path, tmp_path / "z.exr", face_size=16, channels="Z")
+        assert any("read part 'depth'" in n for n in depth.notes)
+        assert np.array_equal(panoconv.read_image(tmp_path / "z.exr"), panoconv.read_image(
+            panoconv.convert(path, tmp_path / "p.exr", face_size=16, part="depth").outputs[0]))
+        faces = panoconv.convert(path, tmp_path / "f.exr", to="faces", face_size=8)
+        assert any("a face set holds one part" in n for n in faces.notes)
+        with pytest.raises(OptionError, match="Z hold data"):  # a picture of depth: no
+            panoconv.convert(path, tmp_path / "z.png", face_size=16, part="depth")
 
     def test_a_part_that_cannot_be_converted_is_named(self, tmp_path) -> None:
         path = str(tmp_path / "mp.exr")

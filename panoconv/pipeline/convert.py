@@ -474,17 +474,40 @@ def _reading(path: str, out_path: str, job: _Job, part: int | None = None) -> _R
         notes.append(f"read the {header.eyes['left'].view!r} and "
                      f"{header.eyes['right'].view!r} views as the left and right eyes")
     elif part is None and job.part is None and len(header.parts) > 1:
-        if out_format == "openexr" and job.channels is None and job.to != "faces":
+        if job.channels is not None:  # the part that has them
+            found = _part_with(header, job.channels, holds_data)
+            if found is not None:
+                notes.append(f"read part {header.parts[found].name or found!r} of "
+                             f"{len(header.parts)}: it has the channels asked for")
+            if found:  # part 0 is what is read by default
+                part = found
+                header = read_image_info(path, part=part)
+                names = header.channels
+        elif out_format == "openexr" and job.to != "faces":
             return _Reading(None, None, plan_channels(names, select=None, holds_data=True), job,
                             parts=tuple(range(len(header.parts))))
-        notes.append(f"converted part {header.parts[0].name or 0!r} of {len(header.parts)} "
-                     "(choose one with part=, or --part; an EXR output keeps every part)")
+        else:
+            why = ("a face set holds one part" if job.to == "faces"
+                   else "an EXR output keeps every part")
+            notes.append(f"converted part {header.parts[0].name or 0!r} of "
+                         f"{len(header.parts)} (choose one with part=, or --part; {why})")
     layout = plan_channels(names, select=job.channels, holds_data=holds_data)
     data = [n for n in layout.dropped if job.channels is None]
     if data:
         notes.append(f"{out_format} output holds the picture only: dropped "
                      f"{', '.join(data)} (EXR or float TIFF keep render passes and data)")
     return _Reading(job.part if part is None else part, eye, layout, job, tuple(notes))
+
+
+def _part_with(header: ImageInfo, channels: str | Sequence[str], holds_data: bool) -> int | None:
+    """The first part of a multi-part file that has every channel (or the layer) asked for."""
+    for candidate in header.parts:
+        try:
+            plan_channels(candidate.channels, select=channels, holds_data=holds_data)
+        except OptionError:
+            continue
+        return candidate.index
+    return None
 
 
 def _stream(in_path: str, out_path: str, job: _Job) -> dict[str, Any]:
