@@ -279,3 +279,44 @@ def test_info_lists_parts_and_eyes(tmp_path, run_cli) -> None:
     code, text, _ = run_cli("info", path, "--json")
     fields = json.loads(text)
     assert [p["name"] for p in fields["parts"]] == ["beauty", "extra"]
+
+
+def test_info_reads_a_multi_view_exr_as_converted(tmp_path, run_cli) -> None:
+    import json
+
+    left, right = field_equirect(W), field_equirect(W, eye_shift=0.4)
+    spec = oiio.ImageSpec(W, W // 2, 6, "float")
+    spec.channelnames = ("R", "G", "B", "right.R", "right.G", "right.B")
+    spec.attribute("multiView", oiio.TypeDesc("string[2]"), ("left", "right"))
+    out = oiio.ImageOutput.create(str(tmp_path / "mv.exr"))
+    out.open(str(tmp_path / "mv.exr"), spec)
+    out.write_image(np.concatenate([left, right], -1))
+    out.close()
+    code, text, _ = run_cli("info", tmp_path / "mv.exr", "--json")
+    pano = json.loads(text)["panorama"]
+    assert code == 0 and (pano["format"], pano["stereo"]) == ("equirect", "tb")
+    assert pano["evidence"]["stereo"] == "views" and pano["eye_width"] == W
+    converted = panoconv.convert(tmp_path / "mv.exr", tmp_path / "s.exr", face_size=16)
+    assert converted.shape == (12 * 16, 16, 3)  # the stereo info describes
+
+
+def test_multi_view_parts_left_out_are_named(tmp_path) -> None:
+    path = str(tmp_path / "mvz.exr")
+    specs = []
+    for names, name, view in ((("R", "G", "B"), "rgba.left", "left"),
+                              (("R", "G", "B"), "rgba.right", "right"), (("Z",), "depth", None)):
+        spec = oiio.ImageSpec(W, W // 2, len(names), "float")
+        spec.channelnames = names
+        spec.attribute("name", name)
+        if view:
+            spec.attribute("view", view)
+        specs.append(spec)
+    out = oiio.ImageOutput.create(path)
+    out.open(path, tuple(specs))
+    for k, spec in enumerate(specs):
+        if k:
+            out.open(path, spec, "AppendSubimage")
+        out.write_image(np.ones((W // 2, W, spec.nchannels), np.float32))
+    out.close()
+    result = panoconv.convert(path, tmp_path / "o.exr", face_size=8)
+    assert any("left out part depth" in n for n in result.notes)

@@ -473,6 +473,11 @@ def _reading(path: str, out_path: str, job: _Job, part: int | None = None) -> _R
         job = _replace(job, packing="tb", stereo=True)
         notes.append(f"read the {header.eyes['left'].view!r} and "
                      f"{header.eyes['right'].view!r} views as the left and right eyes")
+        eye_parts = {source.part for source in header.eyes.values()}
+        others = [p.name or str(p.index) for p in header.parts if p.index not in eye_parts]
+        if others:
+            notes.append(f"left out part{'s' * (len(others) > 1)} {', '.join(others)} "
+                         "(the eyes' views are converted; choose a part with part=, or --part)")
     elif part is None and job.part is None and len(header.parts) > 1:
         if job.channels is not None:  # the part that has them
             found = _part_with(header, job.channels, holds_data)

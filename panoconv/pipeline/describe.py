@@ -153,6 +153,13 @@ def describe_file(path: str | os.PathLike[str], *, source: str | None = None,
             # The face and eye names said it (NAME_r_px …), not an option.
             found = dataclasses.replace(found, evidence={**found.evidence, "format": "name",
                                                          "stereo": "name"})
+        elif set(info.eyes) == {"left", "right"} and packing in (None, "tb") and stereo \
+                is not False:  # a multi-view EXR: its eyes are read over/under, as converted
+            height *= 2
+            found = describe_input(height, width, filename=path, attributes=info.attributes,
+                                   source=source, stereo=True, packing="tb",
+                                   convention=convention)
+            found = dataclasses.replace(found, evidence={**found.evidence, "stereo": "views"})
         else:
             found = describe_input(height, width, filename=path, attributes=info.attributes,
                                    source=source, stereo=stereo, packing=packing,
