@@ -53,6 +53,7 @@ def info_cmd(path: str, as_json: bool) -> None:
     fields = described.as_dict()
     if as_json:
         click.echo(json.dumps(fields, ensure_ascii=False))
+        _refuse_damage(described.damage)
         return
     info = described.info
     rows = [
@@ -88,5 +89,16 @@ def info_cmd(path: str, as_json: bool) -> None:
     if windows[0] and windows[1] and windows[0] != windows[1]:
         rows.append(("windows", "display {width}×{height}+{x}+{y}".format(**windows[0])
                      + ", data {width}×{height}+{x}+{y}".format(**windows[1])))
+    if described.damage:
+        rows.append(("damage", described.damage))
     for key, value in rows:
         click.echo(f"{key + ':':12}{value}")
+    _refuse_damage(described.damage)
+
+
+def _refuse_damage(damage: str) -> None:
+    """A file cut short is described, then refused (exit 1): a farm's check sees it."""
+    if damage:
+        from panoconv.errors import ImageIOError
+
+        raise ImageIOError(f"damaged: {damage}")

@@ -171,6 +171,21 @@ class TestInfo:
         code, _, err = run_cli("info", tmp_path / "x.exr")
         assert code == 1 and "no such file" in err
 
+    @pytest.mark.parametrize("ext", ["exr", "jpg", "png"])
+    def test_a_file_cut_short_is_described_then_refused(self, run_cli, tmp_path, ext) -> None:
+        path = tmp_path / f"s.{ext}"
+        pixels = np.random.default_rng(3).random((96, 192, 3))
+        panoconv.write_image(path, pixels.astype(np.float32) if ext == "exr"
+                             else (pixels * 255).astype(np.uint8))
+        assert run_cli("info", path)[0] == 0
+        with open(path, "r+b") as fh:
+            fh.truncate(path.stat().st_size * 2 // 3)
+        code, out, err = run_cli("info", path)
+        assert code == 1 and "size:       192×96" in out and "damage:" in out
+        assert err.startswith("panoconv: error: damaged:") and err.count("\n") == 1
+        code, out, _ = run_cli("info", path, "--json")
+        assert code == 1 and json.loads(out)["damage"]
+
     def test_face_set_evidence_is_the_names(self, run_cli, tmp_path) -> None:
         for name in ("r_px", "l_px"):  # not written by panoconv: no metadata
             for face in ("px", "nx", "py", "ny", "pz", "nz"):

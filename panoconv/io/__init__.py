@@ -18,7 +18,7 @@ sets, repair after a kill), :mod:`.tempfiles` (temporaries that name their owner
 from __future__ import annotations
 
 from .commit import RecoveryReport, recover_folder
-from .info import EyeSource, ImageInfo, PartInfo, Window, read_image_info
+from .info import EyeSource, ImageInfo, PartInfo, Window, ending_problem, read_image_info
 from .paths import atomic_path, check_output_path
 from .reader import ImageReader, read_image, read_pixels
 from .writer import (
@@ -46,6 +46,7 @@ __all__ = [
     "check_exr_compression",
     "check_output_path",
     "check_quality",
+    "ending_problem",
     "output_format",
     "read_image",
     "read_image_info",

@@ -35,6 +35,7 @@ __all__ = [
     "Window",
     "clear_oiio_error",
     "display_path",
+    "ending_problem",
     "info_of",
     "open_input",
     "read_image_info",
@@ -433,6 +434,46 @@ def read_image_info(path: str | bytes | os.PathLike[Any], *,
     opened = open_input(path)
     try:
         return info_of(display_path(path), opened.inp, part)
+    finally:
+        with contextlib.suppress(Exception):
+            opened.close()
+
+
+# What a complete file ends with (JPEG may carry trailing bytes after its marker).
+_ENDINGS = {"jpeg": (b"\xff\xd9", 4096), "png": (b"IEND\xaeB`\x82", 0)}
+
+
+def ending_problem(path: str | bytes | os.PathLike[Any]) -> str:
+    """Why a file looks cut short, read cheaply (``""`` when its end reads).
+
+    JPEG and PNG must hold their end marker near the end; EXR and TIFF must give
+    the last row of every part's data window. A truncated copy (full disk,
+    killed transfer) fails this while its header still reads.
+    """
+    opened = open_input(path)
+    try:
+        inp = opened.inp
+        fmt = str(inp.format_name())
+        if fmt in _ENDINGS:
+            marker, slack = _ENDINGS[fmt]
+            with open(path, "rb") as fh:
+                size = fh.seek(0, os.SEEK_END)
+                fh.seek(max(0, size - len(marker) - slack))
+                if marker not in fh.read():
+                    return f"its {fmt.upper()} end marker is missing ({size} bytes)"
+            return ""
+        if fmt not in ("openexr", "tiff"):
+            return ""
+        index = 0
+        while inp.seek_subimage(index, 0):
+            spec = inp.spec()
+            if inp.read_scanline(spec.y + spec.height - 1, 0, "float") is None:
+                reason = (inp.geterror() or clear_oiio_error()).strip().splitlines()
+                return f"part {index}'s last row does not read" + (
+                    f" ({reason[0]})" if reason else "")
+            index += 1
+        clear_oiio_error()
+        return ""
     finally:
         with contextlib.suppress(Exception):
             opened.close()

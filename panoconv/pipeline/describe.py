@@ -9,7 +9,7 @@ from typing import Any
 
 from ..detect import InputDescription, describe_input, describe_side
 from ..errors import LayoutError
-from ..io import ImageInfo, read_image_info
+from ..io import ImageInfo, ending_problem, read_image_info
 from .inputs import face_set as _face_set
 
 __all__ = ["FileDescription", "describe_file"]
@@ -34,6 +34,9 @@ class FileDescription:
         when they cannot be decided.
     problem
         Why they cannot be decided (``""`` when they can).
+    damage
+        Why a file of it looks cut short (:func:`~panoconv.io.ending_problem`),
+        ``""`` when every file's end reads.
     """
 
     path: str
@@ -43,6 +46,7 @@ class FileDescription:
     width: int
     panorama: InputDescription | None
     problem: str = ""
+    damage: str = ""
 
     def layout_words(self) -> str:
         """E.g. ``"strip bt (right eye on top), face 512, gearvr"`` or the problem."""
@@ -93,6 +97,7 @@ class FileDescription:
             "display_window": _window(info.display_window),
             "data_window": _window(info.data_window),
             "notes": list(info.notes),
+            "damage": self.damage or None,
         }
         p = self.panorama
         if p is not None:
@@ -165,5 +170,15 @@ def describe_file(path: str | os.PathLike[str], *, source: str | None = None,
                                    source=source, stereo=stereo, packing=packing,
                                    convention=convention)
     except LayoutError as exc:
-        return FileDescription(path, files, info, height, width, None, str(exc))
-    return FileDescription(path, files, info, height, width, found)
+        return FileDescription(path, files, info, height, width, None, str(exc),
+                               _damage(files))
+    return FileDescription(path, files, info, height, width, found, damage=_damage(files))
+
+
+def _damage(files: tuple[str, ...]) -> str:
+    """The first file that looks cut short, and why (``""``: none)."""
+    for name in files:
+        problem = ending_problem(name)
+        if problem:
+            return f"{name}: {problem}"
+    return ""
