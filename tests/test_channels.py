@@ -167,16 +167,22 @@ class TestRenderPasses:
         assert code == 2 and "--channels" in err
 
 
+def _multi_view(path) -> tuple[np.ndarray, np.ndarray]:
+    """A stereo multi-view EXR (views left and right in one part); returns the eyes."""
+    left, right = field_equirect(W), field_equirect(W, eye_shift=0.4)
+    spec = oiio.ImageSpec(W, W // 2, 6, "float")
+    spec.channelnames = ("R", "G", "B", "right.R", "right.G", "right.B")
+    spec.attribute("multiView", oiio.TypeDesc("string[2]"), ("left", "right"))
+    out = oiio.ImageOutput.create(str(path))
+    out.open(str(path), spec)
+    out.write_image(np.concatenate([left, right], -1))
+    out.close()
+    return left, right
+
+
 class TestMultiViewAndParts:
     def test_multi_view_exr_is_read_as_two_eyes(self, tmp_path) -> None:
-        left, right = field_equirect(W), field_equirect(W, eye_shift=0.4)
-        spec = oiio.ImageSpec(W, W // 2, 6, "float")
-        spec.channelnames = ("R", "G", "B", "right.R", "right.G", "right.B")
-        spec.attribute("multiView", oiio.TypeDesc("string[2]"), ("left", "right"))
-        out = oiio.ImageOutput.create(str(tmp_path / "mv.exr"))
-        out.open(str(tmp_path / "mv.exr"), spec)
-        out.write_image(np.concatenate([left, right], -1))
-        out.close()
+        left, right = _multi_view(tmp_path / "mv.exr")
         result = panoconv.convert(tmp_path / "mv.exr", tmp_path / "s.exr", face_size=32)
         assert result.shape == (12 * 32, 32, 3)  # stereo: twelve faces
         assert any("views as the left and right eyes" in n for n in result.notes)
@@ -284,14 +290,7 @@ def test_info_lists_parts_and_eyes(tmp_path, run_cli) -> None:
 def test_info_reads_a_multi_view_exr_as_converted(tmp_path, run_cli) -> None:
     import json
 
-    left, right = field_equirect(W), field_equirect(W, eye_shift=0.4)
-    spec = oiio.ImageSpec(W, W // 2, 6, "float")
-    spec.channelnames = ("R", "G", "B", "right.R", "right.G", "right.B")
-    spec.attribute("multiView", oiio.TypeDesc("string[2]"), ("left", "right"))
-    out = oiio.ImageOutput.create(str(tmp_path / "mv.exr"))
-    out.open(str(tmp_path / "mv.exr"), spec)
-    out.write_image(np.concatenate([left, right], -1))
-    out.close()
+    _multi_view(tmp_path / "mv.exr")
     code, text, _ = run_cli("info", tmp_path / "mv.exr", "--json")
     pano = json.loads(text)["panorama"]
     assert code == 0 and (pano["format"], pano["stereo"]) == ("equirect", "tb")

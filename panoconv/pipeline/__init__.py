@@ -15,8 +15,9 @@ and the colour layer, and never print.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_attributes
 
 __all__ = ["ConvertResult", "FileDescription", "convert", "describe_file", "synthesize",
            "write_stmap"]
@@ -33,9 +34,4 @@ if TYPE_CHECKING:
     from .synthesize import synthesize
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'panoconv.pipeline' has no attribute {name!r}")
+__getattr__ = lazy_attributes(__name__, _LAZY, globals())
