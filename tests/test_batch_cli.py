@@ -140,6 +140,13 @@ class TestBatchCommand:
         code, _, err = run_cli("equi2cube", pattern, out, *args)
         assert code == 2 and err.startswith("panoconv: error:") and err.count("\n") == 1
 
+    def test_frame_errors_name_the_flags(self, run_cli, seq) -> None:
+        folder, pattern = seq
+        corrupt(folder / "in_TB.1005.exr")
+        code, _, err = run_cli("equi2cube", pattern, folder / "o.####.jpg", "--face-size", 8,
+                               "--skip-bad-frames", "-j", 1)
+        assert code == 1 and "--allow-damaged reads it anyway" in err and "allow_damaged" not in err
+
     def test_nothing_found(self, run_cli, tmp_path) -> None:
         code, _, err = run_cli("equi2cube", tmp_path / "x.####.exr", tmp_path / "o.####.jpg")
         assert code == 1 and "no frames of" in err
@@ -200,6 +207,37 @@ class TestInterrupts:
             assert (now.st_ino, now.st_mtime_ns) == (before.st_ino, before.st_mtime_ns)
         for name in _outputs(out):  # every output complete
             assert panoconv.read_image(out / name).shape == (2 * 6 * 128, 128, 3)
+
+    @pytest.mark.parametrize("when", ["starting", "mid-run"])
+    def test_sigterm_to_the_whole_group(self, slow_seq, when) -> None:
+        # What a farm manager does to a task: TERM every process of its group —
+        # the parent, the pool's workers (perhaps still starting), the forkserver.
+        folder, args, frames = slow_seq
+        out = folder / "out"
+        proc = _start([*args, "--json"], folder)
+        if when == "starting":
+            time.sleep(0.6)  # imports done, workers being forked
+        else:
+            _wait_for_outputs(out, 2, proc)
+        os.killpg(proc.pid, signal.SIGTERM)
+        stdout, errors = proc.communicate(timeout=60)  # ends, and so do its pipes' holders
+        stderr = errors.decode(errors="replace")
+        assert proc.returncode == 143, stderr
+        summary = json.loads(stdout)
+        assert summary["interrupted"] and summary["failed"] == [], summary["failed"][:3]
+        assert len(summary["done"]) + len(summary["not_run"]) + len(summary["skipped"]) \
+            == len(frames)
+        assert "Traceback" not in stderr and stderr.count("\n") <= 2, stderr
+        assert _temporaries(out) == []
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline:  # no process of the group outlives the run
+            try:
+                os.killpg(proc.pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.1)
+        else:
+            pytest.fail("processes of the run's group are still alive")
 
     @pytest.mark.parametrize(("sig", "code", "group"), [
         (signal.SIGTERM, 143, False), (signal.SIGINT, 130, True)])

@@ -90,6 +90,13 @@ class TestPlanChannels:
         with pytest.raises(OptionError, match="'Q', no channel"):
             plan_channels(NAMES, select="R,Q", holds_data=True)
 
+    def test_data_alone_to_a_picture_is_refused_by_name(self) -> None:
+        with pytest.raises(OptionError, match="Z hold data .* write EXR or a float TIFF"):
+            plan_channels(("Z",), select=None, holds_data=False)
+        assert plan_channels(("Z",), select=None, holds_data=True).names == ("Z",)
+        # A bare Y is luminance: a grey picture, kept as one.
+        assert plan_channels(("Y",), select=None, holds_data=False).names == ("Y",)
+
 
 class TestRenderPasses:
     def test_exr_keeps_every_pass_and_the_sum(self, render, tmp_path) -> None:
@@ -160,16 +167,22 @@ class TestRenderPasses:
         assert code == 2 and "--channels" in err
 
 
+def _multi_view(path) -> tuple[np.ndarray, np.ndarray]:
+    """A stereo multi-view EXR (views left and right in one part); returns the eyes."""
+    left, right = field_equirect(W), field_equirect(W, eye_shift=0.4)
+    spec = oiio.ImageSpec(W, W // 2, 6, "float")
+    spec.channelnames = ("R", "G", "B", "right.R", "right.G", "right.B")
+    spec.attribute("multiView", oiio.TypeDesc("string[2]"), ("left", "right"))
+    out = oiio.ImageOutput.create(str(path))
+    out.open(str(path), spec)
+    out.write_image(np.concatenate([left, right], -1))
+    out.close()
+    return left, right
+
+
 class TestMultiViewAndParts:
     def test_multi_view_exr_is_read_as_two_eyes(self, tmp_path) -> None:
-        left, right = field_equirect(W), field_equirect(W, eye_shift=0.4)
-        spec = oiio.ImageSpec(W, W // 2, 6, "float")
-        spec.channelnames = ("R", "G", "B", "right.R", "right.G", "right.B")
-        spec.attribute("multiView", oiio.TypeDesc("string[2]"), ("left", "right"))
-        out = oiio.ImageOutput.create(str(tmp_path / "mv.exr"))
-        out.open(str(tmp_path / "mv.exr"), spec)
-        out.write_image(np.concatenate([left, right], -1))
-        out.close()
+        left, right = _multi_view(tmp_path / "mv.exr")
         result = panoconv.convert(tmp_path / "mv.exr", tmp_path / "s.exr", face_size=32)
         assert result.shape == (12 * 32, 32, 3)  # stereo: twelve faces
         assert any("views as the left and right eyes" in n for n in result.notes)
@@ -223,6 +236,18 @@ class TestMultiViewAndParts:
         assert panoconv.read_image_info(tmp_path / "c.exr").parts[0].channels == ("R", "G", "B")
         assert len(panoconv.read_image_info(tmp_path / "c.exr").parts) == 1 and rgb.notes
 
+    def test_channels_are_found_in_their_part(self, tmp_path) -> None:
+        path = str(tmp_path / "mp.exr")
+        self._multi_part(path)
+        depth = panoconv.convert(path, tmp_path / "z.exr", face_size=16, channels="Z")
+        assert any("read part 'depth'" in n for n in depth.notes)
+        assert np.array_equal(panoconv.read_image(tmp_path / "z.exr"), panoconv.read_image(
+            panoconv.convert(path, tmp_path / "p.exr", face_size=16, part="depth").outputs[0]))
+        faces = panoconv.convert(path, tmp_path / "f.exr", to="faces", face_size=8)
+        assert any("a face set holds one part" in n for n in faces.notes)
+        with pytest.raises(OptionError, match="Z hold data"):  # a picture of depth: no
+            panoconv.convert(path, tmp_path / "z.png", face_size=16, part="depth")
+
     def test_a_part_that_cannot_be_converted_is_named(self, tmp_path) -> None:
         path = str(tmp_path / "mp.exr")
         specs = [oiio.ImageSpec(W, W // 2, 3, "float"), oiio.ImageSpec(W, W // 2, 12, "float")]
@@ -260,3 +285,37 @@ def test_info_lists_parts_and_eyes(tmp_path, run_cli) -> None:
     code, text, _ = run_cli("info", path, "--json")
     fields = json.loads(text)
     assert [p["name"] for p in fields["parts"]] == ["beauty", "extra"]
+
+
+def test_info_reads_a_multi_view_exr_as_converted(tmp_path, run_cli) -> None:
+    import json
+
+    _multi_view(tmp_path / "mv.exr")
+    code, text, _ = run_cli("info", tmp_path / "mv.exr", "--json")
+    pano = json.loads(text)["panorama"]
+    assert code == 0 and (pano["format"], pano["stereo"]) == ("equirect", "tb")
+    assert pano["evidence"]["stereo"] == "views" and pano["eye_width"] == W
+    converted = panoconv.convert(tmp_path / "mv.exr", tmp_path / "s.exr", face_size=16)
+    assert converted.shape == (12 * 16, 16, 3)  # the stereo info describes
+
+
+def test_multi_view_parts_left_out_are_named(tmp_path) -> None:
+    path = str(tmp_path / "mvz.exr")
+    specs = []
+    for names, name, view in ((("R", "G", "B"), "rgba.left", "left"),
+                              (("R", "G", "B"), "rgba.right", "right"), (("Z",), "depth", None)):
+        spec = oiio.ImageSpec(W, W // 2, len(names), "float")
+        spec.channelnames = names
+        spec.attribute("name", name)
+        if view:
+            spec.attribute("view", view)
+        specs.append(spec)
+    out = oiio.ImageOutput.create(path)
+    out.open(path, tuple(specs))
+    for k, spec in enumerate(specs):
+        if k:
+            out.open(path, spec, "AppendSubimage")
+        out.write_image(np.ones((W // 2, W, spec.nchannels), np.float32))
+    out.close()
+    result = panoconv.convert(path, tmp_path / "o.exr", face_size=8)
+    assert any("left out part depth" in n for n in result.notes)
