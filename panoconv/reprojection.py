@@ -11,6 +11,7 @@ they finish).
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
@@ -158,7 +159,7 @@ def reproject_bands(
     streaming = ready is not None and len(groups) == 1 and _streams(table, groups[0][1],
                                                                      antialias)
     rows_of: dict[str, _EyeRows] = {}  # a mono source feeds both target eyes
-    uses = {src: sum(from_eye(e) == src for e in blocks) for src in map(from_eye, blocks)}
+    uses = Counter(map(from_eye, blocks))  # target eyes still to sample each source eye
 
     def used(eye: str) -> None:
         """One target eye done with its source eye: release that when none needs it."""

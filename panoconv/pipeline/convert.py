@@ -541,20 +541,22 @@ def _open_reader(in_path: str, reading: _Reading) -> ImageReader:
 def _stream_parts(in_path: str, out_path: str, reading: _Reading) -> dict[str, Any]:
     """Every part of a multi-part EXR into the parts of one EXR, each converted alike
     (described, coloured and resampled on its own), one part in memory at a time."""
-    readings = [_reading(in_path, out_path, reading.job, part=k) for k in reading.parts]
     readers: list[ImageReader] = []
     try:
         parts = []
-        for k, part_reading in zip(reading.parts, readings):
+        for k in reading.parts:
+            part_reading = _reading(in_path, out_path, reading.job, part=k)
             readers.append(_open_reader(in_path, part_reading))
+            name = readers[-1].info.attributes.get("name")
             try:
-                parts.append(_plan_part(readers[-1], in_path, out_path, part_reading,
-                                        start=False))
+                part = _plan_part(readers[-1], in_path, out_path, part_reading, start=False)
             except PanoconvError as exc:  # say which part, keep the error's kind
-                name = readers[-1].info.attributes.get("name") or k
-                message = f"part {name!r}: {exc} (convert one part with part=, or --part)"
+                message = (f"part {name or k!r}: {exc} (convert one part with part=, or "
+                           "--part)")
                 exc.args = (message, *exc.args[1:])
                 raise
+            part.attributes["name"] = str(name or f"part{k}")  # each output part keeps its name
+            parts.append(part)
         more = [PartLayout(p.shape, p.dtype, p.names, p.attributes, p.compression)
                 for p in parts[1:]]
         first = parts[0]
@@ -570,11 +572,10 @@ def _stream_parts(in_path: str, out_path: str, reading: _Reading) -> dict[str, A
     finally:
         for reader in readers:
             reader.cancel()
-    done = first.result()
+    results = [p.result() for p in parts]
     every = (f"converted all {len(parts)} parts of {in_path} into the parts of the output "
              "(choose one with part=, or --part)")
-    done["notes"] = (every, *(n for p in parts for n in p.result()["notes"]))
-    return done
+    return {**results[0], "notes": (every, *(n for r in results for n in r["notes"]))}
 
 
 @dataclass
@@ -649,8 +650,6 @@ def _plan_part(reader: ImageReader, in_path: str, out_path: str, reading: _Readi
         reader.start()
     attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to),
                                   out_format)
-    if reading.part is not None and job.part is None:  # one of every part: keep its name
-        attributes["name"] = str(info.attributes.get("name") or f"part{reading.part}")
     return _PartJob(reader, reading, found, target, outputs, plan, attributes,
                     _compression(job, info, out_format),
                     tuple(reading.layout.names[: plan.keep]), release)
