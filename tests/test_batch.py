@@ -262,9 +262,13 @@ class TestConvertSequence:
         assert sorted(os.listdir(folder / "out")) == [f"s.{f}.jpg" for f in FRAMES if f != 1006]
 
     def test_pool_stops_at_failure(self, seq) -> None:
-        folder, pattern = seq
-        corrupt(folder / "in_TB.1002.exr")
-        result = convert_sequence(pattern, folder / "out/s.####.jpg", jobs=2, **OPTS)
+        folder, _ = seq
+        # Frames heavy enough (tens of ms) that the bad one fails while the others
+        # still run, whatever the load: tiny frames could all finish first.
+        pattern = write_sequence(folder, pattern="big_TB.{:04d}.exr", side=256)
+        corrupt(folder / "big_TB.1002.exr")
+        result = convert_sequence(pattern, folder / "out/s.####.jpg", jobs=2, face_size=128,
+                                  interp="lanczos")
         assert [r.frame for r in result.failed] == [1002]
         ran = {r.frame for r in result.frames}
         assert ran | set(result.not_run) == set(FRAMES) and len(result.not_run) >= 6
