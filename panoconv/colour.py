@@ -385,10 +385,7 @@ class Encoder:
     def _transform(self, band: np.ndarray) -> np.ndarray:
         """Exposure, then the OCIO transform (or the view's LUT), in float."""
         if self.display and self.lut is not None:
-            rgb = band[..., :3]
-            if self.exposure:
-                rgb = rgb * np.float32(2.0**self.exposure)
-            mapped = self.lut.apply(rgb, self._exact_view)
+            mapped = self.lut.apply(band[..., :3], self._exact_view, exposure=self.exposure)
             if band.shape[-1] == 3:
                 return mapped
             out = band.astype(np.float32, copy=True)
@@ -423,6 +420,19 @@ class Encoder:
             colour = _unpremultiply(band, self.alpha)
         if not self.to_integer:
             return self._transform(colour).astype(dtype)
+        out = np.empty(band.shape, dtype)
+        if self.display and self.lut is not None:
+            # The LUT gives codes + ½ directly, band by band on both cores, so the
+            # transformed strip is never held whole.
+            lut, top = self.lut, _INT_MAX[dtype]
+
+            def encode(r0: int, r1: int) -> None:
+                codes = lut.apply(colour[r0:r1, ..., :3], self._exact_view,
+                                  exposure=self.exposure, scale=top, shift=0.5, threads=1)
+                self._quantise(colour[r0:r1], out[r0:r1], row0 + r0, None, codes)
+
+            _parallel(encode, band.shape[0])
+            return self._finish_alpha(band, out)
         table = None
         if not self.display and self.exposure == 0 and dtype == np.uint8:
             table = _code_table(self.config, self.source, self.target, _INT_MAX[dtype])
@@ -430,20 +440,26 @@ class Encoder:
             # One OCIO call for the whole band (it is multi-threaded, and building
             # its processor costs more than applying it), then quantise in bands.
             colour = self._transform(colour)
-        out = np.empty(band.shape, dtype)
         _parallel(lambda r0, r1: self._quantise(colour[r0:r1], out[r0:r1], row0 + r0, table),
                   band.shape[0])
+        return self._finish_alpha(band, out)
+
+    def _finish_alpha(self, band: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Alpha of integer outputs: clipped and scaled, never colour-encoded."""
         if self.alpha is not None:
-            top = _INT_MAX[dtype]
+            top = _INT_MAX[out.dtype]
             a = np.clip(np.nan_to_num(band[..., self.alpha]), 0, 1)
-            out[..., self.alpha] = np.rint(a * top).astype(dtype)
+            out[..., self.alpha] = np.rint(a * top).astype(out.dtype)
         return out
 
     def _quantise(self, band: np.ndarray, out: np.ndarray, row0: int,
-                  table: NDArray[np.float32] | None) -> None:
+                  table: NDArray[np.float32] | None, codes: np.ndarray | None = None) -> None:
+        """Integer codes of a band into ``out``: through ``table`` (linear → codes + ½),
+        else from ``codes`` (already codes + ½: the view LUT's), else from encoded
+        values in ``band``; dithered for 8-bit."""
         top = _INT_MAX[np.dtype(self.out_dtype)]
         channels = min(3, band.shape[-1])
-        if table is not None:
+        if codes is None and table is not None:
             # Clamp (negatives → 0), then look the baked OCIO curve up: the table
             # holds code + ½, so truncation rounds.
             v = np.clip(band[..., :channels], np.float32(0), np.float32(1))
@@ -452,14 +468,14 @@ class Encoder:
             with np.errstate(invalid="ignore"):  # NaN (only with fixnan off) → 0
                 idx = v.astype(np.uint16)
             codes = _lookup(table, idx)
-        else:  # already transformed by __call__
+        elif codes is None:  # already transformed by __call__
             codes = np.clip(band[..., :channels], np.float32(0), np.float32(1))
             codes *= np.float32(top)
             codes += np.float32(0.5)
         if self.dither and top == 255:
             codes += _dither_tile(self.seed, band.shape[1], channels, row0, band.shape[0])
         # Table values lie in [½, top + ½] and the noise inside ±½: no clip needed
-        # for the table path; the direct path can exceed by rounding only.
+        # for the table path; the others can exceed 0..top.
         if table is None:
             np.clip(codes, 0, top, out=codes)
         out[..., :channels] = codes

@@ -7,7 +7,8 @@ pixel on two cores, 79 s for a 1536×18432 strip) is baked once into:
   little below 0 up to :data:`SHAPER_TOP` (2^8 × mid-grey = 46.08); one node sits
   exactly at 0 (ACEScct-like: nearly linear around black, logarithmic above);
 * a :data:`LUT_SIZE`\\ ³ **cube** of the exact transform at those nodes, read
-  with **tetrahedral** interpolation (vectorised NumPy, in parallel bands);
+  with **tetrahedral** interpolation (OCIO's own SIMD CPU renderer, in
+  parallel chunks: ~8 ns a pixel);
 * a per-cell **exact flag**. ACES 2.0 maps colours onto the display gamut with
   a hull that has a crease at the cusp of each hue, so a few cells around the
   most saturated colours cannot be interpolated to one code at any practical
@@ -27,13 +28,15 @@ Baked LUTs are kept in the disk cache (:func:`panoconv.cache.fetch`, kind
 ``view-lut``) and in the process (:func:`_fetch`).
 
 This module does not call OCIO itself: :func:`bake_view_lut` takes the exact
-transform as a function (``panoconv.ocio`` provides it).
+transform as a function, and the cube is applied by a processor that
+``panoconv.ocio`` builds.
 """
 
 from __future__ import annotations
 
 import functools
 import json
+import threading
 from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -57,7 +60,7 @@ SHAPER_TOP = 2.0**8 * 0.18  # 46.08: scene-linear values above go through OCIO
 SHAPER_OFFSET = 2.0**-6  # c in log2(x + c): the shaper is nearly linear for |x| << c
 SHAPER_BELOW_ZERO = 4  # nodes below x = 0 (renders and ringing filters leave small negatives)
 MAX_ERROR_8BIT = 1.0  # validation bound, in 8-bit codes, before quantisation
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: validated through OCIO's renderer, flags on cell corners
 TEST_SETS: tuple[str, ...] = (
     "random 0..1", "random log", "random 0..top", "grey ramp", "saturated ramps",
     "highlights 1..top", "small negatives",
@@ -74,6 +77,9 @@ _D2_PROBE = 0.5
 _TRAIN_COUNT = 65536  # training pixels per test-set kind
 _CHUNK = 32768  # pixels per parallel chunk: a few arrays of it stay in cache
 _THREADS = 2
+_SENTINEL = np.float32(1e30)  # cube value that marks "use the exact transform"
+_FOUND = np.float32(1e20)  # any output this large touched a sentinel
+_BUILD_LOCK = threading.Lock()
 
 
 @dataclass(frozen=True)
@@ -188,162 +194,108 @@ class ViewLUT:
         return (f"{n}³ shaped LUT, within {self.max_error_8bit:.2f} of an 8-bit code "
                 f"({self.max_error_16bit:.0f} 16-bit codes) of OCIO")
 
-    def apply(self, rgb: np.ndarray, exact: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+    def apply(self, rgb: np.ndarray, exact: Callable[[np.ndarray], np.ndarray], *,
+              exposure: float = 0.0, scale: float = 1.0, shift: float = 0.0,
+              threads: int = _THREADS) -> np.ndarray:
         """Transform pixels: the cube where it is valid, ``exact`` elsewhere.
 
         Parameters
         ----------
         rgb
-            ``(..., 3)`` float scene-linear pixels (exposure already applied).
+            ``(..., 3)`` float scene-linear pixels.
         exact
-            The exact transform of ``(n, 3)`` float32 pixels, called at most once.
+            The exact transform of ``(n, 3)`` float32 pixels, called at most once
+            per parallel chunk, with exposure applied.
+        exposure
+            Stops applied first (+1 doubles).
+        scale, shift
+            Applied last: ``scale=255, shift=0.5`` gives 8-bit codes + ½, ready to
+            truncate.
+        threads
+            Parallel chunks; 1 when the caller runs bands in parallel itself.
 
         Returns
         -------
         ndarray
-            ``(..., 3)`` float32 display-encoded values (nominally 0..1).
+            ``(..., 3)`` float32 ``view(rgb · 2^exposure) · scale + shift``; the
+            view's values are nominally 0..1.
         """
         flat = np.ascontiguousarray(rgb, np.float32).reshape(-1, 3)
         out = np.empty_like(flat)
-        flagged: list[np.ndarray] = []
+        gain = np.float32(2.0**exposure)
 
         def work(start: int) -> None:
             stop = min(len(flat), start + _CHUNK)
-            need = self._interpolate(flat[start:stop], out[start:stop])
+            need = self._interpolate(flat[start:stop], out[start:stop], exposure, scale, shift)
             if need.size:
-                flagged.append(need + start)
+                need += start
+                exposed = flat[need] * gain if exposure else flat[need]
+                values = np.asarray(exact(exposed), np.float32)
+                if scale != 1.0 or shift != 0.0:
+                    values = values * np.float32(scale) + np.float32(shift)
+                out[need] = values
 
         starts = range(0, len(flat), _CHUNK)
-        if len(flat) <= _CHUNK:
-            work(0)
+        if len(flat) <= _CHUNK or threads <= 1:
+            for start in starts:
+                work(start)
         else:
-            with ThreadPoolExecutor(_THREADS) as pool:
+            with ThreadPoolExecutor(threads) as pool:
                 list(pool.map(work, starts))
-        if flagged:
-            idx = np.concatenate(flagged)
-            out[idx] = exact(flat[idx])
         return out.reshape(rgb.shape[:-1] + (3,))
 
-    def _interpolate(self, x: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """Tetrahedral interpolation of ``(n, 3)`` pixels into ``out``; returns the
-        indices of pixels that need the exact transform (out of range or flagged).
+    def _interpolate(self, x: np.ndarray, out: np.ndarray, exposure: float = 0.0,
+                     scale: float = 1.0, shift: float = 0.0) -> np.ndarray:
+        """The cube's value of ``(n, 3)`` pixels into ``out``; returns the indices of
+        pixels that need the exact transform (out of range or flagged).
 
-        Written for speed on two cores. The cube is padded by one node on every
-        side, and pixels outside the shaper's range (NaN included) are clamped into
-        the padding, whose cells are all flagged: one lookup finds every pixel that
-        needs OCIO. The cube is stored as 16-bit fractions (1/65535 of an output
-        code range, 0.002 of an 8-bit code; outputs are clipped to 0..1 anyway),
-        half the cache footprint of float32. Float32 throughout (NumPy promotes
-        int/float mixing to float64), indices computed in float32 (exact below
-        2^24) and widened once per corner, OpenCV's SIMD log and channel merge.
+        OCIO's CPU renderer does the work (:func:`panoconv.ocio.ocio_lut3d_processor`)
+        on a cube padded by one node on every side. Padding nodes, and the lowest
+        corner of every flagged cell, hold :data:`_SENTINEL`: the lowest corner's
+        tetrahedral weight, 1 − the largest fraction, is never 0, so every pixel of
+        a flagged cell, and every pixel outside the shaper's range (OCIO clamps it
+        into the padding; NaN goes to the lowest node), comes out at 10^20 or more
+        and one comparison finds them. Pixels of neighbouring cells that touch a
+        flagged corner go exact too (about a fifth more pixels than the flagged
+        cells hold, on the benchmark's frame).
         """
-        import cv2  # here, not at import: the CLI imports OpenCV while the input decodes
+        out[:] = x
+        self._processor(exposure, scale, shift)(out)
+        return np.flatnonzero(~(out[:, 0] < _FOUND))  # NaN would count too
 
+    def _processor(self, exposure: float, scale: float,
+                   shift: float) -> Callable[[np.ndarray], None]:
+        """The OCIO processor of one (exposure, scale, shift), built once per process."""
+        from . import ocio
+
+        key = (float(exposure), float(scale), float(shift))
+        with _BUILD_LOCK:
+            found = self._processors.get(key)
+            if found is None:
+                sh = self.shaper
+                m = sh.size + 2
+                span = sh.step * (m - 1)
+                found = ocio.ocio_lut3d_processor(
+                    self._poisoned, m, log_slope=1.0 / span,
+                    log_offset=(sh.below + 1 - np.log2(sh.offset) / sh.step) / (m - 1),
+                    lin_slope=2.0**exposure, lin_offset=sh.offset, scale=scale, shift=shift)
+                self._processors[key] = found
+        return found
+
+    @functools.cached_property
+    def _processors(self) -> dict[tuple[float, float, float], Callable[[np.ndarray], None]]:
+        return {}
+
+    @functools.cached_property
+    def _poisoned(self) -> np.ndarray:
+        """``((size+2)³, 3)`` float32: the cube padded by one node, the padding and the
+        lowest corner of each flagged cell at :data:`_SENTINEL`."""
         n = self.shaper.size
-        m = n + 2  # padded
-        count = len(x)
-        if count == 0:
-            return np.zeros(0, np.intp)
-        shifted = np.asarray(x, np.float32) + np.float32(self.shaper.offset)
-        v = cv2.log(shifted.reshape(-1, 1)).reshape(shifted.shape)  # NaN/-inf outside
-        scale = 1.0 / (self.shaper.step * np.log(2.0))
-        shift = self.shaper.below + 1 - np.log2(self.shaper.offset) / self.shaper.step
-        cv2.addWeighted(v, scale, v, 0.0, shift, dst=v)  # one pass: v·scale + shift
-        np.fmax(v, np.float32(0), out=v)  # NaN → 0: the padding
-        np.fmin(v, np.float32(n + 0.999), out=v)  # so that floor(v) ≤ n
-        whole = np.floor(v)
-        v -= whole
-        fr, fg, fb = np.ascontiguousarray(v.T)
-        base = whole @ np.array([m * m, m, 1], np.float32)  # exact: below 2^24
-        big = np.maximum(fr, fg)
-        np.maximum(big, fb, out=big)
-        small = np.minimum(fr, fg)
-        np.minimum(small, fb, out=small)
-        mid = fr + fg
-        mid += fb
-        mid -= big
-        mid -= small
-        # The tetrahedron walks from the base corner along the axis of the largest
-        # fraction, then the middle one: corner 1 = base + step of the largest
-        # axis, corner 2 = the far corner - step of the smallest axis. The order of
-        # the fractions, as three comparison bits, picks both steps from tables.
-        order = (fr >= fg).view(np.uint8) + np.uint8(2) * (fg >= fb).view(np.uint8)
-        order += np.uint8(4) * (fr >= fb).view(np.uint8)
-        corner1 = (base + np.take(self._steps[0], order)).astype(np.intp)
-        far = base + np.float32(m * m + m + 1)
-        corner2 = (far - np.take(self._steps[1], order)).astype(np.intp)
-        far_index = far.astype(np.intp)
-        base_index = base.astype(np.intp)
-        unit = np.float32(1 / 65535)
-        big -= mid
-        big *= unit  # weight of corner 1
-        mid -= small
-        mid *= unit  # of corner 2
-        small *= unit  # of the far corner
-        first = np.float32(unit) - big
-        first -= mid
-        first -= small  # of the base corner
-        weights = ((corner1, big), (corner2, mid), (far_index, small))
-        gathered = np.empty(count, np.uint16)
-        term = np.empty(count, np.float32)
-        planes = []
-        for plane, (low, span) in zip(self._planes16, self._ranges):
-            np.take(plane, base_index, out=gathered, mode="clip")
-            acc = np.multiply(gathered, first, dtype=np.float32)
-            for index, weight in weights:
-                np.take(plane, index, out=gathered, mode="clip")
-                np.multiply(gathered, weight, out=term)
-                acc += term
-            acc *= span  # the weights sum to 1/65535: back to output values
-            acc += low
-            planes.append(acc.reshape(count, 1))
-        merged = cv2.merge(planes, dst=out.reshape(count, 1, 3))
-        if not np.shares_memory(merged, out):  # OpenCV could not write in place
-            out[:] = merged.reshape(count, 3)
-        return np.flatnonzero(np.take(self._padded_flags, base_index, mode="clip"))
-
-    @functools.cached_property
-    def _steps(self) -> tuple[np.ndarray, np.ndarray]:
-        """Index steps of the largest and of the smallest fraction's axis (padded grid),
-        by the order bits ``r≥g + 2·(g≥b) + 4·(r≥b)``; impossible orders give 0."""
-        m = self.shaper.size + 2
-        axis_step = {"r": m * m, "g": m, "b": 1}
-        largest = np.zeros(8, np.float32)
-        smallest = np.zeros(8, np.float32)
-        for bits in range(8):
-            r_ge_g, g_ge_b, r_ge_b = bits & 1, bits >> 1 & 1, bits >> 2 & 1
-            big = "r" if r_ge_g and r_ge_b else "g" if g_ge_b and not r_ge_g else "b"
-            low = "r" if not (r_ge_g or r_ge_b) else "g" if r_ge_g and not g_ge_b else "b"
-            largest[bits], smallest[bits] = axis_step[big], axis_step[low]
-        return largest, smallest
-
-    @functools.cached_property
-    def _ranges(self) -> tuple[tuple[np.float32, np.float32], ...]:
-        """Per channel: the cube's lowest value and its range (of 65535 steps)."""
-        low = self.cube.min(axis=0)
-        span = np.maximum(self.cube.max(axis=0) - low, np.float32(1e-12))
-        return tuple((np.float32(lo), np.float32(sp)) for lo, sp in zip(low, span))
-
-    @functools.cached_property
-    def _planes16(self) -> tuple[np.ndarray, ...]:
-        """The cube padded by one node (edge values), per channel, as 16-bit fractions
-        of the channel's range."""
-        n = self.shaper.size
-        grid = self.cube.reshape(n, n, n, 3)
-        padded = np.pad(grid, ((1, 1), (1, 1), (1, 1), (0, 0)), mode="edge")
-        planes = []
-        for k, (low, span) in enumerate(self._ranges):
-            codes = np.rint((padded[..., k] - low) * (np.float32(65535) / span))
-            planes.append(np.ascontiguousarray(codes, np.uint16).ravel())
-        return tuple(planes)
-
-    @functools.cached_property
-    def _padded_flags(self) -> np.ndarray:
-        """``exact_cells`` on the padded grid, with every cell of the padding flagged."""
-        n = self.shaper.size
-        flags = np.ones((n + 2,) * 3, bool)
-        flags[1:n, 1:n, 1:n] = self.exact_cells.reshape(n, n, n)[:-1, :-1, :-1]
-        return flags.ravel()
+        grid = np.full((n + 2, n + 2, n + 2, 3), _SENTINEL, np.float32)
+        inner = grid[1 : n + 1, 1 : n + 1, 1 : n + 1]
+        inner[...] = self.cube.reshape(n, n, n, 3)
+        inner[self.exact_cells.reshape(n, n, n)] = _SENTINEL
+        return grid.reshape(-1, 3)
 
 
 def _grid(values: np.ndarray) -> np.ndarray:

@@ -1,6 +1,10 @@
 """OpenColorIO, through OpenImageIO's colour API (its wheel carries OCIO and the
 built-in ``ocio://default`` config): the only module that calls OCIO.
 
+Baked view LUTs (:mod:`panoconv.lut`) are applied by OCIO's own CPU renderer
+(:func:`ocio_lut3d_processor`): its SIMD log shaper and tetrahedral 3D LUT cost
+~8 ns a pixel, a fifth of the best NumPy formulation.
+
 View transforms also have a reusable processor (:func:`ocio_view_processor`),
 from OpenColorIO's own Python package when it is installed: OpenImageIO builds a
 new processor on every call (~0.1 s for ACES 2.0) and its per-pixel path is about
@@ -32,6 +36,7 @@ __all__ = [
     "ocio_display_colorspace",
     "ocio_interop_id",
     "ocio_looks",
+    "ocio_lut3d_processor",
     "ocio_resolve",
     "ocio_view_processor",
 ]
@@ -207,3 +212,52 @@ def _oiio_view(pixels: np.ndarray, *, name: str, source: str, display: str, view
                looks: str) -> np.ndarray:
     rgb = np.asarray(pixels, np.float32).reshape(1, -1, 3)
     return ocio_apply(rgb, name, source, display=display, view=view, looks=looks).reshape(-1, 3)
+
+
+def ocio_lut3d_processor(cube: np.ndarray, size: int, *, log_slope: float, log_offset: float,
+                         lin_slope: float, lin_offset: float, scale: float = 1.0,
+                         shift: float = 0.0) -> Callable[[np.ndarray], None]:
+    """A shaped 3D LUT as an in-place OCIO CPU processor of ``(n, 3)`` float32 pixels.
+
+    Each pixel goes through ``u = log_slope · log2(lin_slope · x + lin_offset) +
+    log_offset`` per channel (``u`` in 0..1 spans the cube; OCIO clamps outside,
+    and maps ``lin_slope · x + lin_offset ≤ 0`` and NaN to the lowest node), then
+    the cube with tetrahedral interpolation, then ``· scale + shift``.
+
+    Parameters
+    ----------
+    cube
+        ``(size³, 3)`` float32 output values, red slowest (OCIO's order).
+    size
+        Nodes per axis.
+
+    Returns
+    -------
+    callable
+        ``apply(pixels)``: transforms a C-contiguous ``(n, 3)`` float32 array in
+        place; thread-safe, and it releases the GIL.
+    """
+    import PyOpenColorIO as OCIO
+
+    lut = OCIO.Lut3DTransform(gridSize=size)
+    lut.setData(np.ascontiguousarray(cube, np.float32).ravel())
+    lut.setInterpolation(OCIO.INTERP_TETRAHEDRAL)
+    shaper = OCIO.LogAffineTransform()
+    shaper.setBase(2.0)
+    shaper.setLinSideSlopeValue([lin_slope] * 3)
+    shaper.setLinSideOffsetValue([lin_offset] * 3)
+    shaper.setLogSideSlopeValue([log_slope] * 3)
+    shaper.setLogSideOffsetValue([log_offset] * 3)
+    steps: list[Any] = [shaper, lut]
+    if scale != 1.0 or shift != 0.0:
+        steps.append(OCIO.MatrixTransform(matrix=[scale, 0, 0, 0, 0, scale, 0, 0,
+                                                  0, 0, scale, 0, 0, 0, 0, 1],
+                                          offset=[shift, shift, shift, 0]))
+    processor = OCIO.Config.CreateRaw().getProcessor(OCIO.GroupTransform(steps))
+    cpu = processor.getOptimizedCPUProcessor(OCIO.OPTIMIZATION_DEFAULT)
+
+    def apply(pixels: np.ndarray) -> None:
+        if len(pixels):
+            cpu.applyRGB(pixels)
+
+    return apply

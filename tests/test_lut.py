@@ -83,6 +83,65 @@ class TestInterpolation:
         assert len(seen) == 1 and len(seen[0]) == 4  # one call, for four pixels
         assert (out[0] == 0).all() and (out[1:] == 7).all()
 
+    def test_flagged_cell_found_up_to_its_far_corner(self) -> None:
+        # Only the lowest corner of a flagged cell is marked: pixels next to the far
+        # corner (fractions close to 1) must still be found, and a pixel just past
+        # the far corner, in the next cell, is not.
+        n = SMALL.size
+        flags = np.zeros(n**3, bool)
+        flags[(5 * n + 5) * n + 5] = True
+        nodes = SMALL.nodes()
+        near_far = np.float32(nodes[6] - (nodes[6] - nodes[5]) * 1e-3)
+        past_far = np.float32(nodes[6] + (nodes[7] - nodes[6]) * 1e-2)
+        x = np.array([[near_far] * 3, [nodes[5]] * 3, [nodes[5], near_far, nodes[5]],
+                      [past_far] * 3], np.float32)
+        seen: list[np.ndarray] = []
+
+        def exact(px: np.ndarray) -> np.ndarray:
+            seen.append(px.copy())
+            return np.full(px.shape, 7.0, np.float32)
+
+        out = _lut(np.full((n**3, 3), 0.25), flags=flags).apply(x, exact)
+        assert (out[:3] == 7).all() and np.allclose(out[3], 0.25)
+        assert len(seen[0]) == 3
+
+    def test_exposure_scale_and_shift(self) -> None:
+        # apply(x, exposure=e, scale=s, shift=t) = apply(x · 2^e) · s + t, and the
+        # exact transform receives exposed pixels.
+        n = SMALL.size
+        idx = np.stack(np.meshgrid(*(np.arange(n),) * 3, indexing="ij"), -1).reshape(-1, 3)
+        lut = _lut(idx @ np.array([0.01, 0.02, 0.03]) [:, None].repeat(3, 1) / 3)
+        x = np.random.default_rng(1).uniform(0, 10, (3000, 3)).astype(np.float32)
+        x[0] = 40.0  # exposed by one stop, above the shaper's top: exact
+        seen: list[np.ndarray] = []
+
+        def exact(px: np.ndarray) -> np.ndarray:
+            seen.append(px.copy())
+            return np.zeros(px.shape, np.float32)
+
+        out = lut.apply(x, exact, exposure=1.0, scale=255.0, shift=0.5)
+        plain = lut.apply(x * 2, exact)
+        assert np.allclose(out[1:], plain[1:] * 255 + 0.5, atol=2e-3)
+        assert np.allclose(seen[0], [[80.0, 80.0, 80.0]]) and np.allclose(out[0], 0.5)
+
+    def test_infinities_and_huge_go_exact(self) -> None:
+        n = SMALL.size
+        x = np.array([[np.inf, 1, 1], [-np.inf, 1, 1], [1, 1, 3e38], [1, 1, -3e38]], np.float32)
+        out = _lut(np.full((n**3, 3), 0.5)).apply(x, lambda px: np.full(px.shape, 2.0, np.float32))
+        assert (out == 2).all()
+
+    def test_one_thread_equals_parallel(self) -> None:
+        n = SMALL.size
+        cube = np.random.default_rng(3).uniform(0, 1, (n**3, 3))
+        flags = np.random.default_rng(4).uniform(size=n**3) < 0.05
+        x = np.random.default_rng(5).uniform(-0.01, 50, (200_000, 3)).astype(np.float32)
+
+        def exact(px: np.ndarray) -> np.ndarray:
+            return px[:, ::-1].copy()
+
+        lut = _lut(cube, flags=flags)
+        assert np.array_equal(lut.apply(x, exact, threads=1), lut.apply(x, exact, threads=2))
+
     def test_shapes_and_chunks(self) -> None:
         n = SMALL.size
         lut = _lut(np.full((n**3, 3), 0.25))
