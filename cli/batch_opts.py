@@ -206,39 +206,58 @@ def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any]
               quiet: bool, frames: str | None, hash_pad: str, views: str, jobs: int | None,
               skip_existing: bool, skip_bad_frames: bool, progress: str, as_json: bool,
               dry_run: bool, scheduler: str | None) -> None:
-    """Plan and run a batch; raise :class:`Failure` with the exit code when not 0."""
+    """Plan and run a batch; raise :class:`Failure` with the exit code when not 0.
+
+    The batch's signal handler is in place before planning, so a farm's SIGTERM
+    at any point after start-up ends with the summary (every frame not run, when
+    it came before the first one started) and exit 143.
+    """
+    import threading
+
     from panoconv.batch import iter_sequence, plan_sequence
 
-    plan = plan_sequence(in_path, out_path, frames=frames, skip_existing=skip_existing,
-                         hash_pad=hash_pad, views=_views(views), **options)
-    if dry_run:
-        _print_plan(plan, as_json, command)
-        return
-    if plan.holes and not quiet:
-        click.echo(f"panoconv: note: frames missing on disk (not converted): "
-                   f"{','.join(map(str, plan.holes))}", err=True)
-    stream = sys.stderr if as_json else sys.stdout  # stdout stays pure JSON
-    report = _Progress(progress, len(plan.frames), stream, quiet)
-    received: list[int] = []  # signals caught during the run
-    run = iter_sequence(plan, jobs=jobs, skip_bad_frames=skip_bad_frames, scheduler=scheduler,
-                        stop=lambda: bool(received))
-    results: list[Any] = []
-    start = time.perf_counter()
+    received: list[int] = []  # signals caught during planning or the run
+    run: Any = None
 
     def on_signal(signum: int, frame: Any) -> None:
         # Worker processes are stopped by the library, which polls for this flag;
         # a frame running in this process is abandoned (once) by unwinding, which
-        # removes its temporary file, as a one-file conversion does.
+        # removes its temporary file, as a one-file conversion does. Planning is
+        # only ever short: it finishes, and then no frame starts.
         first = not received
         received.append(signum)
-        if first and run.engine == "in-process":
+        if first and run is not None and run.engine == "in-process":
             raise KeyboardInterrupt if signum == signal.SIGINT else SystemExit(128 + signum)
-
-    import threading
 
     main_thread = threading.current_thread() is threading.main_thread()
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)
                 if main_thread}
+    try:
+        plan = plan_sequence(in_path, out_path, frames=frames, skip_existing=skip_existing,
+                             hash_pad=hash_pad, views=_views(views), **options)
+        if dry_run and not received:
+            _print_plan(plan, as_json, command)
+            return
+        if plan.holes and not quiet:
+            click.echo(f"panoconv: note: frames missing on disk (not converted): "
+                       f"{','.join(map(str, plan.holes))}", err=True)
+        stream = sys.stderr if as_json else sys.stdout  # stdout stays pure JSON
+        report = _Progress(progress, len(plan.frames), stream, quiet)
+        run = iter_sequence(plan, jobs=jobs, skip_bad_frames=skip_bad_frames,
+                            scheduler=scheduler, stop=lambda: bool(received))
+        code = _drive(command, run, plan, report, received, as_json, quiet)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if code:
+        raise Failure(code)
+
+
+def _drive(command: str, run: Any, plan: Any, report: Any, received: list[int],
+           as_json: bool, quiet: bool) -> int:
+    """Run the frames, report each, print the summary; return the exit code."""
+    results: list[Any] = []
+    start = time.perf_counter()
     interrupted = False
     try:
         for result in run:
@@ -248,15 +267,12 @@ def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any]
         interrupted = True
         raise
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
         report.close()
         result = run.result(time.perf_counter() - start, results)
         interrupted = interrupted or bool(received)
         code = (128 + received[0]) if received else 0 if result.ok else 1
         _finish(command, result, plan, code, interrupted, as_json, quiet)
-    if code:
-        raise Failure(code)
+    return code
 
 
 def _finish(command: str, result: Any, plan: Any, code: int, interrupted: bool,

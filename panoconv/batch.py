@@ -631,6 +631,9 @@ def _worker_stop(signum: int, frame: Any) -> None:
         raise SystemExit(128 + signum)
 
 
+_STOPPING = {signal.SIGTERM, signal.SIGINT}
+
+
 def _worker_init(stop: Any, cache_dir: str, pids: Any, threads: int) -> None:
     global _stop_event
     _stop_event = stop
@@ -644,6 +647,9 @@ def _worker_init(stop: Any, cache_dir: str, pids: Any, threads: int) -> None:
     oiio.attribute("threads", threads)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides (Ctrl-C hits the group)
     signal.signal(signal.SIGTERM, _worker_stop)
+    # Blocked since the fork server started (see _start_forkserver): one that came
+    # meanwhile is delivered now, to the handler.
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOPPING)
     pids.put(os.getpid())
 
 
@@ -653,36 +659,38 @@ def _pool_context() -> Any:
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
         # Workers fork from a server that has imported the pipeline once.
-        ctx.set_forkserver_preload(["panoconv.batch", "panoconv.pipeline", "panoconv.reproject"])
+        ctx.set_forkserver_preload(["panoconv.batch", "panoconv.pipeline", "panoconv.reprojection"])
         _start_forkserver(ctx)
         return ctx
     return multiprocessing.get_context("spawn")
 
 
 def _start_forkserver(ctx: Any) -> None:
-    """Start the fork server with SIGTERM and SIGINT ignored.
+    """Start the fork server with SIGTERM and SIGINT blocked.
 
     A farm manager stops a task by signalling its whole process group. The fork
     server, and each worker until its initializer installs :func:`_worker_stop`,
     would die of the default action — a worker dying so breaks the pool for every
-    frame and can hang its shutdown. An ignored disposition survives exec and fork,
-    so they inherit it. This process blocks the two signals meanwhile: one that
-    arrives in the window stays pending and reaches its own handler afterwards.
+    frame and can hang its shutdown. A blocked signal mask survives fork and exec,
+    so they inherit it: their signals stay pending (the server exits when this
+    process goes; :func:`_worker_init` unblocks them once its handler is in place).
+    Only this thread blocks them meanwhile, and their dispositions are left
+    alone: one that arrives in the window reaches this process's handler through
+    another thread. (Ignoring them here instead loses it: the kernel hands a
+    process's signal to a thread that does not block it, and it is dropped.)
     """
     import threading
-    from multiprocessing import forkserver
+    from multiprocessing import forkserver, resource_tracker
 
     if threading.current_thread() is not threading.main_thread():
         forkserver.ensure_running()  # signals are the main thread's business
         return
-    stopping = {signal.SIGTERM, signal.SIGINT}
-    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, stopping)
-    handlers = {sig: signal.signal(sig, signal.SIG_IGN) for sig in stopping}
+    # The resource tracker's start unblocks both signals after it: start it first.
+    resource_tracker.ensure_running()
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, _STOPPING)
     try:
         forkserver.ensure_running()
     finally:
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
 
 

@@ -170,6 +170,20 @@ def _wait_for_outputs(folder, count, proc, timeout=60.0) -> None:
     pytest.fail("no outputs appeared")
 
 
+def _wait_for_children(proc, timeout=60.0) -> None:
+    """Until the run has started a process of its own (the pool's fork server)."""
+    deadline = time.monotonic() + timeout
+    children = f"/proc/{proc.pid}/task/{proc.pid}/children"
+    while time.monotonic() < deadline:
+        with open(children) as f:
+            if f.read().split():
+                return
+        if proc.poll() is not None:
+            pytest.fail(f"run ended early: {proc.returncode} {proc.stderr.read()!r}")
+        time.sleep(0.005)
+    pytest.fail("no worker process appeared")
+
+
 @pytest.fixture
 def slow_seq(tmp_path):
     """24 frames heavy enough (tens of ms each) to interrupt a run half-way."""
@@ -216,7 +230,7 @@ class TestInterrupts:
         out = folder / "out"
         proc = _start([*args, "--json"], folder)
         if when == "starting":
-            time.sleep(0.6)  # imports done, workers being forked
+            _wait_for_children(proc)  # planned; workers being forked
         else:
             _wait_for_outputs(out, 2, proc)
         os.killpg(proc.pid, signal.SIGTERM)
