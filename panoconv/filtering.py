@@ -22,6 +22,7 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
+from ._parallel import THREADS, on_both_cores
 from .footprint import SEGMENT, Footprint
 from .pyramid import level_geometry
 from .remap import RemapTable
@@ -31,6 +32,7 @@ __all__ = ["apply_footprint", "source_levels"]
 _MAX_CHANNELS = 4  # cv2.remap handles up to four channels at a time
 _CHUNK_TAPS = 1 << 20  # taps per remap call: bounds the temporaries
 _CV_ROWS = 32000  # cv2.remap needs maps with fewer than SHRT_MAX rows
+_PARALLEL_TAPS = 1 << 17  # fewer taps in a band: one thread (starting threads costs more)
 
 
 def source_levels(sampled: np.ndarray, table: RemapTable) -> list[np.ndarray]:
@@ -101,17 +103,52 @@ def apply_footprint(levels: Sequence[np.ndarray], table: RemapTable, out: np.nda
         already holding plain interpolation (kept where the footprint is small).
     rows
         The band's output rows.
+
+    Notes
+    -----
+    The band is cut into row ranges of about equal tap counts, run on both
+    cores (:func:`panoconv._parallel.on_both_cores`): OpenCV's own threading
+    leaves the many small remaps and area resizes of a footprint half idle. Segments of different rows never overlap, and each
+    range keeps the serial order, so the result does not depend on the threads.
     """
     footprint: Footprint | None = table.footprint
     if footprint is None or footprint.empty:
         return
+    on_both_cores(lambda part: _apply_rows(levels, table, out, rows, part),
+                  _balanced_ranges(footprint, rows))
+
+
+def _balanced_ranges(footprint: Footprint, rows: slice) -> list[slice]:
+    """Row ranges of ``rows`` holding about equal numbers of taps (one when few)."""
+    counts = []
+    for group in footprint.groups:
+        k0, k1 = group.segments_in(rows)
+        if k1 > k0:
+            counts.append((group.rows[k0:k1], SEGMENT * group.taps_col * group.taps_row))
+    total = sum(len(r) * w for r, w in counts)
+    if total < _PARALLEL_TAPS:
+        return [rows]
+    per_row = np.zeros(rows.stop - rows.start, np.float64)
+    for r, w in counts:
+        per_row += np.bincount(r - rows.start, minlength=len(per_row)) * w
+    cum = np.cumsum(per_row)
+    parts = 2 * THREADS  # a few more than threads: ranges differ in cost per tap
+    cuts = np.searchsorted(cum, cum[-1] * np.arange(1, parts) / parts) + 1
+    edges = np.unique(np.r_[0, np.minimum(cuts, len(per_row)), len(per_row)]) + rows.start
+    return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def _apply_rows(levels: Sequence[np.ndarray], table: RemapTable, out: np.ndarray,
+                rows: slice, part: slice) -> None:
+    """:func:`apply_footprint` for the segments in output rows ``part`` ⊆ ``rows``."""
+    footprint = table.footprint
     border = level_geometry(table.source).border
     width = table.shape[1]
     seg = min(SEGMENT, width)
     out3 = out if out.ndim == 3 else out[..., None]
     windows = _windows(out3, seg)
     for group in footprint.groups:
-        k0, k1 = group.segments_in(rows)
+        k0, k1 = group.segments_in(part)
         if k0 == k1:
             continue
         image = levels[group.level]

@@ -395,6 +395,20 @@ class Footprint:
         return cls(tuple(groups), masks, levels, int(meta["filtered"]), area,
                    skip.astype(np.int32, copy=False), kept)
 
+    def filtered_texels(self, shape: tuple[int, int]) -> np.ndarray:
+        """``shape`` bool: the texels of a table of ``shape`` that get area averages."""
+        rows, cols = shape
+        seg = min(SEGMENT, cols)
+        out = np.zeros(shape, bool)
+        windows = np.lib.stride_tricks.as_strided(
+            out, (rows, cols - seg + 1, seg), (out.strides[0], 1, 1), writeable=True)
+        for g in self.groups:
+            whole = g.masks < 0
+            windows[g.rows[whole], g.cols[whole]] = True
+            part = ~whole
+            windows[g.rows[part], g.cols[part]] |= self.masks[g.masks[part], :seg]
+        return out
+
     def check_fits(self, shape: tuple[int, int]) -> None:
         """Raise ValueError unless every segment lies inside a table of ``shape``
         (a damaged cache entry must never index outside the output)."""

@@ -101,6 +101,7 @@ class RemapTable:
     _fixed: dict[bool, tuple[np.ndarray, np.ndarray]] = field(
         default_factory=dict, repr=False, compare=False
     )
+    _derived: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     _lock: Any = field(default_factory=threading.Lock, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -131,6 +132,25 @@ class RemapTable:
     def padded_shape(self) -> tuple[int, int]:
         """``(rows, cols)`` of the image the maps index (the source's sampling image)."""
         return self.source.sampler().shape
+
+    def unfiltered_patch(self) -> PolePatch | None:
+        """The pole patch less the pixels the footprint antialiases (cached).
+
+        Antialiased texels are overwritten with their area average, so resampling
+        them from the pole cap first would be wasted (it is about a tenth of the
+        plain remap's cost around an equirect's poles). None when nothing is left.
+        """
+        patch = self.patch
+        if patch is None or self.footprint.empty:
+            return patch
+        with self._lock:
+            if "patch" not in self._derived:
+                filtered = self.footprint.filtered_texels(self.shape)
+                keep = ~filtered.ravel()[patch.dst]
+                self._derived["patch"] = (
+                    PolePatch(patch.dst[keep], patch.x[keep], patch.y[keep], patch.cap_src)
+                    if keep.any() else None)
+            return self._derived["patch"]
 
     def fixed_point_maps(self, nearest: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Return OpenCV fixed-point maps (``CV_16SC2`` + ``CV_16UC1``), cached.

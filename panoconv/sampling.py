@@ -24,6 +24,7 @@ from .errors import ShapeError, validate_choice
 from .options import ANTIALIAS
 from .options import INTERPOLATIONS as _INTERP_NAMES
 from .projections import CubeMap
+from .projections.base import PolePatch
 from .remap import RemapTable
 
 __all__ = [
@@ -126,6 +127,9 @@ def pad_cube(faces: Sequence[Image], table: RemapTable) -> np.ndarray:
     return source.atlas([np.asarray(f, dtype) for f in faces])
 
 
+_SKIP_WORTH = 0.75  # skip filtered runs in the plain pass when it then samples < 75 %
+
+
 def _remap(src: np.ndarray, m1: np.ndarray, m2: np.ndarray, flag: int, dst: np.ndarray,
            border: int = cv2.BORDER_REPLICATE) -> None:
     """cv2.remap in tiles of at most _TILE per side, channels in groups of four."""
@@ -150,9 +154,8 @@ def _remap(src: np.ndarray, m1: np.ndarray, m2: np.ndarray, flag: int, dst: np.n
 
 
 def _patch_poles(eye: np.ndarray, table: RemapTable, flag: int, out: np.ndarray,
-                 rows: slice) -> None:
+                 rows: slice, patch: PolePatch | None) -> None:
     """Resample the output pixels near the poles from the pole cap (see projections)."""
-    patch = table.patch
     if patch is None:
         return
     cols = table.shape[1]
@@ -253,13 +256,20 @@ def apply_remap(
     flag = cv2.INTER_NEAREST if nearest else INTERPOLATIONS[interp]
     border = _BORDERS[table.source.sampler().border]
     filtering = filters(table, interp, antialias)
-    if filtering:  # what the filter overwrites anyway need not be interpolated
-        for r0, r1, c0, c1 in table.footprint.plain_rectangles(rows, table.shape[1]):
+    rects = table.footprint.plain_rectangles(rows, table.shape[1]) if filtering else []
+    band = (rows.stop - rows.start) * table.shape[1]
+    if filtering and sum((r1 - r0) * (c1 - c0) for r0, r1, c0, c1 in rects) < _SKIP_WORTH * band:
+        # What the filter overwrites anyway need not be interpolated. Worth it only
+        # when that is much: each rectangle is a call, and many short calls keep
+        # OpenCV's threads less busy than one (at 1:1 around an equirect's poles,
+        # skipping 8 % of the texels in 235 rectangles took 10 % longer).
+        for r0, r1, c0, c1 in rects:
             _remap(source, m1[r0:r1, c0:c1], m2[r0:r1, c0:c1] if m2.size else m2, flag,
                    out[r0 - rows.start : r1 - rows.start, c0:c1], border)
     else:
         _remap(source, m1[rows], m2[rows] if m2.size else m2, flag, out, border)
-    _patch_poles(source, table, flag, out, rows)
+    _patch_poles(source, table, flag, out, rows,
+                 table.unfiltered_patch() if filtering else table.patch)
     if filtering:
         from .filtering import apply_footprint, source_levels
 

@@ -10,6 +10,7 @@ from conftest import field_equirect
 
 import panoconv
 from panoconv.errors import OptionError
+from panoconv import filtering
 from panoconv.filtering import source_levels
 from panoconv.projections import Equirect, make_projection
 from panoconv.remap import remap_table
@@ -137,3 +138,65 @@ class TestApplyFootprint:
         both = panoconv.equi2cube(equi, packing="tb", face_size=32, layout="hstrip")
         right = panoconv.equi2cube(equi[256:], face_size=32, layout="hstrip")
         assert np.array_equal(both[:, : 6 * 32], right)
+
+
+class TestFilteredTexels:
+    @pytest.mark.parametrize("job", list(JOBS))
+    def test_matches_the_segments(self, job: str) -> None:
+        src, tgt, turn = JOBS[job]
+        table = remap_table(src, tgt, rotation=turn)
+        mask = table.footprint.filtered_texels(table.shape)
+        assert mask.shape == table.shape and np.array_equal(mask, _filtered_mask(table))
+        if table.shape[1] % 32 == 0:  # no overlapping last segments: counted once
+            assert mask.sum() == table.footprint.filtered
+
+    def test_only_filtered_texels_change(self) -> None:
+        table = remap_table(Equirect(512, 256), make_projection("strip", 48))
+        eye = _source(table.source)
+        changed = (apply_remap(eye, table) != apply_remap(eye, table, antialias="off")).any(-1)
+        mask = table.footprint.filtered_texels(table.shape)
+        assert changed.any() and not (changed & ~mask).any()
+
+
+def _reference(eye: np.ndarray, table) -> np.ndarray:
+    """Antialiased sampling the long way: every texel interpolated, the whole pole
+    patch resampled, then the footprint serially over all rows."""
+    out = apply_remap(eye, table, antialias="off")
+    rows = slice(0, table.shape[0])
+    filtering._apply_rows(source_levels(eye, table), table, out, rows, rows)
+    return out
+
+
+class TestWorkSkipped:
+    """What the sampler leaves out or splits never changes a texel."""
+
+    @pytest.mark.parametrize(("width", "face", "skips"),
+                             [(2048, 63, True), (1024, 256, False), (512, 128, False)])
+    def test_equals_the_long_way(self, width: int, face: int, skips: bool) -> None:
+        # 8:1 (the plain pass skips the filtered runs), 1:1 and 1:1 small (it does
+        # not); each has a pole patch whose filtered pixels are not resampled.
+        table = remap_table(Equirect(width, width // 2), make_projection("strip", face))
+        rects = table.footprint.plain_rectangles(slice(0, table.shape[0]), table.shape[1])
+        sampled = sum((r1 - r0) * (c1 - c0) for r0, r1, c0, c1 in rects)
+        assert (sampled < 0.75 * table.map_x.size) == skips
+        eye = _source(table.source)
+        assert table.patch is not None and len(table.patch.dst)
+        kept = table.unfiltered_patch()
+        filtered = table.footprint.filtered_texels(table.shape).ravel()
+        assert filtered[table.patch.dst].any()
+        assert kept is None or not filtered[kept.dst].any()
+        assert np.array_equal(apply_remap(eye, table), _reference(eye, table))
+
+    def test_both_cores_equal_one(self) -> None:
+        table = remap_table(Equirect(2048, 1024), make_projection("strip", 160))
+        eye = _source(table.source, dtype=np.uint8)
+        rows = slice(0, table.shape[0])
+        ranges = filtering._balanced_ranges(table.footprint, rows)
+        assert len(ranges) > 1 and ranges[0].start == 0 and ranges[-1].stop == rows.stop
+        assert all(a.stop == b.start for a, b in zip(ranges, ranges[1:]))
+        levels = source_levels(eye, table)
+        plain = apply_remap(eye, table, antialias="off")
+        split, serial = plain.copy(), plain.copy()
+        filtering.apply_footprint(levels, table, split, rows)
+        filtering._apply_rows(levels, table, serial, rows, rows)
+        assert np.array_equal(split, serial) and not np.array_equal(split, plain)
