@@ -74,7 +74,18 @@ def _average(taps: np.ndarray, segments: int, sc: int, sr: int) -> np.ndarray:
     if sc * sr == 1:
         return taps
     channels = 1 if taps.ndim == 2 else taps.shape[2]
-    if channels <= 512:  # OpenCV's area resize: integer factors take its fast path
+    if channels <= 512:
+        # OpenCV's bilinear resize at exactly ½ per axis is the 2 × 2 box average,
+        # 2.5–5× faster than its area resize (as the pyramid's halving): halve while
+        # a factor is even, then average what is left by area (integer factors take
+        # its fast path). Half the taps are in 2-tap groups. Integers are halved only
+        # when that is the whole average: each step rounds.
+        once = sc in (1, 2) and sr in (1, 2)
+        while (sc % 2 == 0 or sr % 2 == 0) and (once or taps.dtype.kind == "f"):
+            sc, sr = (sc // 2 if sc % 2 == 0 else sc), (sr // 2 if sr % 2 == 0 else sr)
+            taps = cv2.resize(taps, (SEGMENT * sc, segments * sr), interpolation=cv2.INTER_LINEAR)
+        if sc * sr == 1:
+            return taps
         return cv2.resize(taps, (SEGMENT, segments), interpolation=cv2.INTER_AREA)
     shape = (segments, sr, SEGMENT, sc) + taps.shape[2:]
     return taps.reshape(shape).mean(axis=(1, 3), dtype=np.float64).astype(taps.dtype)
@@ -132,7 +143,7 @@ def _balanced_ranges(footprint: Footprint, rows: slice) -> list[slice]:
     for r, w in counts:
         per_row += np.bincount(r - rows.start, minlength=len(per_row)) * w
     cum = np.cumsum(per_row)
-    parts = 2 * THREADS  # a few more than threads: ranges differ in cost per tap
+    parts = THREADS  # one each: more, smaller ranges cost more calls than they balance
     cuts = np.searchsorted(cum, cum[-1] * np.arange(1, parts) / parts) + 1
     edges = np.unique(np.r_[0, np.minimum(cuts, len(per_row)), len(per_row)]) + rows.start
     return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]

@@ -200,3 +200,19 @@ class TestWorkSkipped:
         filtering.apply_footprint(levels, table, split, rows)
         filtering._apply_rows(levels, table, serial, rows, rows)
         assert np.array_equal(split, serial) and not np.array_equal(split, plain)
+
+
+class TestAverage:
+    @pytest.mark.parametrize(("sc", "sr"), [(1, 1), (2, 1), (1, 2), (2, 2), (3, 1), (4, 1),
+                                            (6, 1), (1, 8), (12, 1), (16, 1)])
+    @pytest.mark.parametrize("dtype", [np.float32, np.uint8, np.uint16])
+    def test_is_the_mean_of_each_block(self, sc: int, sr: int, dtype) -> None:
+        # Halvings by bilinear resize where they are exact, area for the rest:
+        # float to rounding, integers rounded once (within ½ of the mean).
+        n = 37
+        taps = (np.random.default_rng(sc * 10 + sr).random((n * sr, 32 * sc, 3)) * 200)
+        taps = taps.astype(dtype)
+        mean = taps.reshape(n, sr, 32, sc, 3).astype(np.float64).mean(axis=(1, 3))
+        got = filtering._average(taps, n, sc, sr).reshape(n, 32, 3)
+        assert got.dtype == dtype
+        assert np.abs(got - mean).max() <= (1e-4 if dtype == np.float32 else 0.5 + 1e-9)
