@@ -22,6 +22,7 @@ from collections.abc import Sequence
 import cv2
 import numpy as np
 
+from ._parallel import THREADS, on_both_cores
 from .footprint import SEGMENT, Footprint
 from .pyramid import level_geometry
 from .remap import RemapTable
@@ -31,6 +32,7 @@ __all__ = ["apply_footprint", "source_levels"]
 _MAX_CHANNELS = 4  # cv2.remap handles up to four channels at a time
 _CHUNK_TAPS = 1 << 20  # taps per remap call: bounds the temporaries
 _CV_ROWS = 32000  # cv2.remap needs maps with fewer than SHRT_MAX rows
+_PARALLEL_TAPS = 1 << 17  # fewer taps in a band: one thread (starting threads costs more)
 
 
 def source_levels(sampled: np.ndarray, table: RemapTable) -> list[np.ndarray]:
@@ -72,7 +74,18 @@ def _average(taps: np.ndarray, segments: int, sc: int, sr: int) -> np.ndarray:
     if sc * sr == 1:
         return taps
     channels = 1 if taps.ndim == 2 else taps.shape[2]
-    if channels <= 512:  # OpenCV's area resize: integer factors take its fast path
+    if channels <= 512:
+        # OpenCV's bilinear resize at exactly ½ per axis is the 2 × 2 box average,
+        # 2.5–5× faster than its area resize (as the pyramid's halving): halve while
+        # a factor is even, then average what is left by area (integer factors take
+        # its fast path). Half the taps are in 2-tap groups. Integers are halved only
+        # when that is the whole average: each step rounds.
+        once = sc in (1, 2) and sr in (1, 2)
+        while (sc % 2 == 0 or sr % 2 == 0) and (once or taps.dtype.kind == "f"):
+            sc, sr = (sc // 2 if sc % 2 == 0 else sc), (sr // 2 if sr % 2 == 0 else sr)
+            taps = cv2.resize(taps, (SEGMENT * sc, segments * sr), interpolation=cv2.INTER_LINEAR)
+        if sc * sr == 1:
+            return taps
         return cv2.resize(taps, (SEGMENT, segments), interpolation=cv2.INTER_AREA)
     shape = (segments, sr, SEGMENT, sc) + taps.shape[2:]
     return taps.reshape(shape).mean(axis=(1, 3), dtype=np.float64).astype(taps.dtype)
@@ -101,17 +114,52 @@ def apply_footprint(levels: Sequence[np.ndarray], table: RemapTable, out: np.nda
         already holding plain interpolation (kept where the footprint is small).
     rows
         The band's output rows.
+
+    Notes
+    -----
+    The band is cut into row ranges of about equal tap counts, run on both
+    cores (:func:`panoconv._parallel.on_both_cores`): OpenCV's own threading
+    leaves the many small remaps and area resizes of a footprint half idle. Segments of different rows never overlap, and each
+    range keeps the serial order, so the result does not depend on the threads.
     """
     footprint: Footprint | None = table.footprint
     if footprint is None or footprint.empty:
         return
+    on_both_cores(lambda part: _apply_rows(levels, table, out, rows, part),
+                  _balanced_ranges(footprint, rows))
+
+
+def _balanced_ranges(footprint: Footprint, rows: slice) -> list[slice]:
+    """Row ranges of ``rows`` holding about equal numbers of taps (one when few)."""
+    counts = []
+    for group in footprint.groups:
+        k0, k1 = group.segments_in(rows)
+        if k1 > k0:
+            counts.append((group.rows[k0:k1], SEGMENT * group.taps_col * group.taps_row))
+    total = sum(len(r) * w for r, w in counts)
+    if total < _PARALLEL_TAPS:
+        return [rows]
+    per_row = np.zeros(rows.stop - rows.start, np.float64)
+    for r, w in counts:
+        per_row += np.bincount(r - rows.start, minlength=len(per_row)) * w
+    cum = np.cumsum(per_row)
+    parts = THREADS  # one each: more, smaller ranges cost more calls than they balance
+    cuts = np.searchsorted(cum, cum[-1] * np.arange(1, parts) / parts) + 1
+    edges = np.unique(np.r_[0, np.minimum(cuts, len(per_row)), len(per_row)]) + rows.start
+    return [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def _apply_rows(levels: Sequence[np.ndarray], table: RemapTable, out: np.ndarray,
+                rows: slice, part: slice) -> None:
+    """:func:`apply_footprint` for the segments in output rows ``part`` ⊆ ``rows``."""
+    footprint = table.footprint
     border = level_geometry(table.source).border
     width = table.shape[1]
     seg = min(SEGMENT, width)
     out3 = out if out.ndim == 3 else out[..., None]
     windows = _windows(out3, seg)
     for group in footprint.groups:
-        k0, k1 = group.segments_in(rows)
+        k0, k1 = group.segments_in(part)
         if k0 == k1:
             continue
         image = levels[group.level]
