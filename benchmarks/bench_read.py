@@ -17,7 +17,11 @@ all its threads during the read, steadier than wall time on a busy machine):
 * ``ImageInput.read_image`` of the range in one call.
 
 ``--convert`` also times ``panoconv equi2cube FILE strip.jpg`` (whatever channels
-the pipeline reads today) for the whole-job figure.
+the pipeline reads today) for the whole-job figure, and ``--convert-exr`` every
+channel into an EXR strip against ``--channels R,G,B`` alone: wall and CPU
+seconds, peak RSS, and the cost per channel of each (a frame that would hold
+more than 1 GiB decoded is converted a few channels at a time, each group a new
+decode: ``panoconv.pipeline.passes``).
 """
 
 from __future__ import annotations
@@ -100,6 +104,7 @@ def main() -> None:
     parser.add_argument("--kinds", default="dwaa,zip,zip-tiled")
     parser.add_argument("--dir", default=os.path.join(tempfile.gettempdir(), "panoconv-bench"))
     parser.add_argument("--convert", action="store_true")
+    parser.add_argument("--convert-exr", action="store_true")
     args = parser.parse_args()
     os.makedirs(args.dir, exist_ok=True)
     print(f"{args.size}² half EXR, {len(AOVS)} channels; medians of {args.repeat} runs "
@@ -138,6 +143,34 @@ def main() -> None:
                 assert os.waitstatus_to_exitcode(status) == 0
             print(f"  panoconv equi2cube → strip.jpg (whole job, as the pipeline reads today):"
                   f" {statistics.median(times):.1f} s, {max(peaks):.2f} GB")
+        if args.convert_exr:
+            _convert_exr(path, args)
+
+
+def _job(cmd: list[str]) -> tuple[float, float, float]:
+    """Wall and CPU seconds (children's, all threads) and peak RSS (GB) of a command."""
+    start = time.perf_counter()
+    proc = subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0, cmd
+    return time.perf_counter() - start, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1e6
+
+
+def _convert_exr(path: str, args: argparse.Namespace) -> None:
+    out = os.path.join(args.dir, "strip.exr")
+    base = [sys.executable, "-m", "panoconv", "equi2cube", path, out, "-q", "--face-size", "1536"]
+    rows = {}
+    for name, extra, channels in (("R G B", ["--channels", "R,G,B"], 3),
+                                  ("all 11", [], len(AOVS))):
+        runs = [_job(base + extra) for _ in range(args.repeat)]
+        wall = statistics.median(r[0] for r in runs)
+        cpu = statistics.median(r[1] for r in runs)
+        rows[name] = (wall, cpu, max(r[2] for r in runs), channels)
+        print(f"  equi2cube → 1536 EXR strip, {name:6s}: {wall:6.1f} s wall, {cpu:6.1f} CPU s, "
+              f"peak {rows[name][2]:.2f} GB")
+    (w3, c3, _, n3), (w11, c11, _, n11) = rows["R G B"], rows["all 11"]
+    print(f"  per channel, all ÷ RGB: {(w11 / n11) / (w3 / n3):.2f} wall, "
+          f"{(c11 / n11) / (c3 / n3):.2f} CPU (target ≤ 2)")
 
 
 if __name__ == "__main__":

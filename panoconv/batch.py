@@ -500,10 +500,10 @@ def table_spec(plan: SequencePlan) -> TableSpec | None:
     """The remap table the plan's frames need, read from the first input's header.
 
     The same detection as :func:`~panoconv.convert` (it is the pipeline's own,
-    :func:`panoconv.pipeline.convert.job_table`); a frame that turns out to need
+    :func:`panoconv.pipeline.conversion.job_table`); a frame that turns out to need
     another table still converts correctly and fetches its own.
     """
-    from .pipeline.convert import job_table
+    from .pipeline.conversion import job_table
 
     first = next((p for p in plan.frames if p.action == "convert"), None)
     if first is None:

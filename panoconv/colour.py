@@ -38,7 +38,14 @@ from numpy.typing import NDArray
 
 from . import ocio
 from ._typing import Image
-from .errors import ColourSpaceError, PixelError, ShapeError, check_finite, validate_choice
+from .errors import (
+    ColourSpaceError,
+    OptionError,
+    PixelError,
+    ShapeError,
+    check_finite,
+    validate_choice,
+)
 from .io import ImageInfo
 from .lut import MAX_ERROR_8BIT as MAX_VIEW_ERROR
 from .lut import ViewLUT, fetch_view_lut
@@ -47,16 +54,19 @@ __all__ = [
     "DEFAULT_CONFIG",
     "FIXNAN_MODES",
     "LINEAR_REC709",
+    "MAX_EXPOSURE",
     "MAX_VIEW_ERROR",
     "SRGB_REC709",
     "COLORSPACE_ATTRIBUTE",
     "Encoder",
     "ViewLUT",
     "canonical_colorspace",
+    "check_exposure",
     "config_name",
     "count_nonfinite",
     "convert_pixels",
     "decode_to_linear",
+    "expose",
     "fix_nonfinite",
     "input_colorspace",
     "resolve_colorspace",
@@ -76,6 +86,35 @@ _INT_MAX = {np.dtype(np.uint8): 255, np.dtype(np.uint16): 65535}
 _LUT_SIZE = 65536  # linear 0..1 in 2^16 steps: < 0.06 of an 8-bit code anywhere
 _BAND = 64  # rows per parallel band: small enough to stay in cache
 _THREADS = 2
+
+
+MAX_EXPOSURE = 64.0
+"""Largest exposure, stops either way (2⁶⁴ ≈ 1.8·10¹⁹: beyond it float32 pixels
+overflow or vanish, and no grade needs it)."""
+
+
+def check_exposure(value: object) -> float:
+    """``value`` as stops if finite and within ±:data:`MAX_EXPOSURE`.
+
+    Raises
+    ------
+    OptionError
+        Otherwise.
+    """
+    stops = check_finite("exposure", value)
+    if abs(stops) > MAX_EXPOSURE:
+        raise OptionError(f"exposure must be within ±{MAX_EXPOSURE:g} stops, got {stops:g}",
+                          parameter="exposure")
+    return stops
+
+
+def expose(pixels: np.ndarray, stops: float) -> np.ndarray:
+    """Scale float32 pixels by ``2^stops`` in place, overflow held at ±float32's
+    largest value (so the brightest pixels stay the brightest); returns them."""
+    with np.errstate(over="ignore"):
+        pixels *= np.float32(2.0**stops)
+    top = np.finfo(np.float32).max
+    return np.clip(pixels, -top, top, out=pixels)
 
 
 def config_name(ocio: str | None = None) -> str:
@@ -364,7 +403,7 @@ class Encoder:
     lut: ViewLUT | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        check_finite("exposure", self.exposure)
+        check_exposure(self.exposure)
 
     @property
     def to_integer(self) -> bool:
@@ -393,7 +432,7 @@ class Encoder:
             return out
         out = band.astype(np.float32, copy=True)
         if self.exposure:
-            out[..., : min(3, out.shape[-1])] *= np.float32(2.0**self.exposure)
+            expose(out[..., : min(3, out.shape[-1])], self.exposure)
         if self.display:
             rgb = out[..., :3]
             out[..., :3] = self._exact_view(rgb).reshape(rgb.shape)

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from . import colour
-from .errors import OptionError, PixelError, check_finite, validate_choice
+from .errors import OptionError, PixelError, validate_choice
 from .channels import ChannelPlan
 from .io import ImageInfo
 from .ocio import ocio_display_colorspace
@@ -57,7 +57,8 @@ class ColourOptions:
         uses the view's validated shaped 3D LUT (:mod:`panoconv.lut`), which is
         within one 8-bit code of OCIO and ~15× faster.
     exposure
-        Stops, applied in linear light before the view or encoding; finite.
+        Stops, applied in linear light before the view or encoding; finite,
+        within ±64.
     linear_light
         Resample 8/16-bit inputs in linear light; None = when input and output
         encodings differ.
@@ -71,7 +72,7 @@ class ColourOptions:
     Raises
     ------
     OptionError
-        For a NaN or infinite ``exposure``.
+        For a NaN, infinite or out-of-range ``exposure``.
     """
 
     ocio: str | None = None
@@ -88,7 +89,7 @@ class ColourOptions:
     exact_view: bool = False
 
     def __post_init__(self) -> None:
-        check_finite("exposure", self.exposure)
+        colour.check_exposure(self.exposure)
 
 
 @dataclass
@@ -349,7 +350,8 @@ def _choose_view_lut(source: str, display: str, view: str, looks: str,
                      f"{lut.max_error_8bit:.1f} 8-bit codes (more than "
                      f"{colour.MAX_VIEW_ERROR:g}): using the exact OCIO view (slow)")
         return None, " (exact OCIO view)"
-    return lut, f" (via a {lut.shaper.size}³ LUT within {lut.max_error_8bit:.2f} code of OCIO)"
+    return lut, (f" (via a {lut.shaper.size}³ LUT validated within one 8-bit code of OCIO: "
+                 f"{lut.max_error_8bit:.2f} at most on its test sets)")
 
 
 def _colour_attributes(space: str, out_format: str, config: str) -> dict[str, Any]:

@@ -220,19 +220,23 @@ class ViewLUT:
             ``(..., 3)`` float32 ``view(rgb · 2^exposure) · scale + shift``; the
             view's values are nominally 0..1.
         """
+        from .colour import expose
+
         flat = np.ascontiguousarray(rgb, np.float32).reshape(-1, 3)
         out = np.empty_like(flat)
-        gain = np.float32(2.0**exposure)
 
         def work(start: int) -> None:
             stop = min(len(flat), start + _CHUNK)
             need = self._interpolate(flat[start:stop], out[start:stop], exposure, scale, shift)
             if need.size:
                 need += start
-                exposed = flat[need] * gain if exposure else flat[need]
+                exposed = flat[need]
+                if exposure:  # the same overflow rule as the exact path's
+                    exposed = expose(exposed, exposure)
                 values = np.asarray(exact(exposed), np.float32)
                 if scale != 1.0 or shift != 0.0:
-                    values = values * np.float32(scale) + np.float32(shift)
+                    with np.errstate(over="ignore", invalid="ignore"):
+                        values = values * np.float32(scale) + np.float32(shift)
                 out[need] = values
 
         starts = range(0, len(flat), _CHUNK)

@@ -15,6 +15,7 @@ from conftest import field_equirect
 
 import panoconv
 from panoconv import cache, ocio
+from panoconv import colour as pcolour
 from panoconv.colour import (
     COLORSPACE_ATTRIBUTE,
     LINEAR_REC709,
@@ -370,3 +371,32 @@ class TestOiiotoolAgreement:
         ref = panoconv.read_image(tmp_path / "ref.png").astype(int)
         assert ours.shape == ref.shape and np.abs(ours - ref).max() <= 1
         assert np.mean(ours == ref) > 0.97
+
+
+class TestExposure:
+    """panoconv.colour.check_exposure and expose, through the encoders."""
+
+    @pytest.mark.parametrize("stops", [-64.5, 65.0, -150.0, 200.0])
+    def test_out_of_range_refused(self, stops: float) -> None:
+        from panoconv.colourplan import ColourOptions
+        from panoconv.errors import OptionError
+
+        with pytest.raises(OptionError, match="within ±64 stops"):
+            ColourOptions(exposure=stops)
+        with pytest.raises(OptionError):
+            pcolour.Encoder(pcolour.LINEAR_REC709, pcolour.SRGB_REC709, np.uint8, exposure=stops)
+
+    def test_overflow_stays_brightest(self) -> None:
+        # 3e38 at +2.5 stops overflows float32: held at the largest value, so the
+        # view shows it as bright as a smaller highlight, never black.
+        px = np.array([[[3e38, 3e38, 3e38], [1e3, 1e3, 1e3], [0.18, 0.18, 0.18]]], np.float32)
+        with np.errstate(all="raise"):  # and no overflow warning escapes
+            lut = pcolour.view_lut(pcolour.LINEAR_REC709, "sRGB - Display",
+                                  "ACES 2.0 - SDR 100 nits (Rec.709)")
+            for use in (lut, None):
+                enc = pcolour.Encoder(pcolour.LINEAR_REC709, "", np.uint8, display="sRGB - Display",
+                                     view="ACES 2.0 - SDR 100 nits (Rec.709)", exposure=2.5,
+                                     dither=False, lut=use)
+                out = enc(px).astype(int)
+                assert (out[0, 0] == out[0, 1]).all() and out[0, 0].min() >= 250
+                assert 0 < out[0, 2].max() < out[0, 1].min()

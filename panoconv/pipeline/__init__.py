@@ -1,7 +1,7 @@
 """File-to-file jobs: each command's path in its own module.
 
 ``convert``
-    equirect ⇄ cube files (:mod:`.convert`);
+    equirect ⇄ cube files (:mod:`.conversion`);
 ``synthesize``
     the reference ODS room or probe rendered into a file (:mod:`.synthesize`);
 ``write_stmap``
@@ -23,12 +23,12 @@ __all__ = ["ConvertResult", "FileDescription", "convert", "describe_file", "synt
            "write_stmap"]
 
 # Each command imports only its own path (``panoconv info`` needs no OpenCV).
-_LAZY = {"ConvertResult": "common", "convert": "convert", "FileDescription": "describe",
+_LAZY = {"ConvertResult": "common", "convert": "conversion", "FileDescription": "describe",
          "describe_file": "describe", "write_stmap": "stmap", "synthesize": "synthesize"}
 
 if TYPE_CHECKING:
     from .common import ConvertResult
-    from .convert import convert
+    from .conversion import convert
     from .describe import FileDescription, describe_file
     from .stmap import write_stmap
     from .synthesize import synthesize

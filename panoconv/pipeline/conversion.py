@@ -20,7 +20,7 @@ import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -53,6 +53,7 @@ from ..metadata import panorama_attributes
 from ..options import ANTIALIAS, FORMATS, PACKINGS
 from ..projections import FORMATS as FORMAT_INFO
 from ..resources import check_memory, parse_size
+from . import passes as _passes
 from .common import (
     ConvertResult,
     gpano_attributes,
@@ -368,7 +369,7 @@ def _default_size(found: InputDescription, to: str) -> int:
 
 
 def _check_memory(job: _Job, source: Any, target: Any, channels: int, working: np.dtype,
-                  input_bytes: int, whole: bool) -> None:
+                  input_bytes: int, whole: bool, extra: Mapping[str, int] | None = None) -> None:
     """Refuse, before allocating, a job that cannot fit (see :mod:`panoconv.resources`)."""
     out_pixels = target.shape[0] * target.shape[1]
     eye_pixels = target.projection.shape[0] * target.projection.shape[1]
@@ -391,6 +392,7 @@ def _check_memory(job: _Job, source: Any, target: Any, channels: int, working: n
                                     + (sampled * channels * 4 / 3 if shrink > 12 else 0))
     if whole:  # encoded copies of every output file exist at once
         needs["encoded output"] = out_pixels * channels * 4
+    needs.update(extra or {})
     check_memory(needs, job.max_memory)
 
 
@@ -593,6 +595,9 @@ class _PartJob:
     compression: str | None
     names: tuple[str, ...]
     release: Callable[[slice], None] | None
+    path: str = ""
+    passes: tuple[range, ...] = ()  # channel groups converted one after the other
+    extra_notes: list[str] = field(default_factory=list)
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -609,7 +614,8 @@ class _PartJob:
             outputs=self.outputs, shape=self.shape, dtype=str(self.dtype),
             source_layout=_layout_words(found.side, found.format, (h, w)),
             target_layout=_layout_words(target, job.to),
-            notes=self.reading.notes + tuple(self.reader.notes) + tuple(found.notes)
+            notes=self.reading.notes + tuple(self.reader.notes) + tuple(self.extra_notes)
+            + tuple(found.notes)
             + tuple(self.plan.finish_notes()) + tuple(_resolution_notes(found, target, job))
             + _lost_metadata(self.outputs, self.shape, target, job.to),
             colour=self.plan.summary,
@@ -628,15 +634,35 @@ def _plan_part(reader: ImageReader, in_path: str, out_path: str, reading: _Readi
     halves = found.side.packing in ("tb", "bt")  # eyes in separate rows
     release = _hold_one_eye(reader, found.side) if halves and frame >= _EYE_AT_A_TIME_BYTES \
         else None
+    held = frame // 2 if release is not None else frame
+    # Many channels of a huge frame may be converted a few at a time (see
+    # passes.py): then this reader, of every channel, is never started.
+    may_pass = (channels > 4 and reader.pixels.dtype.kind == "f" and held >= _passes.PASS_BYTES
+                and reading.eye is None and found.side.packing in (None, "tb", "bt"))
     # With a memory limit, the memory check may still choose one eye at a time:
     # then decoding waits for it.
-    if start and (job.max_memory is None or release is not None):
+    if start and not may_pass and (job.max_memory is None or release is not None):
         reader.start()
     target = job.target(found)
     outputs = tuple(_outputs(out_path, job.to, target.packing is not None))
     out_format = output_format(out_path)
     plan = plan_colour(info, channels, out_format, out_path, job.colour,
                        layout=reading.layout)
+    groups = [range(channels)]
+    if may_pass:
+        store = target.shape[0] * target.shape[1] * channels * _passes.store_dtype(plan).itemsize
+        groups = _passes.channel_groups(held, channels, store)
+    if len(groups) > 1:
+        size = max(len(g) for g in groups)
+        _check_memory(job, found.side, target, size, plan.working_dtype,
+                      held * size // channels, whole=False,
+                      extra={"assembled output": store})
+        attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to),
+                                      out_format)
+        return _PartJob(reader, reading, found, target, outputs, plan, attributes,
+                        _compression(job, info, out_format),
+                        tuple(reading.layout.names[: plan.keep]), release, in_path,
+                        tuple(groups), [_passes.describe(groups, held)])
     try:
         _check_memory(job, found.side, target, channels, plan.working_dtype,
                       frame // (2 if release is not None else 1), whole=False)
@@ -652,12 +678,15 @@ def _plan_part(reader: ImageReader, in_path: str, out_path: str, reading: _Readi
                                   out_format)
     return _PartJob(reader, reading, found, target, outputs, plan, attributes,
                     _compression(job, info, out_format),
-                    tuple(reading.layout.names[: plan.keep]), release)
+                    tuple(reading.layout.names[: plan.keep]), release, in_path)
 
 
 def _write_part(part: _PartJob, writer: ImageWriter) -> None:
     """Resample one part band by band (the left eye of a tb frame while its bottom
     half still decodes) and encode + write each band as it is done."""
+    if part.passes:
+        _write_passes(part, writer)
+        return
     reader, job, plan = part.reader, part.reading.job, part.plan
     reader.start()
     # Imported once decoding runs: OpenCV's import overlaps the decode.
@@ -665,7 +694,7 @@ def _write_part(part: _PartJob, writer: ImageWriter) -> None:
 
     target = part.target
     out = np.empty(target.shape + (reader.shape[2],), plan.working_dtype)
-    band = getattr(target.projection, "face_size", None) or max(1, (1 << 20) // target.shape[1])
+    band = _band_rows(target)
     bands = reproject_bands(reader.pixels, out, part.found.side, target,
                             interp=part.reading.layout.interps(job.interp),
                             rotation=job.rotation, antialias=job.antialias,
@@ -678,6 +707,52 @@ def _write_part(part: _PartJob, writer: ImageWriter) -> None:
         pending = [pool.submit(write, r0, r1) for r0, r1 in bands]
         for done in pending:
             done.result()
+
+
+def _band_rows(target: Any) -> int:
+    """Output rows resampled, then encoded and written, at a time."""
+    return getattr(target.projection, "face_size", None) or max(1, (1 << 20) // target.shape[1])
+
+
+def _write_passes(part: _PartJob, writer: ImageWriter) -> None:
+    """Resample a many-channel frame a group of channels at a time (each group a new
+    decode of the file, one eye at a time when the job reads so), assemble the
+    output, then encode and write it (see :mod:`panoconv.pipeline.passes`)."""
+    from ..reprojection import reproject_bands
+
+    reading, job, plan, target = part.reading, part.reading.job, part.plan, part.target
+    names, interps = reading.layout.names, reading.layout.interps(job.interp)
+    store = np.empty(target.shape + (len(names),), _passes.store_dtype(plan))
+    union = _passes.NonfiniteUnion(part.reader.shape[:2])
+    band = _band_rows(target)
+    for group in part.passes:
+        reader = ImageReader(part.path, part=reading.part, eye=reading.eye,
+                             channels=[names[k] for k in group], allow_damaged=job.allow_damaged)
+        try:
+            release = _hold_one_eye(reader, part.found.side) if part.release else None
+            reader.start()
+            frame, repair = reader.pixels, _passes.pass_plan(plan)
+
+            def prepare(pixels: np.ndarray, frame: np.ndarray = frame,
+                        repair: ColourPlan = repair) -> np.ndarray:
+                union.add(pixels, frame)
+                return repair.prepare(pixels)
+
+            out = np.empty(target.shape + (len(group),), plan.working_dtype)
+            for r0, r1 in reproject_bands(frame, out, part.found.side, target,
+                                          interp=[interps[k] for k in group],
+                                          rotation=job.rotation, antialias=job.antialias,
+                                          ready=reader.wait_rows, prepare=prepare,
+                                          band_rows=band, release=release):
+                store[r0:r1, :, group.start : group.stop] = out[r0:r1]
+            part.extra_notes.extend(n for n in reader.notes if n not in part.extra_notes)
+        finally:
+            reader.cancel()
+        del out, frame
+    _passes.finish(plan, union)
+    for r0 in range(0, store.shape[0], band):
+        r1 = min(store.shape[0], r0 + band)
+        writer.write_rows(plan.encode(store[r0:r1], r0))
 
 
 # From this size of decoded input on, an over/under frame is held one eye at a

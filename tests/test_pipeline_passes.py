@@ -1,0 +1,120 @@
+"""Tests of panoconv.pipeline.passes: many-channel frames converted a few channels at
+a time give the same output, counts and refusals as one pass."""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+import panoconv
+from panoconv.colourplan import ColourOptions
+from panoconv.errors import PixelError
+from panoconv.pipeline import passes
+
+convert_module = importlib.import_module("panoconv.pipeline.conversion")
+
+NAMES = ["R", "G", "B", "A", "Z", "N.x", "N.y", "N.z", "diffuse.R", "diffuse.G", "diffuse.B"]
+
+
+class TestChannelGroups:
+    def test_a_16k_render(self) -> None:
+        eye = 16384 * 8192 * 11 * 4  # one eye of an 11-channel 16K over/under, float32
+        strip = 1536 * 18432 * 11
+        half = passes.channel_groups(eye, 11, strip * 2)
+        assert [len(g) for g in half] == [2, 2, 2, 2, 2, 1]
+        assert [g.start for g in half] == [0, 2, 4, 6, 8, 10]
+        assert len(passes.channel_groups(eye, 11, strip * 4)) == 11  # a float32 output
+
+    def test_one_group_when_it_fits(self) -> None:
+        assert passes.channel_groups(passes.PASS_BYTES - 1, 11, 0) == [range(11)]
+        assert passes.channel_groups(8 << 30, 4, 0) == [range(4)]  # RGBA: never
+        assert passes.channel_groups(passes.PASS_BYTES, 5, 0) == [range(5)]  # 5 fit
+
+
+class TestNonfiniteUnion:
+    def test_a_pixel_counts_once_over_passes(self) -> None:
+        frame = np.zeros((6, 20, 2), np.float32)
+        union = passes.NonfiniteUnion((6, 20))
+        first, second = frame.copy(), frame.copy()
+        first[1, 3, 0] = np.nan
+        second[1, 3, 1] = np.inf  # the same pixel, another channel
+        second[4, 19, 0] = -np.inf
+        union.add(first[0:3], first)
+        union.add(first[3:6], first)
+        union.add(second[1:6], second)
+        assert union.count() == 2
+
+    def test_only_rows_of_the_frame(self) -> None:
+        frame = np.zeros((4, 8, 1), np.float32)
+        union = passes.NonfiniteUnion((4, 8))
+        with pytest.raises(ValueError):
+            union.add(frame[:, 2:], frame)
+        with pytest.raises(ValueError):
+            union.add(frame.copy(), frame)
+
+
+@pytest.fixture
+def render(tmp_path):
+    """A 256² over/under 11-channel half EXR with NaN and Inf in several channels."""
+    rng = np.random.default_rng(0)
+    px = rng.random((256, 256, 11)).astype(np.float32)
+    px[..., 4] = 1 + 99 * rng.random((256, 256))
+    px[10, 10, 0] = px[10, 10, 6] = np.nan  # one pixel, two channels
+    px[20, 30, 5] = np.inf
+    px[200, 7, 9] = -np.inf
+    path = tmp_path / "render_TB.exr"
+    spec = oiio.ImageSpec(256, 256, 11, oiio.HALF)
+    spec.channelnames = tuple(NAMES)
+    out = oiio.ImageOutput.create(str(path))
+    out.open(str(path), spec)
+    out.write_image(px)
+    out.close()
+    return path
+
+
+def _in_passes(monkeypatch, one_eye: bool) -> None:
+    monkeypatch.setattr(passes, "PASS_BYTES", 1000)
+    # The 32-face strip assembled as half, and three channels of the whole frame
+    # (six of one eye) as float32.
+    store = 32 * 384 * 11 * 2
+    monkeypatch.setattr(passes, "_ASSEMBLY_BUDGET", store + 3 * 256 * 256 * 4)
+    if one_eye:
+        monkeypatch.setattr(convert_module, "_EYE_AT_A_TIME_BYTES", 1000)
+
+
+class TestPasses:
+    @pytest.mark.parametrize("one_eye", [False, True])
+    @pytest.mark.parametrize("colour", [ColourOptions(), ColourOptions(exposure=1.5),
+                                        ColourOptions(fixnan="black")])
+    def test_same_output_and_count(self, render, tmp_path, monkeypatch, one_eye, colour) -> None:
+        whole = panoconv.convert(render, tmp_path / "whole.exr", face_size=32, colour=colour)
+        _in_passes(monkeypatch, one_eye)
+        split = panoconv.convert(render, tmp_path / "split.exr", face_size=32, colour=colour)
+        note = [n for n in split.notes if "at a time" in n]
+        assert len(note) == 1 and int(note[0].split(" in ")[1].split()[0]) > 1  # passes
+        assert [n for n in split.notes if n not in note] == list(whole.notes)
+        a = oiio.ImageBuf(str(tmp_path / "whole.exr"))
+        b = oiio.ImageBuf(str(tmp_path / "split.exr"))
+        assert a.spec().channelnames == b.spec().channelnames == tuple(NAMES)
+        assert a.spec().format == b.spec().format == oiio.HALF
+        assert np.array_equal(np.asarray(a.get_pixels(oiio.HALF)).view(np.uint16),
+                              np.asarray(b.get_pixels(oiio.HALF)).view(np.uint16))
+
+    def test_refusal_counts_the_frame(self, render, tmp_path, monkeypatch) -> None:
+        colour = ColourOptions(fixnan="error")
+        with pytest.raises(PixelError) as whole:
+            panoconv.convert(render, tmp_path / "whole.exr", face_size=32, colour=colour)
+        _in_passes(monkeypatch, True)
+        with pytest.raises(PixelError) as split:
+            panoconv.convert(render, tmp_path / "split.exr", face_size=32, colour=colour)
+        assert str(split.value) == str(whole.value) and str(whole.value).startswith("3 pixels")
+        assert not (tmp_path / "split.exr").exists()
+
+    def test_few_channels_never_pass(self, render, tmp_path, monkeypatch) -> None:
+        _in_passes(monkeypatch, True)
+        done = panoconv.convert(render, tmp_path / "rgb.exr", face_size=32,
+                                channels=["R", "G", "B", "A"])
+        assert not any("at a time" in n for n in done.notes)
