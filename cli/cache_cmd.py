@@ -7,7 +7,7 @@ import time
 
 import click
 
-from .common import common, report
+from .common import QUIET_HELP, common, report
 
 
 @click.group("cache")
@@ -57,7 +57,7 @@ def info_cmd(as_json: bool) -> None:
 @cache_cmd.command("clear")
 @click.option("--kind", metavar="KIND", default=None,
               help="Only entries of this kind (e.g. e2c, c2e) [default: all].")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
+@click.option("-q", "--quiet", is_flag=True, help=QUIET_HELP)
 @common
 @report
 def clear_cmd(kind: str | None, quiet: bool) -> None:

@@ -48,6 +48,9 @@ class Failure(Exception):
         self.code = code
 
 
+
+QUIET_HELP = "No summary on success (notes still go to stderr)."
+
 def report(func: Callable[..., None] | None = None, *,
            flags: dict[str, str] | None = None) -> Any:
     """Turn library errors into one stderr line and an exit code (``--debug``: raise).
@@ -172,7 +175,7 @@ def shared_options(func: Callable[..., None]) -> Callable[..., None]:
             click.option("--max-memory", metavar="SIZE", default=None,
                          help="Refuse jobs needing more memory, e.g. 8G; with -j N the "
                               "frames running at once share it [default: what is available]."),
-            click.option("-q", "--quiet", is_flag=True, help="Print nothing on success."),
+            click.option("-q", "--quiet", is_flag=True, help=QUIET_HELP),
         ]
     ):
         func = option(func)

@@ -14,6 +14,7 @@ from .common import (
     FORMATS,
     INTERPS,
     PACKINGS,
+    QUIET_HELP,
     colour_options,
     common,
     make_colour,
@@ -71,7 +72,7 @@ def _view_options(func: Any) -> Any:
               help="Interpolation.")
 @click.option("--quality", type=click.IntRange(1, 100), default=95, show_default=True,
               help="JPEG quality.")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
+@click.option("-q", "--quiet", is_flag=True, help=QUIET_HELP)
 @colour_options
 @common
 @report(flags={"width": "--size", "height": "--size", "source": "--from",
@@ -114,7 +115,7 @@ def persp_cmd(in_path: str, out_path: str, yaw: float, pitch: float, roll: float
               help="Largest face edge the page holds (an equirect of width W gives W/4).")
 @click.option("--quality", type=click.IntRange(1, 100), default=95, show_default=True,
               help="JPEG quality of re-encoded faces.")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
+@click.option("-q", "--quiet", is_flag=True, help=QUIET_HELP)
 @colour_options
 @common
 @report(flags={"source": "--from", "packing": "--in-stereo", "page_path": "--output"})
@@ -181,7 +182,7 @@ def _open(url: str) -> None:
 @_source_options
 @click.option("--quality", type=click.IntRange(1, 100), default=95, show_default=True,
               help="JPEG quality.")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
+@click.option("-q", "--quiet", is_flag=True, help=QUIET_HELP)
 @colour_options
 @common
 @report(flags={"source": "--from", "packing": "--in-stereo"})

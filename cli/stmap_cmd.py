@@ -10,6 +10,7 @@ from panoconv.options import GEARVR_LAYOUTS
 from .common import (
     CONVENTIONS,
     FORMATS,
+    QUIET_HELP,
     common,
     print_result,
     report,
@@ -40,7 +41,7 @@ from .common import (
 @click.option("--origin", type=click.Choice(("bottom-left", "top-left")),
               default="bottom-left", show_default=True,
               help="t = 0 at the bottom (Nuke) or the top (oiiotool --st_warp).")
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
+@click.option("-q", "--quiet", is_flag=True, help=QUIET_HELP)
 @common
 @report(flags={"source": "--from", "target": "--to"})
 def stmap_cmd(out_path: str, direction: str, source: str | None, target: str | None,

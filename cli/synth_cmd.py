@@ -9,6 +9,7 @@ from panoconv.options import FORMATS
 
 from .common import (
     CONVENTIONS,
+    QUIET_HELP,
     common,
     print_result,
     report,
@@ -55,7 +56,7 @@ SYNTH_CHOICES = ("tb", "bt", "lr", "rl", "mono") + tuple(
 @click.option("--quality", type=click.IntRange(1, 100), default=95, show_default=True,
               help="JPEG quality.")
 @rotation_options
-@click.option("-q", "--quiet", is_flag=True, help="Print nothing on success.")
+@click.option("-q", "--quiet", is_flag=True, help=QUIET_HELP)
 @common
 @report
 def synth_cmd(out_path: str, layout: str | None, width: int | None, height: int | None,

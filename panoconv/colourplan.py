@@ -285,6 +285,9 @@ def plan_colour(info: ImageInfo, channels: int, out_format: str, out_path: str,
     if opts.display or opts.view or looks:
         if not opts.display:
             raise OptionError("--view needs --display")
+        if opts.out_colorspace:
+            raise OptionError("--out-colorspace and --display/--view both say how the output "
+                              "is encoded: give one", "out_colorspace")
         display, view = colour.check_display_view(opts.display, opts.view or "", config, looks)
         target = ""
     elif opts.out_colorspace:

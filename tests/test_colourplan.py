@@ -56,6 +56,10 @@ class TestPlanColour:
                         ColourOptions(display="sRGB - Display", view="nope"))
         with pytest.raises(OptionError, match="--display"):
             plan_colour(_info(), 3, "jpeg", "o.jpg", ColourOptions(view="Raw"))
+        with pytest.raises(OptionError, match="give one") as both:  # not silently one of them
+            plan_colour(_info(), 3, "png", "o.png",
+                        ColourOptions(display="sRGB - Display", out_colorspace="Raw"))
+        assert both.value.parameter == "out_colorspace"
 
 
 
