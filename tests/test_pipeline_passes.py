@@ -34,6 +34,36 @@ class TestChannelGroups:
         assert passes.channel_groups(passes.PASS_BYTES, 5, 0) == [range(5)]  # 5 fit
 
 
+class TestSpill:
+    def test_round_trip_and_one_eye_rows(self, render) -> None:
+        from panoconv.io import ImageReader
+
+        spill = passes.Spill(ImageReader(render), str(render.parent), np.dtype(np.float16))
+        try:
+            whole = ImageReader(render)
+            whole.wait_rows(256)
+            for group in (range(0, 1), range(4, 7)):
+                reader = spill.reader(group)
+                reader.wait_rows(128)  # the top eye only
+                assert np.array_equal(reader.pixels[:128], whole.pixels[:128, :, group.start:
+                                                                        group.stop],
+                                      equal_nan=True)
+                assert not reader.pixels[128:].any()  # not read yet
+                assert reader.discard(0, 128) > 0 and not reader.pixels[:64].any()
+                reader.wait_rows(256)
+                assert np.array_equal(reader.pixels[128:], whole.pixels[128:, :, group.start:
+                                                                        group.stop],
+                                      equal_nan=True)
+        finally:
+            spill.close()
+        assert sorted(p.name for p in render.parent.iterdir()) == ["render_TB.exr"]
+
+    def test_half_and_float_kept_exactly(self) -> None:
+        assert passes.spill_dtype("half") == np.float16
+        assert passes.spill_dtype("float") == np.float32
+        assert passes.spill_dtype("uint8") is None
+
+
 class TestNonfiniteUnion:
     def test_a_pixel_counts_once_over_passes(self) -> None:
         frame = np.zeros((6, 20, 2), np.float32)
@@ -75,7 +105,7 @@ def render(tmp_path):
     return path
 
 
-def _in_passes(monkeypatch, one_eye: bool) -> None:
+def _in_passes(monkeypatch, one_eye: bool, spill: bool = True) -> None:
     monkeypatch.setattr(passes, "PASS_BYTES", 1000)
     # The 32-face strip assembled as half, and three channels of the whole frame
     # (six of one eye) as float32.
@@ -83,18 +113,25 @@ def _in_passes(monkeypatch, one_eye: bool) -> None:
     monkeypatch.setattr(passes, "_ASSEMBLY_BUDGET", store + 3 * 256 * 256 * 4)
     if one_eye:
         monkeypatch.setattr(convert_module, "_EYE_AT_A_TIME_BYTES", 1000)
+    if not spill:  # as on a disk without room for the decoded copy
+        monkeypatch.setattr(passes.Spill, "fits", staticmethod(lambda *_: False))
 
 
 class TestPasses:
+    @pytest.mark.parametrize("spill", [True, False])
     @pytest.mark.parametrize("one_eye", [False, True])
     @pytest.mark.parametrize("colour", [ColourOptions(), ColourOptions(exposure=1.5),
                                         ColourOptions(fixnan="black")])
-    def test_same_output_and_count(self, render, tmp_path, monkeypatch, one_eye, colour) -> None:
+    def test_same_output_and_count(self, render, tmp_path, monkeypatch, one_eye, colour,
+                                   spill) -> None:
         whole = panoconv.convert(render, tmp_path / "whole.exr", face_size=32, colour=colour)
-        _in_passes(monkeypatch, one_eye)
+        _in_passes(monkeypatch, one_eye, spill)
         split = panoconv.convert(render, tmp_path / "split.exr", face_size=32, colour=colour)
         note = [n for n in split.notes if "at a time" in n]
         assert len(note) == 1 and int(note[0].split(" in ")[1].split()[0]) > 1  # passes
+        assert ("temporary copy" in note[0]) == spill and ("again" in note[0]) != spill
+        assert sorted(p.name for p in tmp_path.iterdir()) == [  # the spill left nothing
+            "render_TB.exr", "split.exr", "whole.exr"]
         assert [n for n in split.notes if n not in note] == list(whole.notes)
         a = oiio.ImageBuf(str(tmp_path / "whole.exr"))
         b = oiio.ImageBuf(str(tmp_path / "split.exr"))
@@ -103,11 +140,12 @@ class TestPasses:
         assert np.array_equal(np.asarray(a.get_pixels(oiio.HALF)).view(np.uint16),
                               np.asarray(b.get_pixels(oiio.HALF)).view(np.uint16))
 
-    def test_refusal_counts_the_frame(self, render, tmp_path, monkeypatch) -> None:
+    @pytest.mark.parametrize("spill", [True, False])
+    def test_refusal_counts_the_frame(self, render, tmp_path, monkeypatch, spill) -> None:
         colour = ColourOptions(fixnan="error")
         with pytest.raises(PixelError) as whole:
             panoconv.convert(render, tmp_path / "whole.exr", face_size=32, colour=colour)
-        _in_passes(monkeypatch, True)
+        _in_passes(monkeypatch, True, spill)
         with pytest.raises(PixelError) as split:
             panoconv.convert(render, tmp_path / "split.exr", face_size=32, colour=colour)
         assert str(split.value) == str(whole.value) and str(whole.value).startswith("3 pixels")

@@ -598,6 +598,7 @@ class _PartJob:
     path: str = ""
     passes: tuple[range, ...] = ()  # channel groups converted one after the other
     extra_notes: list[str] = field(default_factory=list)
+    spill: np.dtype | None = None  # the passes read a decoded copy kept in this type
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -649,9 +650,14 @@ def _plan_part(reader: ImageReader, in_path: str, out_path: str, reading: _Readi
     plan = plan_colour(info, channels, out_format, out_path, job.colour,
                        layout=reading.layout)
     groups = [range(channels)]
+    spill = None
     if may_pass:
         store = target.shape[0] * target.shape[1] * channels * _passes.store_dtype(plan).itemsize
-        groups = _passes.channel_groups(held, channels, store)
+        spill = _passes.spill_dtype(info.pixel_type)
+        folder = os.path.dirname(os.path.abspath(outputs[0]))
+        if spill is not None and not _passes.Spill.fits(folder, reader.shape, spill):
+            spill = None
+        groups = _passes.channel_groups(held, channels, store, spill=spill is not None)
     if len(groups) > 1:
         size = max(len(g) for g in groups)
         _check_memory(job, found.side, target, size, plan.working_dtype,
@@ -662,7 +668,8 @@ def _plan_part(reader: ImageReader, in_path: str, out_path: str, reading: _Readi
         return _PartJob(reader, reading, found, target, outputs, plan, attributes,
                         _compression(job, info, out_format),
                         tuple(reading.layout.names[: plan.keep]), release, in_path,
-                        tuple(groups), [_passes.describe(groups, held)])
+                        tuple(groups), [_passes.describe(groups, held, spill is not None)],
+                        spill)
     try:
         _check_memory(job, found.side, target, channels, plan.working_dtype,
                       frame // (2 if release is not None else 1), whole=False)
@@ -715,21 +722,49 @@ def _band_rows(target: Any) -> int:
 
 
 def _write_passes(part: _PartJob, writer: ImageWriter) -> None:
-    """Resample a many-channel frame a group of channels at a time (each group a new
-    decode of the file, one eye at a time when the job reads so), assemble the
-    output, then encode and write it (see :mod:`panoconv.pipeline.passes`)."""
+    """Resample a many-channel frame a group of channels at a time (from a spill of
+    the file decoded once, or each group a new decode; one eye at a time when the
+    job reads so), assemble the output, then encode and write it (see
+    :mod:`panoconv.pipeline.passes`)."""
+    plan, target = part.plan, part.target
+    store = np.empty(target.shape + (len(part.reading.layout.names),),
+                     _passes.store_dtype(plan))
+    union = _passes.NonfiniteUnion(part.reader.shape[:2])
+    band = _band_rows(target)
+    spill = None
+    if part.spill is not None:  # decode once, every channel, band by band
+        spill = _passes.Spill(part.reader, os.path.dirname(os.path.abspath(part.outputs[0])),
+                              part.spill)
+        part.extra_notes.extend(spill.notes)
+    try:
+        _run_passes(part, store, union, band, spill)
+    finally:
+        if spill is not None:
+            spill.close()
+    _passes.finish(plan, union)
+    for r0 in range(0, store.shape[0], band):
+        r1 = min(store.shape[0], r0 + band)
+        writer.write_rows(plan.encode(store[r0:r1], r0))
+
+
+def _run_passes(part: _PartJob, store: np.ndarray, union: Any, band: int, spill: Any) -> None:
+    """Resample each channel group of :func:`_write_passes` into ``store``."""
     from ..reprojection import reproject_bands
 
     reading, job, plan, target = part.reading, part.reading.job, part.plan, part.target
     names, interps = reading.layout.names, reading.layout.interps(job.interp)
-    store = np.empty(target.shape + (len(names),), _passes.store_dtype(plan))
-    union = _passes.NonfiniteUnion(part.reader.shape[:2])
-    band = _band_rows(target)
     for group in part.passes:
-        reader = ImageReader(part.path, part=reading.part, eye=reading.eye,
-                             channels=[names[k] for k in group], allow_damaged=job.allow_damaged)
+        if spill is not None:
+            reader: Any = spill.reader(group)
+        else:
+            reader = ImageReader(part.path, part=reading.part, eye=reading.eye,
+                                 channels=[names[k] for k in group],
+                                 allow_damaged=job.allow_damaged)
         try:
-            release = _hold_one_eye(reader, part.found.side) if part.release else None
+            release = None
+            if part.release is not None:  # one eye at a time, as the whole job would
+                release = (_hold_one_eye(reader, part.found.side) if spill is None else
+                           lambda rows, r=reader: r.discard(rows.start, rows.stop))
             reader.start()
             frame, repair = reader.pixels, _passes.pass_plan(plan)
 
@@ -749,10 +784,6 @@ def _write_passes(part: _PartJob, writer: ImageWriter) -> None:
         finally:
             reader.cancel()
         del out, frame
-    _passes.finish(plan, union)
-    for r0 in range(0, store.shape[0], band):
-        r1 = min(store.shape[0], r0 + band)
-        writer.write_rows(plan.encode(store[r0:r1], r0))
 
 
 # From this size of decoded input on, an over/under frame is held one eye at a

@@ -17,7 +17,12 @@ same number as box3's note.
 
 from __future__ import annotations
 
+import mmap
+import os
+import shutil
+import tempfile
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -25,8 +30,8 @@ from ..colourplan import ColourPlan
 from ..errors import PixelError
 from ..resources import format_bytes
 
-__all__ = ["PASS_BYTES", "NonfiniteUnion", "channel_groups", "describe", "finish", "pass_plan",
-           "store_dtype"]
+__all__ = ["PASS_BYTES", "NonfiniteUnion", "Spill", "SpillReader", "channel_groups", "describe",
+           "finish", "pass_plan", "spill_dtype", "store_dtype"]
 
 PASS_BYTES = 1 << 30
 """Decoded bytes (float32, all channels) from which a frame is converted in passes."""
@@ -45,7 +50,14 @@ def store_dtype(plan: ColourPlan) -> np.dtype:
     return np.dtype(plan.working_dtype)
 
 
-def channel_groups(held_bytes: int, channels: int, store_bytes: int) -> list[range]:
+def spill_dtype(pixel_type: str) -> np.dtype | None:
+    """The type a :class:`Spill` keeps a file's decoded pixels in losslessly (None:
+    not a float file)."""
+    return {"half": np.dtype(np.float16), "float": np.dtype(np.float32)}.get(pixel_type)
+
+
+def channel_groups(held_bytes: int, channels: int, store_bytes: int,
+                   spill: bool = False) -> list[range]:
     """The channel groups of the passes (one group: no passes).
 
     Parameters
@@ -57,15 +69,20 @@ def channel_groups(held_bytes: int, channels: int, store_bytes: int) -> list[ran
         Channels converted.
     store_bytes
         The assembled output, bytes.
+    spill
+        The passes read a :class:`Spill` (cheap): one channel each, the least
+        memory. Else each decodes the file again (dear): as many channels as fit
+        :data:`_ASSEMBLY_BUDGET` with the assembled output.
 
     Returns
     -------
     list of range
-        Consecutive channel indices per pass, as many as fit
-        :data:`_ASSEMBLY_BUDGET` with the assembled output (at least one).
+        Consecutive channel indices per pass (at least one).
     """
     if channels <= 4 or held_bytes < PASS_BYTES:
         return [range(channels)]
+    if spill:
+        return [range(k, k + 1) for k in range(channels)]
     per_channel = held_bytes / channels
     size = max(1, int((_ASSEMBLY_BUDGET - store_bytes) // per_channel))
     if size >= channels:
@@ -126,9 +143,140 @@ def finish(plan: ColourPlan, union: NonfiniteUnion) -> None:
     plan.repaired = count
 
 
-def describe(groups: list[range], held_bytes: int) -> str:
+def describe(groups: list[range], held_bytes: int, spill: bool) -> str:
     """The note a job in passes adds."""
     size = max(len(g) for g in groups)
+    how = ("from a temporary copy of the decoded channels" if spill
+           else "each pass decodes the file again")
     return (f"converted the {groups[-1].stop} channels {size} at a time, in {len(groups)} "
-            f"passes (all at once would hold {format_bytes(held_bytes)}; each pass decodes "
-            f"the file again)")
+            f"passes (all at once would hold {format_bytes(held_bytes)}; {how})")
+
+
+class Spill:
+    """Every channel of a decoded frame, kept in an unnamed temporary file, planar.
+
+    The file is decoded once, band by band (the reader gives each band's memory
+    back once it is copied), into one plane per channel in the file's own
+    precision (float16 for half files: nothing is lost); each pass then reads its
+    channels' planes instead of decoding the file again. Written and read with
+    ``pwrite``/``pread``, never mapped, so its pages are the system's cache, not
+    this process's memory. The file has no name: it is gone when closed, and when
+    the process dies.
+
+    Parameters
+    ----------
+    reader
+        An unstarted :class:`~panoconv.io.ImageReader` of every channel.
+    folder
+        Where the temporary file goes (the output's folder: it has the room).
+    dtype
+        float16 or float32.
+    """
+
+    _ROWS = 256  # rows copied at a time
+
+    def __init__(self, reader: Any, folder: str, dtype: np.dtype) -> None:
+        self.shape: tuple[int, int, int] = reader.shape
+        self.dtype = np.dtype(dtype)
+        self._file = tempfile.TemporaryFile(dir=folder, prefix=".panoconv-spill-")
+        self.notes: tuple[str, ...] = ()
+        height, width, channels = self.shape
+        self._plane = height * width * self.dtype.itemsize
+        try:
+            os.ftruncate(self._file.fileno(), self._plane * channels)
+            reader.start()
+            for r0 in range(0, height, self._ROWS):
+                r1 = min(height, r0 + self._ROWS)
+                reader.hold(min(height, r1 + self._ROWS))  # decode one band ahead, no more
+                reader.wait_rows(r1)
+                band = reader.pixels[r0:r1]
+                for k in range(channels):
+                    plane = np.ascontiguousarray(band[..., k], self.dtype)
+                    _write_all(self._file.fileno(), plane,
+                               k * self._plane + r0 * width * self.dtype.itemsize)
+                reader.discard(r0, r1)
+            self.notes = tuple(reader.notes)
+        except BaseException:
+            self.close()
+            raise
+        finally:
+            reader.cancel()
+
+    @staticmethod
+    def fits(folder: str, shape: tuple[int, int, int], dtype: np.dtype) -> bool:
+        """True when ``folder``'s file system has room for the spill (and a margin)."""
+        need = int(np.prod(shape)) * np.dtype(dtype).itemsize
+        try:
+            return shutil.disk_usage(folder).free > need + (1 << 30)
+        except OSError:
+            return False
+
+    def reader(self, channels: range) -> SpillReader:
+        """A reader of some channels, as :class:`~panoconv.io.ImageReader` is used."""
+        return SpillReader(self, channels)
+
+    def read(self, channel: int, r0: int, r1: int, out: np.ndarray) -> None:
+        """Rows ``[r0, r1)`` of one channel's plane into ``out`` (``(r1 − r0, W)``)."""
+        width = self.shape[1]
+        buffer = np.empty((r1 - r0, width), self.dtype)
+        got = os.preadv(self._file.fileno(), [buffer],
+                        channel * self._plane + r0 * width * self.dtype.itemsize)
+        if got != buffer.nbytes:
+            raise OSError("the spill file came back short")
+        out[...] = buffer
+
+    def close(self) -> None:
+        self._file.close()
+
+
+class SpillReader:
+    """Some channels of a :class:`Spill` as the pipeline reads an image: ``pixels``
+    filled as far as :meth:`wait_rows` asks, rows given back by :meth:`discard`."""
+
+    def __init__(self, spill: Spill, channels: range) -> None:
+        height, width, _ = spill.shape
+        self._spill, self._channels = spill, channels
+        shape = (height, width, len(channels))
+        self._map = mmap.mmap(-1, int(np.prod(shape)) * 4,
+                              flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+        self.pixels = np.frombuffer(self._map, np.float32).reshape(shape)
+        self.notes: tuple[str, ...] = ()
+        self._filled = 0
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        return self.pixels.shape  # type: ignore[return-value]
+
+    def start(self) -> SpillReader:
+        return self
+
+    def hold(self, stop: int | None) -> None:
+        """Nothing to hold back: rows are read when waited for."""
+
+    def wait_rows(self, stop: int) -> None:
+        """Read rows up to ``stop`` (each row once)."""
+        while self._filled < stop:
+            r0, r1 = self._filled, min(stop, self._filled + Spill._ROWS)
+            for k, channel in enumerate(self._channels):
+                self._spill.read(channel, r0, r1, self.pixels[r0:r1, :, k])
+            self._filled = r1
+
+    def discard(self, r0: int, r1: int) -> int:
+        """Give rows ``[r0, r1)`` back (they read as 0 after)."""
+        row = self.pixels.strides[0]
+        start = -(-(r0 * row) // mmap.PAGESIZE) * mmap.PAGESIZE
+        stop = (r1 * row) // mmap.PAGESIZE * mmap.PAGESIZE
+        if stop > start:
+            self._map.madvise(mmap.MADV_DONTNEED, start, stop - start)
+            return stop - start
+        return 0
+
+    def cancel(self) -> None:
+        """Nothing runs in the background."""
+
+
+def _write_all(fd: int, data: np.ndarray, offset: int) -> None:
+    view = memoryview(data).cast("B")
+    while view:
+        done = os.pwrite(fd, view, offset)
+        view, offset = view[done:], offset + done
