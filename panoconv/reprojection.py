@@ -87,6 +87,7 @@ def reproject_bands(
     prepare: Callable[[np.ndarray], np.ndarray] | None = None,
     band_rows: int | None = None,
     release: Callable[[slice], None] | None = None,
+    stream: bool = True,
 ) -> Iterator[tuple[int, int]]:
     """Fill ``out`` band by band, yielding finished output rows in order.
 
@@ -122,6 +123,11 @@ def reproject_bands(
         ``release(rows)`` is called with a source eye's rows of ``image`` once
         nothing more is sampled from them (a reader may then drop them: one eye
         of a huge frame in memory at a time).
+    stream
+        False: never prepare and sample an eye band by band as its rows arrive
+        (each eye is prepared whole, so a 3 × 3 NaN repair sees every neighbour).
+        A job in channel passes passes what the whole job would do, so that its
+        output is the same.
 
     Yields
     ------
@@ -156,8 +162,8 @@ def reproject_bands(
 
     # One interpolation for every channel (render passes mixing nearest data with
     # filtered colour are sampled from whole eyes, channels apart).
-    streaming = ready is not None and len(groups) == 1 and _streams(table, groups[0][1],
-                                                                     antialias)
+    streaming = stream and ready is not None and len(groups) == 1 and \
+        _streams(table, groups[0][1], antialias)
     rows_of: dict[str, _EyeRows] = {}  # a mono source feeds both target eyes
     uses = Counter(map(from_eye, blocks))  # target eyes still to sample each source eye
 

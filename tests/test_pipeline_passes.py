@@ -28,6 +28,13 @@ class TestChannelGroups:
         assert [g.start for g in half] == [0, 2, 4, 6, 8, 10]
         assert len(passes.channel_groups(eye, 11, strip * 4)) == 11  # a float32 output
 
+    def test_a_pass_output_counts(self) -> None:
+        # 8K over/under, 11 channels, re-decoding: each channel also needs its share of
+        # the pass's float32 output strip (1536 × 18432 × 4 B).
+        eye, strip = 8192 * 4096 * 11 * 4, 1536 * 18432
+        groups = passes.channel_groups(eye, 11, strip * 11 * 2, out_bytes=strip * 4)
+        assert [len(g) for g in groups] == [5, 5, 1]
+
     def test_one_group_when_it_fits(self) -> None:
         assert passes.channel_groups(passes.PASS_BYTES - 1, 11, 0) == [range(11)]
         assert passes.channel_groups(8 << 30, 4, 0) == [range(4)]  # RGBA: never
@@ -95,6 +102,10 @@ def render(tmp_path):
     px[10, 10, 0] = px[10, 10, 6] = np.nan  # one pixel, two channels
     px[20, 30, 5] = np.inf
     px[200, 7, 9] = -np.inf
+    # Many more, in every row: a 3 × 3 repair of bands (not of whole eyes) would
+    # see other neighbours at every band edge.
+    holes = rng.random((256, 256, 11)) < 0.01
+    px[holes] = np.nan
     path = tmp_path / "render_TB.exr"
     spec = oiio.ImageSpec(256, 256, 11, oiio.HALF)
     spec.channelnames = tuple(NAMES)
@@ -148,8 +159,20 @@ class TestPasses:
         _in_passes(monkeypatch, True, spill)
         with pytest.raises(PixelError) as split:
             panoconv.convert(render, tmp_path / "split.exr", face_size=32, colour=colour)
-        assert str(split.value) == str(whole.value) and str(whole.value).startswith("3 pixels")
+        assert str(split.value) == str(whole.value)
+        bad = ~np.isfinite(oiio.ImageBuf(str(render)).get_pixels(oiio.FLOAT)).all(axis=-1)
+        assert str(whole.value).startswith(f"{int(bad.sum())} pixels")
         assert not (tmp_path / "split.exr").exists()
+
+    def test_max_memory_makes_smaller_passes(self, render, tmp_path, monkeypatch) -> None:
+        whole = tmp_path / "whole.exr"
+        panoconv.convert(render, whole, face_size=32)
+        _in_passes(monkeypatch, False, spill=False)  # 3 channels a pass by the budget
+        done = panoconv.convert(render, tmp_path / "split.exr", face_size=32, max_memory="2M")
+        assert any("1 at a time, in 11 passes" in n for n in done.notes)
+        a = oiio.ImageBuf(str(whole)).get_pixels(oiio.HALF)
+        b = oiio.ImageBuf(str(tmp_path / "split.exr")).get_pixels(oiio.HALF)
+        assert np.array_equal(np.asarray(a).view(np.uint16), np.asarray(b).view(np.uint16))
 
     def test_few_channels_never_pass(self, render, tmp_path, monkeypatch) -> None:
         _in_passes(monkeypatch, True)

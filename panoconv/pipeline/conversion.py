@@ -657,12 +657,22 @@ def _plan_part(reader: ImageReader, in_path: str, out_path: str, reading: _Readi
         folder = os.path.dirname(os.path.abspath(outputs[0]))
         if spill is not None and not _passes.Spill.fits(folder, reader.shape, spill):
             spill = None
-        groups = _passes.channel_groups(held, channels, store, spill=spill is not None)
+        out_bytes = target.shape[0] * target.shape[1] * plan.working_dtype.itemsize
+        groups = _passes.channel_groups(held, channels, store, spill=spill is not None,
+                                        out_bytes=out_bytes)
     if len(groups) > 1:
         size = max(len(g) for g in groups)
-        _check_memory(job, found.side, target, size, plan.working_dtype,
-                      held * size // channels, whole=False,
-                      extra={"assembled output": store})
+        while True:  # fewer channels a pass until the job fits --max-memory (or one does not)
+            try:
+                _check_memory(job, found.side, target, size, plan.working_dtype,
+                              held * size // channels, whole=False,
+                              extra={"assembled output": store})
+                break
+            except ResourceError:
+                if size == 1:
+                    raise
+                size -= 1
+        groups = _passes.split(channels, size)
         attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to),
                                       out_format)
         return _PartJob(reader, reading, found, target, outputs, plan, attributes,
@@ -753,6 +763,9 @@ def _run_passes(part: _PartJob, store: np.ndarray, union: Any, band: int, spill:
 
     reading, job, plan, target = part.reading, part.reading.job, part.plan, part.target
     names, interps = reading.layout.names, reading.layout.interps(job.interp)
+    # Stream (prepare each eye band by band) only where the whole job would: a
+    # 3 × 3 NaN repair of bands differs at their edges from one of whole eyes.
+    stream = len(set(interps)) == 1
     for group in part.passes:
         if spill is not None:
             reader: Any = spill.reader(group)
@@ -778,7 +791,7 @@ def _run_passes(part: _PartJob, store: np.ndarray, union: Any, band: int, spill:
                                           interp=[interps[k] for k in group],
                                           rotation=job.rotation, antialias=job.antialias,
                                           ready=reader.wait_rows, prepare=prepare,
-                                          band_rows=band, release=release):
+                                          band_rows=band, release=release, stream=stream):
                 store[r0:r1, :, group.start : group.stop] = out[r0:r1]
             part.extra_notes.extend(n for n in reader.notes if n not in part.extra_notes)
         finally:

@@ -31,7 +31,7 @@ from ..errors import PixelError
 from ..resources import format_bytes
 
 __all__ = ["PASS_BYTES", "NonfiniteUnion", "Spill", "SpillReader", "channel_groups", "describe",
-           "finish", "pass_plan", "spill_dtype", "store_dtype"]
+           "finish", "pass_plan", "spill_dtype", "split", "store_dtype"]
 
 PASS_BYTES = 1 << 30
 """Decoded bytes (float32, all channels) from which a frame is converted in passes."""
@@ -56,8 +56,8 @@ def spill_dtype(pixel_type: str) -> np.dtype | None:
     return {"half": np.dtype(np.float16), "float": np.dtype(np.float32)}.get(pixel_type)
 
 
-def channel_groups(held_bytes: int, channels: int, store_bytes: int,
-                   spill: bool = False) -> list[range]:
+def channel_groups(held_bytes: int, channels: int, store_bytes: int, spill: bool = False,
+                   out_bytes: int = 0) -> list[range]:
     """The channel groups of the passes (one group: no passes).
 
     Parameters
@@ -73,6 +73,8 @@ def channel_groups(held_bytes: int, channels: int, store_bytes: int,
         The passes read a :class:`Spill` (cheap): one channel each, the least
         memory. Else each decodes the file again (dear): as many channels as fit
         :data:`_ASSEMBLY_BUDGET` with the assembled output.
+    out_bytes
+        A pass's resampled output per channel (working dtype), bytes.
 
     Returns
     -------
@@ -82,12 +84,14 @@ def channel_groups(held_bytes: int, channels: int, store_bytes: int,
     if channels <= 4 or held_bytes < PASS_BYTES:
         return [range(channels)]
     if spill:
-        return [range(k, k + 1) for k in range(channels)]
-    per_channel = held_bytes / channels
-    size = max(1, int((_ASSEMBLY_BUDGET - store_bytes) // per_channel))
-    if size >= channels:
-        return [range(channels)]
-    return [range(k, min(channels, k + size)) for k in range(0, channels, size)]
+        return split(channels, 1)
+    per_channel = held_bytes / channels + out_bytes
+    return split(channels, max(1, int((_ASSEMBLY_BUDGET - store_bytes) // per_channel)))
+
+
+def split(channels: int, size: int) -> list[range]:
+    """Consecutive groups of ``size`` channels (the last may be smaller)."""
+    return [range(k, min(channels, k + size)) for k in range(0, channels, max(1, size))]
 
 
 class NonfiniteUnion:
