@@ -9,8 +9,9 @@ Public API
 reproject, equi2cube, cube2equi
     Reproject arrays between any two formats (equi2cube/cube2equi: the Gear VR
     shorthands).
-convert
-    Reproject a file into a file (what the ``panoconv`` command calls).
+convert, ColourOptions
+    Reproject a file into a file (what the ``panoconv`` command calls), with the
+    colour steps ``colour=ColourOptions(...)`` chooses.
 read_image, read_image_info, write_image
     Image files through OpenImageIO.
 RemapTable, remap_table, equirect_to_cube_table, cube_to_equirect_table
@@ -46,6 +47,7 @@ from .errors import (
 # a farm task that only converts one file then imports OpenImageIO and starts
 # decoding before OpenCV and the remap code are even imported.
 _LAZY = {
+    "ColourOptions": "colourplan",
     "FrameJob": "batch",
     "FrameResult": "batch",
     "SequencePlan": "batch",
@@ -79,6 +81,7 @@ _LAZY = {
 }
 
 if TYPE_CHECKING:
+    from .colourplan import ColourOptions
     from .batch import (
         FrameJob,
         FrameResult,
@@ -120,6 +123,7 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "ColourOptions",
     "ColourSpaceError",
     "ConvertResult",
     "FrameJob",
