@@ -241,7 +241,10 @@ class TestInterrupts:
         assert summary["interrupted"] and summary["failed"] == [], summary["failed"][:3]
         assert len(summary["done"]) + len(summary["not_run"]) + len(summary["skipped"]) \
             == len(frames)
-        assert "Traceback" not in stderr and stderr.count("\n") <= 2, stderr
+        # Besides one progress line per frame finished before the signal landed (any
+        # number: frames run on), at most the interruption's own lines.
+        said = [line for line in stderr.splitlines() if not line.startswith("Progress: ")]
+        assert "Traceback" not in stderr and len(said) <= 2, stderr
         assert _temporaries(out) == []
         deadline = time.monotonic() + 10
         while time.monotonic() < deadline:  # no process of the group outlives the run
