@@ -649,53 +649,58 @@ def _plan_part(reader: ImageReader, in_path: str, out_path: str, reading: _Readi
     out_format = output_format(out_path)
     plan = plan_colour(info, channels, out_format, out_path, job.colour,
                        layout=reading.layout)
-    groups = [range(channels)]
-    spill = None
-    if may_pass:
-        store = target.shape[0] * target.shape[1] * channels * _passes.store_dtype(plan).itemsize
-        spill = _passes.spill_dtype(info.pixel_type)
-        folder = os.path.dirname(os.path.abspath(outputs[0]))
-        if spill is not None and not _passes.Spill.fits(folder, reader.shape, spill):
-            spill = None
-        out_bytes = target.shape[0] * target.shape[1] * plan.working_dtype.itemsize
-        groups = _passes.channel_groups(held, channels, store, spill=spill is not None,
-                                        out_bytes=out_bytes)
-    if len(groups) > 1:
-        size = max(len(g) for g in groups)
-        while True:  # fewer channels a pass until the job fits --max-memory (or one does not)
-            try:
-                _check_memory(job, found.side, target, size, plan.working_dtype,
-                              held * size // channels, whole=False,
-                              extra={"assembled output": store})
-                break
-            except ResourceError:
-                if size == 1:
-                    raise
-                size -= 1
-        groups = _passes.split(channels, size)
-        attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to),
-                                      out_format)
-        return _PartJob(reader, reading, found, target, outputs, plan, attributes,
-                        _compression(job, info, out_format),
-                        tuple(reading.layout.names[: plan.keep]), release, in_path,
-                        tuple(groups), [_passes.describe(groups, held, spill is not None)],
-                        spill)
-    try:
-        _check_memory(job, found.side, target, channels, plan.working_dtype,
-                      frame // (2 if release is not None else 1), whole=False)
-    except ResourceError:
-        if release is not None or not halves or job.max_memory is None:
-            raise
-        _check_memory(job, found.side, target, channels, plan.working_dtype, frame // 2,
-                      whole=False)  # one eye fits: run so
-        release = _hold_one_eye(reader, found.side)
-    if start:
-        reader.start()
+    passes, spill, pass_notes = (_plan_passes(job, found.side, target, plan, reader,
+                                              outputs[0], held) if may_pass else ((), None, []))
+    if not passes:
+        try:
+            _check_memory(job, found.side, target, channels, plan.working_dtype,
+                          frame // (2 if release is not None else 1), whole=False)
+        except ResourceError:
+            if release is not None or not halves or job.max_memory is None:
+                raise
+            _check_memory(job, found.side, target, channels, plan.working_dtype, frame // 2,
+                          whole=False)  # one eye fits: run so
+            release = _hold_one_eye(reader, found.side)
+        if start:
+            reader.start()
     attributes = write_attributes(info, plan, _panorama(target, plan, out_format, job.to),
                                   out_format)
     return _PartJob(reader, reading, found, target, outputs, plan, attributes,
                     _compression(job, info, out_format),
-                    tuple(reading.layout.names[: plan.keep]), release, in_path)
+                    tuple(reading.layout.names[: plan.keep]), release, in_path, passes,
+                    pass_notes, spill)
+
+
+def _plan_passes(job: _Job, side: Any, target: Any, plan: ColourPlan, reader: ImageReader,
+                 out_path: str, held: int) -> tuple[tuple[range, ...], np.dtype | None,
+                                                    list[str]]:
+    """The channel passes of a many-channel job (see :mod:`panoconv.pipeline.passes`),
+    memory-checked: ``(groups, spill dtype or None, notes)``; no groups when one pass
+    does."""
+    channels = reader.shape[2]
+    store = target.shape[0] * target.shape[1] * channels * _passes.store_dtype(plan).itemsize
+    spill = _passes.spill_dtype(reader.info.pixel_type)
+    folder = os.path.dirname(os.path.abspath(out_path))
+    if spill is not None and not _passes.Spill.fits(folder, reader.shape, spill):
+        spill = None
+    out_bytes = target.shape[0] * target.shape[1] * plan.working_dtype.itemsize
+    groups = _passes.channel_groups(held, channels, store, spill=spill is not None,
+                                    out_bytes=out_bytes)
+    if len(groups) == 1:
+        return (), None, []
+    size = max(len(g) for g in groups)
+    while True:  # fewer channels a pass until the job fits --max-memory (or one does not)
+        try:
+            _check_memory(job, side, target, size, plan.working_dtype,
+                          held * size // channels, whole=False,
+                          extra={"assembled output": store})
+            break
+        except ResourceError:
+            if size == 1:
+                raise
+            size -= 1
+    groups = _passes.split(channels, size)
+    return tuple(groups), spill, [_passes.describe(groups, held, spill is not None)]
 
 
 def _write_part(part: _PartJob, writer: ImageWriter) -> None:
