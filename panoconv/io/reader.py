@@ -48,6 +48,26 @@ _MAPPED_BYTES = 64 << 20
 _PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
+def mapped_array(shape: tuple[int, ...], dtype: Any) -> tuple[mmap.mmap, np.ndarray]:
+    """A zeroed array in its own private anonymous mapping, whose rows
+    :func:`give_back` can return to the system (NumPy's heap cannot)."""
+    nbytes = int(np.prod(shape)) * np.dtype(dtype).itemsize
+    mapping = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    return mapping, np.frombuffer(mapping, dtype).reshape(shape)
+
+
+def give_back(mapping: mmap.mmap, row_bytes: int, r0: int, r1: int) -> int:
+    """Return the whole pages inside rows ``[r0, r1)`` of a :func:`mapped_array`
+    (they read as 0 after); returns the bytes given back."""
+    page = mmap.PAGESIZE
+    start = -(-(r0 * row_bytes) // page) * page
+    stop = (r1 * row_bytes) // page * page
+    if stop <= start:
+        return 0
+    mapping.madvise(mmap.MADV_DONTNEED, start, stop - start)
+    return stop - start
+
+
 def _damaged(path: str, reason: str) -> ImageIOError:
     err = ImageIOError(f"cannot read {path}: damaged ({reason}); allow_damaged reads it anyway")
     err.parameter = "allow_damaged"  # type: ignore[attr-defined]  # the CLI names its flag
@@ -267,8 +287,7 @@ class ImageReader:
         self._map: mmap.mmap | None = None
         nbytes = int(np.prod(shape)) * np.dtype(dtype).itemsize
         if nbytes >= _MAPPED_BYTES:  # zero pages that :meth:`discard` can give back
-            self._map = mmap.mmap(-1, nbytes, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
-            self.pixels = np.frombuffer(self._map, dtype).reshape(shape)
+            self._map, self.pixels = mapped_array(shape, dtype)
         else:
             self.pixels = np.empty(shape, dtype) if whole else np.zeros(shape, dtype)
         notes = tuple(n for p in self._parts for n in infos[p.index].notes)
@@ -475,14 +494,7 @@ class ImageReader:
         """
         if self._map is None or r1 <= r0:
             return 0
-        row_bytes = self.pixels.strides[0]
-        page = mmap.PAGESIZE
-        start = -(-(r0 * row_bytes) // page) * page
-        stop = (r1 * row_bytes) // page * page
-        if stop <= start:
-            return 0
-        self._map.madvise(mmap.MADV_DONTNEED, start, stop - start)
-        return stop - start
+        return give_back(self._map, self.pixels.strides[0], r0, r1)
 
     def start(self) -> ImageReader:
         """Start decoding in a background thread; returns self."""

@@ -17,7 +17,6 @@ same number as box3's note.
 
 from __future__ import annotations
 
-import mmap
 import os
 import shutil
 import tempfile
@@ -28,6 +27,7 @@ import numpy as np
 
 from ..colourplan import ColourPlan
 from ..errors import PixelError
+from ..io.reader import give_back, mapped_array
 from ..resources import format_bytes
 
 __all__ = ["PASS_BYTES", "NonfiniteUnion", "Spill", "SpillReader", "channel_groups", "describe",
@@ -240,10 +240,7 @@ class SpillReader:
     def __init__(self, spill: Spill, channels: range) -> None:
         height, width, _ = spill.shape
         self._spill, self._channels = spill, channels
-        shape = (height, width, len(channels))
-        self._map = mmap.mmap(-1, int(np.prod(shape)) * 4,
-                              flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
-        self.pixels = np.frombuffer(self._map, np.float32).reshape(shape)
+        self._map, self.pixels = mapped_array((height, width, len(channels)), np.float32)
         self.notes: tuple[str, ...] = ()
         self._filled = 0
 
@@ -267,13 +264,7 @@ class SpillReader:
 
     def discard(self, r0: int, r1: int) -> int:
         """Give rows ``[r0, r1)`` back (they read as 0 after)."""
-        row = self.pixels.strides[0]
-        start = -(-(r0 * row) // mmap.PAGESIZE) * mmap.PAGESIZE
-        stop = (r1 * row) // mmap.PAGESIZE * mmap.PAGESIZE
-        if stop > start:
-            self._map.madvise(mmap.MADV_DONTNEED, start, stop - start)
-            return stop - start
-        return 0
+        return give_back(self._map, self.pixels.strides[0], r0, r1)
 
     def cancel(self) -> None:
         """Nothing runs in the background."""
