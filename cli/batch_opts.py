@@ -20,6 +20,8 @@ from typing import Any
 
 import click
 
+from panoconv._interrupts import redeliver_swallowed
+
 from .common import Failure, flag_message
 
 PROGRESS_MODES = ("auto", "plain", "openjd", "none")
@@ -217,6 +219,8 @@ def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any]
     from panoconv.batch import iter_sequence, plan_sequence
 
     received: list[int] = []  # signals caught during planning or the run
+    may_raise = [True]  # the first signal only; again if a finaliser swallowed it
+    ours: list[BaseException] = []  # what on_signal raised
     run: Any = None
 
     def on_signal(signum: int, frame: Any) -> None:
@@ -224,14 +228,24 @@ def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any]
         # a frame running in this process is abandoned (once) by unwinding, which
         # removes its temporary file, as a one-file conversion does. Planning is
         # only ever short: it finishes, and then no frame starts.
-        first = not received
         received.append(signum)
-        if first and run is not None and run.engine == "in-process":
-            raise KeyboardInterrupt if signum == signal.SIGINT else SystemExit(128 + signum)
+        allowed, may_raise[0] = may_raise[0], False
+        if allowed and run is not None and run.engine == "in-process":
+            ours[:] = [KeyboardInterrupt() if signum == signal.SIGINT
+                       else SystemExit(128 + signum)]
+            raise ours[0]
+
+    def rearm(exc: BaseException) -> int | None:
+        # Swallowed by a finaliser (see panoconv._interrupts): let it raise again.
+        if not ours or exc is not ours[0]:
+            return None
+        may_raise[0] = True
+        return received[0]
 
     main_thread = threading.current_thread() is threading.main_thread()
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)
                 if main_thread}
+    restore_hook = redeliver_swallowed(rearm) if main_thread else (lambda: None)
     try:
         plan = plan_sequence(in_path, out_path, frames=frames, skip_existing=skip_existing,
                              hash_pad=hash_pad, views=_views(views), **options)
@@ -249,6 +263,7 @@ def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any]
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        restore_hook()
     if code:
         raise Failure(code)
 

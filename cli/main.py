@@ -19,6 +19,7 @@ from typing import Any
 import click
 
 import panoconv
+from panoconv._interrupts import redeliver_swallowed
 
 from .cache_cmd import cache_cmd
 from .common import Failure
@@ -64,22 +65,31 @@ def _install_signal_handlers() -> Callable[[], None]:
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    caught: list[int] = []
+    caught: list[tuple[int, BaseException]] = []
 
     def on_signal(signum: int, frame: Any) -> None:
         if caught:
             return
-        caught.append(signum)
-        raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
+        caught.append((signum, KeyboardInterrupt() if signum == signal.SIGINT else Terminated()))
+        raise caught[0][1]
+
+    def rearm(exc: BaseException) -> int | None:
+        # Swallowed by a finaliser (see panoconv._interrupts): let it raise again.
+        if not caught or exc is not caught[0][1]:
+            return None
+        return caught.pop()[0]
 
     wanted = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
     for sig, handler in previous.items():
         if handler is wanted[sig]:
             signal.signal(sig, on_signal)
 
+    restore_hook = redeliver_swallowed(rearm)
+
     def restore() -> None:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        restore_hook()
 
     return restore
 

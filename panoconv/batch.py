@@ -40,6 +40,7 @@ from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from ._interrupts import redeliver_swallowed
 from .errors import ImageIOError, OptionError, PanoconvError
 from .sequence import EYES, FramePattern, parse_frames, parse_pattern
 
@@ -250,7 +251,7 @@ def leftovers_in(folder: str) -> tuple[str, ...]:
 
 # Pool workers only: the parent's "stop" event, and this process's signal state.
 _stop_event: Any = None
-_worker_state = {"stopping": False, "in_frame": False, "raised": False}
+_worker_state: dict[str, Any] = {"stopping": False, "in_frame": False, "raised": None}
 
 
 def _peak_rss() -> int:
@@ -626,9 +627,17 @@ def _worker_stop(signum: int, frame: Any) -> None:
     # atomic writers' clean-up, so no temporary file is left behind. Raising
     # anywhere else (inside the pool's queues) could leave a lock held.
     _worker_state["stopping"] = True
-    if _worker_state["in_frame"] and not _worker_state["raised"]:
-        _worker_state["raised"] = True
-        raise SystemExit(128 + signum)
+    if _worker_state["in_frame"] and _worker_state["raised"] is None:
+        _worker_state["raised"] = stop = SystemExit(128 + signum)
+        raise stop
+
+
+def _worker_rearm(exc: BaseException) -> int | None:
+    # Our stop was swallowed by a finaliser (see panoconv._interrupts): raise again.
+    if exc is not _worker_state["raised"]:
+        return None
+    _worker_state["raised"] = None
+    return int(exc.code) - 128  # type: ignore[attr-defined]  # see _worker_stop
 
 
 _STOPPING = {signal.SIGTERM, signal.SIGINT}
@@ -647,6 +656,7 @@ def _worker_init(stop: Any, cache_dir: str, pids: Any, threads: int) -> None:
     oiio.attribute("threads", threads)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides (Ctrl-C hits the group)
     signal.signal(signal.SIGTERM, _worker_stop)
+    redeliver_swallowed(_worker_rearm)
     # Blocked since the fork server started (see _start_forkserver): one that came
     # meanwhile is delivered now, to the handler.
     signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOPPING)

@@ -1,0 +1,91 @@
+"""Tests of panoconv._interrupts: interruptions swallowed by finalisers, re-sent."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+# Each child installs a handler that raises once, then the signal lands inside a
+# __del__ (where Python swallows exceptions), then the child does "work".
+_CHILD = """
+import signal, sys, time
+{setup}
+
+class Collected:
+    def __del__(self):
+        signal.raise_signal(signal.SIGTERM)
+
+try:
+    Collected()
+    time.sleep(2)
+    print("work finished")  # the interruption was lost
+except BaseException as stop:
+    print("abandoned", type(stop).__name__)
+"""
+
+_OWN_HANDLER = """
+from panoconv._interrupts import redeliver_swallowed
+
+class Stop(BaseException):
+    pass
+
+ours = []
+
+def on_signal(signum, frame):
+    if not ours:
+        ours.append(Stop())
+        raise ours[0]
+
+def rearm(exc):
+    if ours and exc is ours[0]:
+        ours.clear()
+        return signal.SIGTERM
+    return None
+
+signal.signal(signal.SIGTERM, on_signal)
+restore = redeliver_swallowed(rearm)
+"""
+
+
+def _child(setup: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-c", _CHILD.format(setup=setup)],
+                          capture_output=True, text=True, timeout=60, check=False)
+
+
+class TestRedeliverSwallowed:
+    def test_without_it_the_interruption_is_lost_and_printed(self) -> None:
+        # What the hook is for (and proof this test's scenario is real).
+        done = _child(_OWN_HANDLER.replace("restore = redeliver_swallowed(rearm)", ""))
+        assert done.stdout.strip() == "work finished"
+        assert "Exception ignored" in done.stderr and "Stop" in done.stderr
+
+    def test_the_interruption_is_sent_again_and_nothing_printed(self) -> None:
+        done = _child(_OWN_HANDLER)
+        assert done.stdout.strip() == "abandoned Stop", done.stdout + done.stderr
+        assert done.stderr == ""
+
+    def test_other_swallowed_errors_are_reported_as_usual(self) -> None:
+        code = _OWN_HANDLER + ("class Bad:\n    def __del__(self):\n"
+                               "        raise ValueError('kept')\nBad()\n")
+        done = subprocess.run([sys.executable, "-c", "import signal\n" + code],
+                              capture_output=True, text=True, timeout=60, check=False)
+        assert "Exception ignored" in done.stderr and "ValueError: kept" in done.stderr
+
+    def test_restore_puts_the_previous_hook_back(self) -> None:
+        from panoconv._interrupts import redeliver_swallowed
+
+        before = sys.unraisablehook
+        restore = redeliver_swallowed(lambda exc: None)
+        assert sys.unraisablehook is not before
+        restore()
+        assert sys.unraisablehook is before
+
+
+class TestTheCommandLine:
+    def test_a_swallowed_sigterm_still_terminates(self) -> None:
+        # The CLI's own handler (panoconv_cli.main) with the same finaliser.
+        setup = ("from panoconv_cli.main import _install_signal_handlers, Terminated\n"
+                 "_install_signal_handlers()\n")
+        done = _child(setup)
+        assert done.stdout.strip() == "abandoned Terminated", done.stdout + done.stderr
+        assert done.stderr == ""
