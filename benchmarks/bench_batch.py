@@ -102,6 +102,16 @@ def _decode_encode(inputs: list[str], outputs: list[str]) -> tuple[float, float,
     return decode, encode, cpu
 
 
+def _resample_cpu(inputs: list[str], face: int, antialias: str, sample: int = 4) -> float:
+    """CPU seconds per frame of the resampling alone (decoded frame → strip in memory)."""
+    frames = [panoconv.read_image(path) for path in inputs[:sample]]
+    panoconv.equi2cube(frames[0], packing="tb", face_size=face, antialias=antialias)  # table
+    c0 = time.process_time()
+    for frame in frames:
+        panoconv.equi2cube(frame, packing="tb", face_size=face, antialias=antialias)
+    return (time.process_time() - c0) / len(frames)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=24)
@@ -139,6 +149,13 @@ def main() -> None:
         print(f"  CPU: frames {frames_cpu:.2f} s vs decode + encode alone {io_cpu:.2f} s = "
               f"{frames_cpu / io_cpu:.2f}× (the remap is the difference); with start-up and "
               f"table {batch_cpu:.2f} s")
+        # What no batch engine can beat: every frame's resampling CPU on top.
+        for antialias in ("auto", "off"):
+            per_frame = _resample_cpu(inputs, n, antialias)
+            floor = (decode + encode + per_frame * count) / args.jobs
+            print(f"  floor with resampling ({antialias} antialias, {per_frame:.3f} CPU s a "
+                  f"frame alone): {floor:.2f} s = {floor / ideal:.2f}× ideal; batch / floor = "
+                  f"{batch_s / floor:.2f}×")
         sources = sorted({w["table_source"] for w in summary["workers"]})
         print(f"  table: {summary['table']['source']} once in {summary['table']['seconds']:.3f} s "
               f"before the workers; workers got it from: {', '.join(sources)}")

@@ -35,6 +35,7 @@ import resource
 import shutil
 import signal
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -663,13 +664,22 @@ def _worker_init(stop: Any, cache_dir: str, pids: Any, threads: int) -> None:
     pids.put(os.getpid())
 
 
+# What a frame imports, imported once by the fork server (before any frame runs,
+# while the table builds) instead of by each worker on its first frame, when it
+# would hold that worker up by ~0.1–0.2 s: the pipeline, image I/O (OpenImageIO
+# itself), the table cache and what the first conversion pulls in lazily.
+_PRELOAD = ("panoconv.batch", "panoconv.pipeline.conversion", "panoconv.reprojection",
+            "panoconv.filtering", "panoconv.cache", "panoconv.resolution", "OpenImageIO",
+            "numpy.ma")
+
+
 def _pool_context() -> Any:
     import multiprocessing
 
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
         # Workers fork from a server that has imported the pipeline once.
-        ctx.set_forkserver_preload(["panoconv.batch", "panoconv.pipeline", "panoconv.reprojection"])
+        ctx.set_forkserver_preload(list(_PRELOAD))
         _start_forkserver(ctx)
         return ctx
     return multiprocessing.get_context("spawn")
@@ -725,14 +735,20 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
     threads = max(1, _default_jobs() // workers)
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
                                initargs=(event, cache_dir, pids, threads))
-    # The workers start (and import) while this process fetches the table;
-    # frames are submitted only once it is in the cache.
-    warming = [pool.submit(_warm) for _ in range(workers)]
+    # The workers start while this process fetches the table; frames are
+    # submitted only once it is in the cache. Starting them waits for the fork
+    # server's imports (a few tenths of a second), so it is another thread's wait.
+    warming: list[Any] = []
+    starter = threading.Thread(target=lambda: warming.extend(
+        pool.submit(_warm) for _ in range(workers)), name="panoconv-pool-start")
+    starter.start()
     try:
         prepare()
     except BaseException:
+        starter.join()
         pool.shutdown(wait=True, cancel_futures=True)
         raise
+    starter.join()
     del warming
     pending = {pool.submit(convert_frame, job): job for job in jobs}
     abandoned = False

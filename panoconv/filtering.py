@@ -23,11 +23,11 @@ import cv2
 import numpy as np
 
 from ._parallel import THREADS, on_both_cores
-from .footprint import SEGMENT, Footprint
+from .footprint import SEGMENT, Footprint, TapGroup
 from .pyramid import level_geometry
 from .remap import RemapTable
 
-__all__ = ["apply_footprint", "source_levels"]
+__all__ = ["apply_footprint", "segments_of", "source_levels"]
 
 _MAX_CHANNELS = 4  # cv2.remap handles up to four channels at a time
 _CHUNK_TAPS = 1 << 20  # taps per remap call: bounds the temporaries
@@ -125,17 +125,26 @@ def apply_footprint(levels: Sequence[np.ndarray], table: RemapTable, out: np.nda
     footprint: Footprint | None = table.footprint
     if footprint is None or footprint.empty:
         return
-    on_both_cores(lambda part: _apply_rows(levels, table, out, rows, part),
-                  _balanced_ranges(footprint, rows))
+    ranges = table.derived(("tap ranges", rows.start, rows.stop, THREADS),
+                           lambda: _balanced_ranges(table, rows))
+    on_both_cores(lambda part: _apply_rows(levels, table, out, rows, part), ranges)
 
 
-def _balanced_ranges(footprint: Footprint, rows: slice) -> list[slice]:
+def segments_of(table: RemapTable, rows: slice) -> list[tuple[TapGroup, int, int]]:
+    """``(group, k0, k1)`` for each tap group with segments ``k0:k1`` in output rows
+    ``rows`` (planned once per table and rows: a batch samples the same bands)."""
+
+    def plan() -> list[tuple[TapGroup, int, int]]:
+        found = ((group, *group.segments_in(rows)) for group in table.footprint.groups)
+        return [(group, k0, k1) for group, k0, k1 in found if k1 > k0]
+
+    return table.derived(("segments", rows.start, rows.stop), plan)
+
+
+def _balanced_ranges(table: RemapTable, rows: slice) -> list[slice]:
     """Row ranges of ``rows`` holding about equal numbers of taps (one when few)."""
-    counts = []
-    for group in footprint.groups:
-        k0, k1 = group.segments_in(rows)
-        if k1 > k0:
-            counts.append((group.rows[k0:k1], SEGMENT * group.taps_col * group.taps_row))
+    counts = [(group.rows[k0:k1], SEGMENT * group.taps_col * group.taps_row)
+              for group, k0, k1 in segments_of(table, rows)]
     total = sum(len(r) * w for r, w in counts)
     if total < _PARALLEL_TAPS:
         return [rows]
@@ -158,10 +167,7 @@ def _apply_rows(levels: Sequence[np.ndarray], table: RemapTable, out: np.ndarray
     seg = min(SEGMENT, width)
     out3 = out if out.ndim == 3 else out[..., None]
     windows = _windows(out3, seg)
-    for group in footprint.groups:
-        k0, k1 = group.segments_in(part)
-        if k0 == k1:
-            continue
+    for group, k0, k1 in segments_of(table, part):
         image = levels[group.level]
         sc, sr = group.taps_col, group.taps_row
         step = max(1, min(_CV_ROWS // sr, _CHUNK_TAPS // (SEGMENT * sc * sr)))

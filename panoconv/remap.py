@@ -28,9 +28,9 @@ import json
 import os
 import threading
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,6 +58,8 @@ _EXACT_TOLERANCE = 1e-3  # pixels: closer than this to a pixel centre counts as 
 
 Rotation = tuple[float, float, float]
 _NO_ROTATION: Rotation = (0.0, 0.0, 0.0)
+_DERIVED_MAX = 4096  # RemapTable.derived entries (a few per output band)
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,14 +145,30 @@ class RemapTable:
         patch = self.patch
         if patch is None or self.footprint.empty:
             return patch
-        with self._lock:
-            if "patch" not in self._derived:
-                filtered = self.footprint.filtered_texels(self.shape)
-                keep = ~filtered.ravel()[patch.dst]
-                self._derived["patch"] = (
-                    PolePatch(patch.dst[keep], patch.x[keep], patch.y[keep], patch.cap_src)
+
+        def unfiltered(patch: PolePatch = patch) -> PolePatch | None:
+            keep = ~self.footprint.filtered_texels(self.shape).ravel()[patch.dst]
+            return (PolePatch(patch.dst[keep], patch.x[keep], patch.y[keep], patch.cap_src)
                     if keep.any() else None)
-            return self._derived["patch"]
+
+        return self.derived("unfiltered patch", unfiltered)
+
+    def derived(self, key: Hashable, make: Callable[[], _T]) -> _T:
+        """``make()``, computed once per ``key`` for this table (a band's sampling
+        plan, say: a batch samples the same bands in every frame).
+
+        ``key`` must name everything ``make`` depends on besides the table. At most
+        :data:`_DERIVED_MAX` entries are kept (then the oldest go).
+        """
+        with self._lock:
+            if key in self._derived:
+                return self._derived[key]  # type: ignore[no-any-return]
+        value = make()  # outside the lock: planners may ask for other keys
+        with self._lock:
+            while len(self._derived) >= _DERIVED_MAX:
+                del self._derived[next(iter(self._derived))]
+            self._derived.setdefault(key, value)
+            return self._derived[key]  # type: ignore[no-any-return]
 
     def fixed_point_maps(self, nearest: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """Return OpenCV fixed-point maps (``CV_16SC2`` + ``CV_16UC1``), cached.
@@ -351,7 +369,7 @@ def _build(source: Projection, target: Projection, rotation: Rotation) -> RemapT
             valid &= np.broadcast_to(found.covered, block.shape)
         has_source[block.rows, block.cols] = valid
 
-    if large:  # numpy releases the GIL on big arrays: blocks on both cores
+    if map_x.size >= _THREADED:  # numpy releases the GIL on big arrays: blocks on both cores
         from concurrent.futures import ThreadPoolExecutor
 
         with ThreadPoolExecutor(2) as pool:
@@ -377,6 +395,7 @@ def _build(source: Projection, target: Projection, rotation: Rotation) -> RemapT
 # ---- large tables: coordinates interpolated where the mapping is smooth ----
 
 _LARGE = 1 << 24  # texels of a target whose table is worth interpolating
+_THREADED = 1 << 20  # texels of a target whose blocks are worth computing on two threads
 _STEP = 8  # texels between exactly computed coordinates
 _TOLERANCE = 2e-3  # pixels: the interpolation error allowed (float32 keeps ~1e-3 at 16K)
 

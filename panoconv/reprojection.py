@@ -23,6 +23,7 @@ from .errors import (
     check_positive_int,
     validate_choice,
 )
+from .filtering import segments_of
 from .options import (
     ANTIALIAS,
     CONVENTIONS,
@@ -149,9 +150,8 @@ def reproject_bands(
         """Count ``rows`` done; the newly complete run of output rows, if any."""
         nonlocal emitted
         got[rows] += 1
-        frontier = emitted
-        while frontier < len(got) and got[frontier] == needed[frontier]:
-            frontier += 1
+        short = np.flatnonzero(got[emitted:] != needed[emitted:])
+        frontier = emitted + (int(short[0]) if short.size else len(got) - emitted)
         if frontier == emitted:
             return None
         done, emitted = (emitted, frontier), frontier
@@ -272,12 +272,15 @@ def _streams(table: RemapTable, interp: str, antialias: str) -> bool:
 
 def _rows_needed(table: RemapTable, band: slice, interp: str, antialias: str) -> int:
     """How many rows of the source eye (from its top) sampling output rows ``band`` reads."""
+    return table.derived(("rows needed", band.start, band.stop, interp, antialias),
+                         lambda: _count_rows_needed(table, band, interp, antialias))
+
+
+def _count_rows_needed(table: RemapTable, band: slice, interp: str, antialias: str) -> int:
     height = table.source.sampler().shape[0]
     stop = float(np.max(table.map_y[band])) + PAD + 1  # the widest kernel reaches PAD rows
     if filters(table, interp, antialias):
-        for group in table.footprint.groups:
-            k0, k1 = group.segments_in(band)
-            if k1 > k0:
+        for group, k0, k1 in segments_of(table, band):
                 taps = group.m1[k0 * group.taps_row : k1 * group.taps_row, :, 1]
                 stop = max(stop, float(taps.max()) + 2)
     return int(min(height, max(1, np.ceil(stop))))

@@ -256,7 +256,9 @@ def apply_remap(
     flag = cv2.INTER_NEAREST if nearest else INTERPOLATIONS[interp]
     border = _BORDERS[table.source.sampler().border]
     filtering = filters(table, interp, antialias)
-    rects = table.footprint.plain_rectangles(rows, table.shape[1]) if filtering else []
+    rects = table.derived(("plain rectangles", rows.start, rows.stop),
+                          lambda: table.footprint.plain_rectangles(rows, table.shape[1])) \
+        if filtering else []
     band = (rows.stop - rows.start) * table.shape[1]
     if filtering and sum((r1 - r0) * (c1 - c0) for r0, r1, c0, c1 in rects) < _SKIP_WORTH * band:
         # What the filter overwrites anyway need not be interpolated. Worth it only

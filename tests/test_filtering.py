@@ -140,6 +140,32 @@ class TestApplyFootprint:
         assert np.array_equal(both[:, : 6 * 32], right)
 
 
+class TestSegmentsOf:
+    def test_the_segments_of_each_group_in_the_rows(self) -> None:
+        table = remap_table(Equirect(512, 256), make_projection("strip", 32))
+        rows = slice(40, 71)
+        found = filtering.segments_of(table, rows)
+        assert found  # the top face's rows are antialiased
+        by_group = {id(g): (k0, k1) for g, k0, k1 in found}
+        for group in table.footprint.groups:
+            inside = np.flatnonzero((group.rows >= rows.start) & (group.rows < rows.stop))
+            if inside.size == 0:
+                assert id(group) not in by_group
+            else:
+                assert by_group[id(group)] == (inside[0], inside[-1] + 1)
+
+    def test_planned_once_per_table_and_rows(self) -> None:
+        table = remap_table(Equirect(512, 256), make_projection("strip", 32))
+        first = filtering.segments_of(table, slice(0, 32))
+        assert filtering.segments_of(table, slice(0, 32)) is first
+        assert filtering.segments_of(table, slice(0, 16)) is not first
+
+    def test_rows_without_filtered_texels(self) -> None:
+        # Face centres at 1:1 need no filter: no group has segments there.
+        table = remap_table(Equirect(512, 256), make_projection("strip", 128))
+        assert filtering.segments_of(table, slice(60, 68)) == []
+
+
 class TestFilteredTexels:
     @pytest.mark.parametrize("job", list(JOBS))
     def test_matches_the_segments(self, job: str) -> None:
@@ -191,7 +217,7 @@ class TestWorkSkipped:
         table = remap_table(Equirect(2048, 1024), make_projection("strip", 160))
         eye = _source(table.source, dtype=np.uint8)
         rows = slice(0, table.shape[0])
-        ranges = filtering._balanced_ranges(table.footprint, rows)
+        ranges = filtering._balanced_ranges(table, rows)
         assert len(ranges) > 1 and ranges[0].start == 0 and ranges[-1].stop == rows.stop
         assert all(a.stop == b.start for a, b in zip(ranges, ranges[1:]))
         levels = source_levels(eye, table)

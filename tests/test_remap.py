@@ -361,3 +361,38 @@ class TestToStmap:
         diff = np.abs(theirs - ours)[inside]
         # Measured mean 5e-4, max 4e-3; half a pixel off would give a mean of 2e-2.
         assert diff.mean() < 2e-3 and diff.max() < 1e-2
+
+
+class TestRemapTableDerived:
+    def _table(self) -> RemapTable:
+        return equirect_to_cube_table(64, 32, 8)
+
+    def test_made_once_per_key(self) -> None:
+        table, calls = self._table(), []
+
+        def make() -> list[int]:
+            calls.append(1)
+            return [len(calls)]
+
+        first = table.derived(("test", 1), make)
+        assert table.derived(("test", 1), make) is first and calls == [1]
+        assert table.derived(("test", 2), make) == [2]
+
+    def test_bounded_oldest_go_first(self, monkeypatch) -> None:
+        monkeypatch.setattr(remap, "_DERIVED_MAX", 3)
+        table = self._table()  # shared with other tests: keys of its own
+        for k in range(5):
+            table.derived(("bounded", k), lambda k=k: k)
+        assert len(table._derived) == 3
+        assert table.derived(("bounded", 4), lambda: "again") == 4  # kept
+        assert table.derived(("bounded", 0), lambda: "again") == "again"  # it was evicted
+
+    def test_an_error_caches_nothing(self) -> None:
+        table = self._table()
+
+        def fail() -> int:
+            raise ValueError("no")
+
+        with pytest.raises(ValueError):
+            table.derived("failing", fail)
+        assert table.derived("failing", lambda: 5) == 5
