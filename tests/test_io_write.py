@@ -116,6 +116,9 @@ class TestFullDisk:
         assert done.returncode == 1, done
         lines = done.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: cannot write"), done.stderr
+        # Says why, and names the output, never our temporary file.
+        assert any(why in lines[0] for why in ("the disk is full", "no space left", "MB free in"))
+        assert ".panoconv-" not in lines[0], lines[0]
         assert _snapshot(faces) == before
         assert _hidden(small_disk) == []
         # With room again, the same write goes through.

@@ -363,12 +363,15 @@ class ImageWriter:
 
     def _fail(self, reason: str) -> ImageIOError:
         """Abort and build the one-line error for a failed OpenImageIO call."""
-        self.abort()
         folder = os.path.dirname(os.path.abspath(self.path))
-        with contextlib.suppress(OSError):
+        free = None
+        with contextlib.suppress(OSError):  # before the abort gives the space back
             free = shutil.disk_usage(folder).free
-            if free < 1 << 20:  # say so: OpenImageIO's messages rarely do
-                reason += f"; only {free >> 10} KB free on the disk"
+        self.abort()
+        # The user named the output, not our temporary file.
+        reason = reason.replace(os.path.abspath(self._tmp), self.path).replace(self._tmp, self.path)
+        if free is not None and free < 1 << 20:  # say so: OpenImageIO's messages rarely do
+            reason = f"the disk is full ({free >> 10} KB free in {folder}); {reason}"
         return ImageIOError(f"cannot write {self.path}: {reason}")
 
     def write_rows(self, rows: Image) -> None:
