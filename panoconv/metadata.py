@@ -3,7 +3,9 @@
 Every output states its format, stereo packing and (for the Gear VR cube
 family) convention as ``panoconv:format``, ``panoconv:stereo`` and
 ``panoconv:convention`` — with ``panoconv:colorspace`` (the colour layer's) and,
-for one file of a stereo pair, ``panoconv:eye``. EXR and PNG keep such
+for one file of a stereo pair, ``panoconv:eye``, and for a TIFF with channels
+past RGBA (which TIFF cannot name) their names, ``panoconv:channels``
+(:func:`channel_attributes`). EXR and PNG keep such
 attributes as they are; JPEG and TIFF keep only standard tags, so there the same
 keys travel in the IPTC "Instructions" field as one line, ``panoconv:
 format=strip; stereo=bt; convention=gearvr; colorspace=sRGB - Display``
@@ -14,12 +16,13 @@ earlier versions wrote (``panoconv:layout`` = ``strip`` / ``equirect-tb`` …,
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["KEEPS_METADATA", "KEYS", "panorama_attributes", "read_panorama", "with_iptc"]
+__all__ = ["KEEPS_METADATA", "KEYS", "channel_attributes", "panorama_attributes",
+           "read_channel_names", "read_panorama", "with_iptc"]
 
-KEYS = ("format", "stereo", "convention", "colorspace", "eye")
+KEYS = ("format", "stereo", "convention", "colorspace", "eye", "channels")
 _IPTC = "IPTC:Instructions"
 _PREFIX = "panoconv:"
 
@@ -68,6 +71,46 @@ def with_iptc(attributes: Mapping[str, Any], file_format: str) -> dict[str, Any]
         pairs = [f"{k}={out[_PREFIX + k]}" for k in KEYS if out.get(_PREFIX + k)]
         out[_IPTC] = "panoconv: " + "; ".join(pairs)
     return out
+
+
+_UNSAFE = set(";=,\n")  # would break the IPTC line or the list
+
+
+def channel_attributes(names: Sequence[str], file_format: str) -> dict[str, str]:
+    """``panoconv:channels`` for a file format that drops channel names, else ``{}``.
+
+    TIFF stores no name past the fourth channel (OpenImageIO reads ``channel4`` …
+    back), so a render pass written to a float TIFF would lose what it is (and
+    depth would be colour-encoded when read again). Names that contain ``;``,
+    ``=`` or ``,`` are not recorded.
+    """
+    if file_format != "tiff" or len(names) <= 4 or any(_UNSAFE & set(n) for n in names):
+        return {}
+    return {f"{_PREFIX}channels": ",".join(names)}
+
+
+def read_channel_names(attributes: Mapping[str, Any], names: Sequence[str]) -> tuple[str, ...]:
+    """A file's channel names, with the ones its format dropped restored.
+
+    Parameters
+    ----------
+    attributes
+        The file's attributes.
+    names
+        The names the file gave (``channel4`` … where TIFF had none).
+
+    Returns
+    -------
+    tuple of str
+        The names panoconv recorded when they agree with the file's (same count,
+        each the same or a format's placeholder ``channelN``), else ``names``.
+    """
+    recorded = tuple(read_panorama(attributes).get("channels", "").split(","))
+    if len(recorded) != len(names) or not all(
+            given == kept or given == f"channel{k}"
+            for k, (given, kept) in enumerate(zip(names, recorded))):
+        return tuple(names)
+    return recorded
 
 
 KEEPS_METADATA: tuple[str, ...] = ("openexr", "png", "jpeg", "tiff")

@@ -139,6 +139,26 @@ class TestRenderPasses:
         if not name.endswith(".jpg"):
             assert info.channels == ("R", "G", "B", "A")  # not channel4…
 
+    def test_float_tiff_keeps_every_pass_and_reads_back_as_data(self, render,
+                                                                  tmp_path) -> None:
+        # TIFF names no channel past RGBA; panoconv records the names, so the passes
+        # come back as what they are: depth is data again, resampled, not encoded.
+        src, _ = render
+        tif = tmp_path / "s.tif"
+        panoconv.convert(src, tif, face_size=32, colour=ColourOptions(depth="float"))
+        assert panoconv.read_image_info(tif).channels == NAMES
+        raw = oiio.ImageInput.open(str(tif))
+        assert "channel4" in raw.spec().channelnames  # what TIFF itself keeps
+        raw.close()
+        back = tmp_path / "back.exr"
+        panoconv.convert(tif, back, to="equirect", width=64,
+                         colour=ColourOptions(depth="float"))
+        ch = _channels(back)
+        assert set(ch) == set(NAMES)
+        assert set(np.unique(ch["Z"])) <= {1.0, 100.0}  # nearest: data never blended
+        for c in "RGB":
+            assert np.allclose(ch[c], ch[f"diffuse.{c}"] + ch[f"specular.{c}"], atol=1e-5)
+
     def test_only_needed_channels_are_read(self, tmp_path) -> None:
         # Depth that is NaN everywhere would be repaired (and reported) if it were
         # read; a JPEG output never reads it.

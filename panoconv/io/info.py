@@ -24,6 +24,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from ..errors import ImageIOError, OptionError
+from ..metadata import read_channel_names
 from .views import EyeSource, find_eyes
 
 __all__ = [
@@ -309,7 +310,9 @@ def _part_info(index: int, spec: Any) -> PartInfo:
         index=index,
         name=str(spec.getattribute("name") or ""),
         view=str(spec.getattribute("view") or ""),
-        channels=tuple(spec.channelnames),
+        # TIFF drops names past RGBA; panoconv records them (see panoconv.metadata).
+        channels=read_channel_names({a.name: a.value for a in spec.extra_attribs},
+                                    spec.channelnames),
         pixel_type=str(spec.format),
         display_window=_window(spec.full_x, spec.full_y, spec.full_width, spec.full_height),
         data_window=_window(spec.x, spec.y, spec.width, spec.height),

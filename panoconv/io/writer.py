@@ -26,6 +26,7 @@ import OpenImageIO as oiio
 
 from .._typing import Image
 from ..errors import ImageIOError, OptionError, ShapeError
+from ..metadata import channel_attributes, with_iptc
 from .commit import commit_files, os_reason, recover_folder
 from .info import clear_oiio_error, display_path
 from .tempfiles import format_probe, temp_path
@@ -123,6 +124,9 @@ def _spec_for(
     spec = oiio.ImageSpec(width, height, channels, type_name)
     if channel_names is not None and len(channel_names) == channels:
         spec.channelnames = tuple(channel_names)
+        recorded = channel_attributes(channel_names, format_name)
+        if recorded:  # the names TIFF cannot keep, and JPEG/TIFF's IPTC line with them
+            attributes = with_iptc({**attributes, **recorded}, format_name)
     for name, value in attributes.items():
         if isinstance(value, (tuple, list)):  # e.g. EXR chromaticities: float[8]
             spec.attribute(name, oiio.TypeDesc(f"float[{len(value)}]"), tuple(map(float, value)))

@@ -1,0 +1,55 @@
+"""Tests of panoconv.metadata: what outputs record, read back (attribute and IPTC forms)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import panoconv
+from panoconv.metadata import channel_attributes, read_channel_names, read_panorama, with_iptc
+
+PASSES = ("R", "G", "B", "A", "Z", "N.x", "N.y")
+
+
+class TestChannelAttributes:
+    def test_tiff_with_passes_records_them(self) -> None:
+        assert channel_attributes(PASSES, "tiff") == {"panoconv:channels": ",".join(PASSES)}
+
+    @pytest.mark.parametrize("file_format", ["openexr", "png", "jpeg"])
+    def test_formats_that_keep_names_or_drop_passes_record_nothing(self, file_format) -> None:
+        assert channel_attributes(PASSES, file_format) == {}
+
+    def test_rgba_needs_no_record(self) -> None:
+        assert channel_attributes(("R", "G", "B", "A"), "tiff") == {}
+
+    @pytest.mark.parametrize("bad", ["a,b", "x=1", "p;q", "two\nlines"])
+    def test_names_that_would_break_the_list_are_not_recorded(self, bad) -> None:
+        assert channel_attributes(("R", "G", "B", "A", bad), "tiff") == {}
+
+    def test_travels_in_the_iptc_line(self) -> None:
+        line = with_iptc(channel_attributes(PASSES, "tiff"), "tiff")["IPTC:Instructions"]
+        assert read_panorama({"IPTC:Instructions": line})["channels"] == ",".join(PASSES)
+
+
+class TestReadChannelNames:
+    STORED = ("R", "G", "B", "A", "channel4", "channel5", "channel6")
+
+    def test_placeholders_are_restored(self) -> None:
+        attrs = channel_attributes(PASSES, "tiff")
+        assert read_channel_names(attrs, self.STORED) == PASSES
+
+    def test_without_a_record_the_file_names_stay(self) -> None:
+        assert read_channel_names({}, self.STORED) == self.STORED
+
+    def test_a_record_that_disagrees_is_ignored(self) -> None:
+        attrs = channel_attributes(PASSES, "tiff")
+        assert read_channel_names(attrs, self.STORED[:6]) == self.STORED[:6]  # count
+        renamed = ("R", "G", "B", "alpha", *self.STORED[4:])  # a real name differs
+        assert read_channel_names(attrs, renamed) == renamed
+
+    def test_real_files_round_trip(self, tmp_path) -> None:
+        path = tmp_path / "passes.tif"
+        pixels = np.random.default_rng(1).random((8, 16, 7), dtype=np.float32)
+        panoconv.write_image(path, pixels, channel_names=PASSES)
+        assert panoconv.read_image_info(path).channels == PASSES
+        assert np.array_equal(panoconv.read_image(path), pixels)
