@@ -26,6 +26,7 @@ from panoconv.batch import (
 from panoconv.errors import ImageIOError, OptionError
 from panoconv.io.tempfiles import temp_path
 from panoconv.layouts import equirect_eye_slices
+from test_interrupts import swallowed_signal
 
 FRAMES = range(1001, 1013)  # the 12-frame sequence
 SIDE = 64                   # tb frames 64×64: two 64×32 eyes
@@ -361,33 +362,15 @@ class TestConvertSequence:
             convert_sequence(pattern, folder / "out/s.####.jpg", jobs=-1, **OPTS)
 
 
-_SWALLOWED_STOP = """
-import signal, sys, time
-from panoconv import batch
-
-signal.signal(signal.SIGTERM, batch._worker_stop)
-batch.redeliver_swallowed(batch._worker_rearm)
-batch._worker_state["in_frame"] = True
-
-class Collected:
-    def __del__(self):  # the signal lands here, where Python swallows exceptions
-        signal.raise_signal(signal.SIGTERM)
-
-try:
-    Collected()
-    time.sleep(5)
-    print("frame finished")  # the stop was lost
-except SystemExit as stop:
-    print("abandoned", stop.code)
-"""
-
-
 class TestWorkerStop:
     def test_a_stop_swallowed_by_a_finaliser_is_delivered_again(self) -> None:
         # A SIGTERM that lands inside a __del__ or a weakref callback: Python prints
         # "Exception ignored" with a traceback and the frame runs on. The worker
         # says nothing and abandons the frame a moment later instead.
-        done = subprocess.run([sys.executable, "-c", _SWALLOWED_STOP],
-                              capture_output=True, text=True, timeout=60)
-        assert done.stdout.strip() == "abandoned 143", done.stdout + done.stderr
+        done = swallowed_signal(
+            "from panoconv import batch\n"
+            "signal.signal(signal.SIGTERM, batch._worker_stop)\n"
+            "batch.redeliver_swallowed(batch._worker_rearm)\n"
+            "batch._worker_state['in_frame'] = True\n")
+        assert done.stdout.strip() == "abandoned SystemExit 143", done.stdout + done.stderr
         assert done.stderr == ""

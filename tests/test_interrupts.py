@@ -20,7 +20,7 @@ try:
     time.sleep(2)
     print("work finished")  # the interruption was lost
 except BaseException as stop:
-    print("abandoned", type(stop).__name__)
+    print("abandoned", type(stop).__name__, getattr(stop, "code", "") or "")
 """
 
 _OWN_HANDLER = """
@@ -47,7 +47,9 @@ restore = redeliver_swallowed(rearm)
 """
 
 
-def _child(setup: str) -> subprocess.CompletedProcess[str]:
+def swallowed_signal(setup: str) -> subprocess.CompletedProcess[str]:
+    """Run a child that does ``setup`` (installs a handler), then gets SIGTERM inside a
+    finaliser; it prints "abandoned TYPE [CODE]" or "work finished"."""
     return subprocess.run([sys.executable, "-c", _CHILD.format(setup=setup)],
                           capture_output=True, text=True, timeout=60, check=False)
 
@@ -55,12 +57,12 @@ def _child(setup: str) -> subprocess.CompletedProcess[str]:
 class TestRedeliverSwallowed:
     def test_without_it_the_interruption_is_lost_and_printed(self) -> None:
         # What the hook is for (and proof this test's scenario is real).
-        done = _child(_OWN_HANDLER.replace("restore = redeliver_swallowed(rearm)", ""))
+        done = swallowed_signal(_OWN_HANDLER.replace("restore = redeliver_swallowed(rearm)", ""))
         assert done.stdout.strip() == "work finished"
         assert "Exception ignored" in done.stderr and "Stop" in done.stderr
 
     def test_the_interruption_is_sent_again_and_nothing_printed(self) -> None:
-        done = _child(_OWN_HANDLER)
+        done = swallowed_signal(_OWN_HANDLER)
         assert done.stdout.strip() == "abandoned Stop", done.stdout + done.stderr
         assert done.stderr == ""
 
@@ -86,6 +88,6 @@ class TestTheCommandLine:
         # The CLI's own handler (panoconv_cli.main) with the same finaliser.
         setup = ("from panoconv_cli.main import _install_signal_handlers, Terminated\n"
                  "_install_signal_handlers()\n")
-        done = _child(setup)
+        done = swallowed_signal(setup)
         assert done.stdout.strip() == "abandoned Terminated", done.stdout + done.stderr
         assert done.stderr == ""
