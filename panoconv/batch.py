@@ -738,9 +738,11 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
     # The workers start while this process fetches the table; frames are
     # submitted only once it is in the cache. Starting them waits for the fork
     # server's imports (a few tenths of a second), so it is another thread's wait.
-    warming: list[Any] = []
-    starter = threading.Thread(target=lambda: warming.extend(
-        pool.submit(_warm) for _ in range(workers)), name="panoconv-pool-start")
+    def start_workers() -> None:
+        for _ in range(workers):
+            pool.submit(_warm)
+
+    starter = threading.Thread(target=start_workers, name="panoconv-pool-start")
     starter.start()
     try:
         prepare()
@@ -749,7 +751,6 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     starter.join()
-    del warming
     pending = {pool.submit(convert_frame, job): job for job in jobs}
     abandoned = False
 
