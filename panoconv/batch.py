@@ -738,9 +738,14 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
     # The workers start while this process fetches the table; frames are
     # submitted only once it is in the cache. Starting them waits for the fork
     # server's imports (a few tenths of a second), so it is another thread's wait.
+    failed: list[BaseException] = []  # raised here, not printed by the thread
+
     def start_workers() -> None:
-        for _ in range(workers):
-            pool.submit(_warm)
+        try:
+            for _ in range(workers):
+                pool.submit(_warm)
+        except BaseException as exc:  # a broken pool: raised below, in the caller
+            failed.append(exc)
 
     starter = threading.Thread(target=start_workers, name="panoconv-pool-start")
     starter.start()
@@ -751,6 +756,9 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     starter.join()
+    if failed:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise failed[0]
     pending = {pool.submit(convert_frame, job): job for job in jobs}
     abandoned = False
 
