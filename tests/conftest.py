@@ -6,6 +6,7 @@ import atexit
 import json
 import os
 import shutil
+import signal
 import struct
 import tempfile
 
@@ -15,6 +16,13 @@ import pytest
 from panoconv import geometry
 from panoconv.layouts import cube_face_slices
 from panoconv.metrics import psnr  # noqa: F401  (tests import it from here)
+
+# A suite started in the background (`pytest &` in a script) inherits SIGINT
+# ignored, and so would every panoconv it starts, which keeps an ignored signal
+# ignored as nohup asks (tests/test_signals.py checks that on purpose). The other
+# signal tests stand for a terminal's Ctrl-C: their children start with the default.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # Tests never touch the user's table cache: each test process gets its own.
 _CACHE = tempfile.mkdtemp(prefix="panoconv-test-cache-")

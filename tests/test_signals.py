@@ -144,6 +144,24 @@ class TestSignalsWhileDecoding:
         assert bad == [], f"{len(bad)} of 5 runs ended wrongly: {bad}"
 
 
+    def test_a_signal_the_parent_ignores_stays_ignored(self, slow_inputs, tmp_path) -> None:
+        # `nohup panoconv …` or `panoconv … &` in a script: SIGINT is ignored from the
+        # start, and a Ctrl-C meant for the shell must not stop the conversion.
+        src = str(slow_inputs / "big_tb.exr")
+        proc = subprocess.Popen(
+            PANOCONV + ["equi2cube", src, "o.jpg", "--face-size", "64", "-q"], cwd=tmp_path,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+        deadline = time.monotonic() + 60
+        while not _has_open(proc.pid, src):
+            assert time.monotonic() < deadline and proc.poll() is None, "input never opened"
+            time.sleep(0.002)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 0 and err == "", err
+        assert panoconv.read_image(tmp_path / "o.jpg").shape == (64 * 12, 64, 3)
+
+
 class TestPipesAndFifos:
     def test_closed_stdout_is_success(self, tmp_path) -> None:
         # `panoconv … | true`: the frame is written; only the report has no reader.
