@@ -46,8 +46,10 @@ def redeliver_swallowed(rearm: Callable[[BaseException], int | None]) -> Callabl
             previous(unraisable)
             return
         main = threading.main_thread().ident
-        assert main is not None
-        threading.Timer(_AGAIN_AFTER, signal.pthread_kill, (main, signum)).start()
+        try:
+            threading.Timer(_AGAIN_AFTER, signal.pthread_kill, (main, signum)).start()
+        except RuntimeError:  # no new thread at interpreter shutdown: say it as Python would
+            previous(unraisable)
 
     sys.unraisablehook = hook
 
