@@ -174,6 +174,29 @@ class TestPasses:
         b = oiio.ImageBuf(str(tmp_path / "split.exr")).get_pixels(oiio.HALF)
         assert np.array_equal(np.asarray(a).view(np.uint16), np.asarray(b).view(np.uint16))
 
+    def test_multi_part_notes_name_the_part(self, render, tmp_path, monkeypatch) -> None:
+        # Two parts of 11 channels: each converted in passes, each note says which.
+        px = oiio.ImageBuf(str(render)).get_pixels(oiio.FLOAT)
+        path = str(tmp_path / "parts.exr")
+        specs = []
+        for name in ("beauty", "flipped"):
+            spec = oiio.ImageSpec(256, 256, 11, oiio.HALF)
+            spec.channelnames = tuple(NAMES)
+            spec.attribute("name", name)
+            specs.append(spec)
+        out = oiio.ImageOutput.create(path)
+        out.open(path, specs)
+        out.write_image(px)
+        out.open(path, specs[1], "AppendSubimage")
+        out.write_image(px[::-1].copy())
+        out.close()
+        _in_passes(monkeypatch, False, spill=True)
+        done = panoconv.convert(path, tmp_path / "split.exr", face_size=32)
+        notes = [n for n in done.notes if "at a time" in n]
+        assert len(notes) == 2
+        assert notes[0].startswith("part 0 (beauty): converted the 11 channels")
+        assert notes[1].startswith("part 1 (flipped): converted the 11 channels")
+
     def test_few_channels_never_pass(self, render, tmp_path, monkeypatch) -> None:
         _in_passes(monkeypatch, True)
         done = panoconv.convert(render, tmp_path / "rgb.exr", face_size=32,

@@ -700,7 +700,12 @@ def _plan_passes(job: _Job, side: Any, target: Any, plan: ColourPlan, reader: Im
                 raise
             size -= 1
     groups = _passes.split(channels, size)
-    return tuple(groups), spill, [_passes.describe(groups, held, spill is not None)]
+    note = _passes.describe(groups, held, spill is not None)
+    info = reader.info
+    if len(info.parts) > 1:  # say which part: each may be converted differently
+        name = info.parts[info.part].name
+        note = f"part {info.part}{f' ({name})' if name else ''}: {note}"
+    return tuple(groups), spill, [note]
 
 
 def _write_part(part: _PartJob, writer: ImageWriter) -> None:
