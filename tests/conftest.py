@@ -114,3 +114,28 @@ def forge_entry(path, header: dict, arrays: dict[str, bytearray]) -> None:
     with open(path, "r+b") as fh:  # in place, as a damaged disk would
         fh.write(out)
         fh.truncate(len(out))
+
+
+def write_parts(path, parts) -> None:
+    """Write a multi-part EXR: ``parts`` is ``[(name, channel names or None, pixels,
+    extra attributes dict or None), …]``, pixels ``(H, W, C)`` float16 or float32."""
+    import OpenImageIO as oiio
+
+    path = str(path)
+    specs = []
+    for name, names, pixels, extra in parts:
+        h, w, c = pixels.shape
+        spec = oiio.ImageSpec(w, h, c, "half" if pixels.dtype == np.float16 else "float")
+        if names is not None:
+            spec.channelnames = tuple(names)
+        spec.attribute("name", name)
+        for key, value in (extra or {}).items():
+            spec.attribute(key, value)
+        specs.append(spec)
+    out = oiio.ImageOutput.create(path)
+    assert out.open(path, tuple(specs)), out.geterror()
+    for k, (spec, (_, _, pixels, _)) in enumerate(zip(specs, parts)):
+        if k:
+            assert out.open(path, spec, "AppendSubimage"), out.geterror()
+        assert out.write_image(pixels), out.geterror()
+    out.close()

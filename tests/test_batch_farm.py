@@ -21,22 +21,26 @@ from test_batch import write_sequence
 import panoconv
 from panoconv.sequence import parse_frames
 
-TEMPLATE = Path(__file__).resolve().parents[1] / "farm" / "openjd" / "panoconv.yaml"
+TEMPLATES = Path(__file__).resolve().parents[1] / "farm" / "openjd"
+TEMPLATE = TEMPLATES / "panoconv.yaml"
+BACK = TEMPLATES / "panoconv-cube2equi.yaml"  # the way back
 PANOCONV = Path(sys.executable).with_name("panoconv")
 
 
 def _openjd() -> list[str]:
     pytest.importorskip("openjd.cli", reason="openjd-cli is a test dependency: "
                                              "pip install -e '.[test]'")
-    if not TEMPLATE.exists():
-        pytest.skip(f"the OpenJD template is not beside these tests ({TEMPLATE})")
+    if not TEMPLATE.exists() or not BACK.exists():
+        pytest.skip(f"the OpenJD templates are not beside these tests ({TEMPLATES})")
     return [sys.executable, "-m", "openjd"]
 
 
 class TestOpenJDTemplate:
-    def test_check(self) -> None:
-        run = subprocess.run([*_openjd(), "check", str(TEMPLATE)], capture_output=True, check=False,
-                             text=True, stdin=subprocess.DEVNULL, timeout=60)
+    @pytest.mark.parametrize("template", ["panoconv.yaml", "panoconv-cube2equi.yaml"])
+    def test_check(self, template) -> None:
+        run = subprocess.run([*_openjd(), "check", str(TEMPLATES / template)],
+                             capture_output=True, check=False, text=True,
+                             stdin=subprocess.DEVNULL, timeout=60)
         assert run.returncode == 0, run.stdout + run.stderr
         assert "passes validation" in run.stdout
 
@@ -62,6 +66,35 @@ class TestOpenJDTemplate:
         assert sorted(os.listdir(tmp_path / "out")) == expected  # not 2, 4 …: ':' is a step
         for name in expected:
             assert panoconv.read_image(tmp_path / "out" / name).shape == (192, 16, 3)
+
+
+    def test_run_the_way_back(self, tmp_path) -> None:
+        # Strips made by a batch, back to equirects by the cube2equi template: the
+        # same bytes as one-frame calls.
+        if not PANOCONV.exists():
+            pytest.skip(f"no panoconv script beside {sys.executable}")
+        pattern = write_sequence(tmp_path, frames=range(1, 5))
+        strips = str(tmp_path / "strips" / "s.####.jpg")
+        (tmp_path / "strips").mkdir()
+        (tmp_path / "back").mkdir()
+        panoconv.convert_sequence(pattern, strips, to="strip", face_size=16, jobs=1)
+        run = subprocess.run(
+            [*_openjd(), "run", str(BACK), "-p", f"InputPattern={strips}",
+             "-p", f"OutputPattern={tmp_path / 'back/e.####.exr'}", "-p", "Frames=1-4",
+             "-p", "ChunkSize=2", "-p", "Width=64", "-p", "OutStereo=lr", "-p", "Jobs=1",
+             "-p", f"Panoconv={PANOCONV}"],
+            capture_output=True, text=True, stdin=subprocess.DEVNULL, check=False, timeout=300)
+        log = run.stdout + run.stderr
+        assert run.returncode == 0, log
+        chunks = re.findall(r"Frame\(CHUNK\[INT\]\) = (\S+)", log)
+        assert chunks == ["1,2", "3,4"]  # how OpenJD writes a chunk of two
+        assert [parse_frames(c) for c in chunks] == [(1, 2), (3, 4)]
+        assert sorted(os.listdir(tmp_path / "back")) == [f"e.{f:04d}.exr" for f in range(1, 5)]
+        one = tmp_path / "one.exr"
+        panoconv.convert(strips.replace("####", "0003"), one, to="equirect", width=64,
+                         out_packing="lr")
+        assert panoconv.read_image(one).shape == (32, 128, 3)  # two 64-wide eyes side by side
+        assert filecmp.cmp(one, tmp_path / "back" / "e.0003.exr", shallow=False)
 
 
 @pytest.fixture

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import OpenImageIO as oiio
 import pytest
-from conftest import field_equirect
+from conftest import field_equirect, write_parts
 
 import panoconv
 from panoconv.channels import channel_kind, data_interp, plan_channels
@@ -216,18 +216,8 @@ class TestMultiViewAndParts:
         beauty = field_equirect(W).astype(np.float16)
         yy = np.mgrid[0 : W // 2, 0:W][0]
         depth = (1.0 + yy / 4.0).astype(np.float32)[..., None]  # 1 … 16.75
-        specs = []
-        for name, names, fmt in (("beauty", ("R", "G", "B"), "half"), ("depth", ("Z",), "float")):
-            spec = oiio.ImageSpec(W, W // 2, len(names), fmt)
-            spec.channelnames = names
-            spec.attribute("name", name)
-            specs.append(spec)
-        out = oiio.ImageOutput.create(path)
-        out.open(path, specs)
-        out.write_image(beauty)
-        out.open(path, specs[1], "AppendSubimage")
-        out.write_image(depth)
-        out.close()
+        write_parts(path, [("beauty", ("R", "G", "B"), beauty, None),
+                           ("depth", ("Z",), depth, None)])
 
     def test_every_part_into_an_exr(self, tmp_path) -> None:
         path = str(tmp_path / "mp.exr")
@@ -270,15 +260,8 @@ class TestMultiViewAndParts:
 
     def test_a_part_that_cannot_be_converted_is_named(self, tmp_path) -> None:
         path = str(tmp_path / "mp.exr")
-        specs = [oiio.ImageSpec(W, W // 2, 3, "float"), oiio.ImageSpec(W, W // 2, 12, "float")]
-        for spec, name in zip(specs, ("beauty", "aovs")):
-            spec.attribute("name", name)
-        out = oiio.ImageOutput.create(path)
-        out.open(path, specs)
-        out.write_image(field_equirect(W))
-        out.open(path, specs[1], "AppendSubimage")
-        out.write_image(np.zeros((W // 2, W, 12), np.float32))
-        out.close()
+        write_parts(path, [("beauty", None, field_equirect(W), None),
+                           ("aovs", None, np.zeros((W // 2, W, 12), np.float32), None)])
         # 470 KB for the beauty, 1.6 MB for the twelve channels (measured refusals).
         with pytest.raises(panoconv.errors.ResourceError, match="part 'aovs'.*--part"):
             panoconv.convert(path, tmp_path / "x.exr", face_size=16, max_memory="1M")
@@ -289,17 +272,8 @@ def test_info_lists_parts_and_eyes(tmp_path, run_cli) -> None:
     import json
 
     path = str(tmp_path / "mp.exr")
-    specs = []
-    for name in ("beauty", "extra"):
-        spec = oiio.ImageSpec(W, W // 2, 3, "float")
-        spec.attribute("name", name)
-        specs.append(spec)
-    out = oiio.ImageOutput.create(path)
-    out.open(path, specs)
-    out.write_image(field_equirect(W))
-    out.open(path, specs[1], "AppendSubimage")
-    out.write_image(field_equirect(W))
-    out.close()
+    write_parts(path, [("beauty", None, field_equirect(W), None),
+                       ("extra", None, field_equirect(W), None)])
     code, text, _ = run_cli("info", path)
     assert code == 0 and "parts:" in text and "beauty" in text and "extra" in text
     code, text, _ = run_cli("info", path, "--json")
@@ -321,21 +295,9 @@ def test_info_reads_a_multi_view_exr_as_converted(tmp_path, run_cli) -> None:
 
 def test_multi_view_parts_left_out_are_named(tmp_path) -> None:
     path = str(tmp_path / "mvz.exr")
-    specs = []
-    for names, name, view in ((("R", "G", "B"), "rgba.left", "left"),
-                              (("R", "G", "B"), "rgba.right", "right"), (("Z",), "depth", None)):
-        spec = oiio.ImageSpec(W, W // 2, len(names), "float")
-        spec.channelnames = names
-        spec.attribute("name", name)
-        if view:
-            spec.attribute("view", view)
-        specs.append(spec)
-    out = oiio.ImageOutput.create(path)
-    out.open(path, tuple(specs))
-    for k, spec in enumerate(specs):
-        if k:
-            out.open(path, spec, "AppendSubimage")
-        out.write_image(np.ones((W // 2, W, spec.nchannels), np.float32))
-    out.close()
+    ones = np.ones((W // 2, W, 3), np.float32)
+    write_parts(path, [("rgba.left", ("R", "G", "B"), ones, {"view": "left"}),
+                       ("rgba.right", ("R", "G", "B"), ones, {"view": "right"}),
+                       ("depth", ("Z",), ones[..., :1].copy(), None)])
     result = panoconv.convert(path, tmp_path / "o.exr", face_size=8)
     assert any("left out part depth" in n for n in result.notes)

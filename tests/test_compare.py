@@ -15,7 +15,6 @@ from panoconv.compare import compare, diff_sheet, heat_colours
 from panoconv.errors import ShapeError
 from panoconv.metrics import (
     pixel_faces,
-    psnr,
     solid_angle_weights,
     ws_psnr,
     ws_psnr_cube,

@@ -27,7 +27,6 @@ from panoconv.io import (
     EXR_COMPRESSIONS,
     ImageWriter,
     PartLayout,
-    check_output_path,
     read_image,
     read_image_info,
     recover_folder,

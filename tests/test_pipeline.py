@@ -144,7 +144,7 @@ class TestReadBackAsWritten:
     def test_equirect_packing_survives(self, tb_exr, tmp_path, packing) -> None:
         strip = tmp_path / "s.exr"
         panoconv.convert(tb_exr, strip, face_size=N)
-        equi = tmp_path / f"e.exr"
+        equi = tmp_path / "e.exr"
         panoconv.convert(strip, equi, to="equirect", out_packing=packing)
         assert panoconv.describe_file(equi).panorama.packing == packing
         again = tmp_path / "again.exr"

@@ -8,6 +8,7 @@ import importlib
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from conftest import write_parts
 
 import panoconv
 from panoconv.colourplan import ColourOptions
@@ -178,18 +179,8 @@ class TestPasses:
         # Two parts of 11 channels: each converted in passes, each note says which.
         px = oiio.ImageBuf(str(render)).get_pixels(oiio.FLOAT)
         path = str(tmp_path / "parts.exr")
-        specs = []
-        for name in ("beauty", "flipped"):
-            spec = oiio.ImageSpec(256, 256, 11, oiio.HALF)
-            spec.channelnames = tuple(NAMES)
-            spec.attribute("name", name)
-            specs.append(spec)
-        out = oiio.ImageOutput.create(path)
-        out.open(path, specs)
-        out.write_image(px)
-        out.open(path, specs[1], "AppendSubimage")
-        out.write_image(px[::-1].copy())
-        out.close()
+        write_parts(path, [("beauty", NAMES, px.astype(np.float16), None),
+                           ("flipped", NAMES, px[::-1].astype(np.float16), None)])
         _in_passes(monkeypatch, False, spill=True)
         done = panoconv.convert(path, tmp_path / "split.exr", face_size=32)
         notes = [n for n in done.notes if "at a time" in n]
