@@ -127,7 +127,8 @@ def _order(names: Sequence[str]) -> list[str]:
     def rank(name: str) -> tuple[int, int]:
         layer, last = _split(name)
         kind = channel_kind(name)
-        position = "rgba".find(last.lower()[:1]) if kind != "data" else 9
+        # R G B A in that order; other colour letters (Y, a lone "L") after them.
+        position = ("rgba".find(last.lower()[:1]) % 5) if kind != "data" else 9
         if layer == "" and kind != "data":
             return (0, position)
         return (1 if kind != "data" else 2, 0)

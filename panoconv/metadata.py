@@ -73,20 +73,39 @@ def with_iptc(attributes: Mapping[str, Any], file_format: str) -> dict[str, Any]
     return out
 
 
-_UNSAFE = set(";=,\n")  # would break the IPTC line or the list
+_ESCAPED = "%,;=\n"  # would break the IPTC line or the list: written as %XX
+_TIFF_PLAIN = (("R", "G", "B"), ("R", "G", "B", "A"))  # names TIFF itself gives back
 
 
 def channel_attributes(names: Sequence[str], file_format: str) -> dict[str, str]:
     """``panoconv:channels`` for a file format that drops channel names, else ``{}``.
 
-    TIFF stores no name past the fourth channel (OpenImageIO reads ``channel4`` …
-    back), so a render pass written to a float TIFF would lose what it is (and
-    depth would be colour-encoded when read again). Names that contain ``;``,
-    ``=`` or ``,`` are not recorded.
+    TIFF stores no channel names: OpenImageIO reads R, G, B, A, then ``channel4``
+    … back, so a render pass written to a float TIFF would lose what it is (depth
+    in the fourth channel would come back as alpha and be clipped). Every name
+    is recorded unless the file reads back as written (plain RGB or RGBA);
+    ``%``, ``,``, ``;``, ``=`` and line breaks in a name are written ``%XX``.
     """
-    if file_format != "tiff" or len(names) <= 4 or any(_UNSAFE & set(n) for n in names):
+    if file_format != "tiff" or tuple(names) in _TIFF_PLAIN:
         return {}
-    return {f"{_PREFIX}channels": ",".join(names)}
+    return {f"{_PREFIX}channels": ",".join(_escape(n) for n in names)}
+
+
+def _escape(name: str) -> str:
+    return "".join(f"%{ord(c):02X}" if c in _ESCAPED else c for c in name)
+
+
+def _unescape(text: str) -> str:
+    out, k = [], 0
+    while k < len(text):
+        code = text[k + 1 : k + 3]
+        if text[k] == "%" and len(code) == 2 and all(c in "0123456789ABCDEF" for c in code):
+            out.append(chr(int(code, 16)))
+            k += 3
+        else:
+            out.append(text[k])
+            k += 1
+    return "".join(out)
 
 
 def read_channel_names(attributes: Mapping[str, Any], names: Sequence[str]) -> tuple[str, ...]:
@@ -97,20 +116,21 @@ def read_channel_names(attributes: Mapping[str, Any], names: Sequence[str]) -> t
     attributes
         The file's attributes.
     names
-        The names the file gave (``channel4`` … where TIFF had none).
+        The names the file gave (for a TIFF, always OpenImageIO's own: R, G, B,
+        A, ``channel4`` …).
 
     Returns
     -------
     tuple of str
-        The names panoconv recorded when they agree with the file's (same count,
-        each the same or a format's placeholder ``channelN``), else ``names``.
+        The names panoconv recorded when they fit the file (the same count, and
+        the file's names only those a format gives when it keeps none), else
+        ``names``.
     """
-    recorded = tuple(read_panorama(attributes).get("channels", "").split(","))
-    if len(recorded) != len(names) or not all(
-            given == kept or given == f"channel{k}"
-            for k, (given, kept) in enumerate(zip(names, recorded))):
-        return tuple(names)
-    return recorded
+    recorded = read_panorama(attributes).get("channels", "")
+    kept = tuple(_unescape(n) for n in recorded.split(",")) if recorded else ()
+    generic = all(given in ("R", "G", "B", "A", "Y", f"channel{k}") or given == kept[k]
+                  for k, given in enumerate(names)) if len(kept) == len(names) else False
+    return kept if generic else tuple(names)
 
 
 KEEPS_METADATA: tuple[str, ...] = ("openexr", "png", "jpeg", "tiff")

@@ -70,6 +70,16 @@ class TestChannelKind:
         assert data_interp("crypto00.R", "bicubic") == "nearest"
 
 
+class TestOrder:
+    def test_beauty_rgba_first_other_colour_after_then_data(self) -> None:
+        # A "Y" (luminance) channel of the beauty goes after R G B A, never first.
+        from panoconv.channels import _order
+
+        assert _order(["Y", "Z", "B", "G", "R"]) == ["R", "G", "B", "Y", "Z"]
+        assert _order(["Z", "A", "B", "G", "R", "diffuse.R"]) == ["R", "G", "B", "A",
+                                                                 "diffuse.R", "Z"]
+
+
 class TestPlanChannels:
     def test_data_outputs_keep_everything_beauty_first(self) -> None:
         plan = plan_channels(("Z", "N.x", "B", "diffuse.R", "diffuse.G", "diffuse.B", "A",
@@ -158,6 +168,20 @@ class TestRenderPasses:
         assert set(np.unique(ch["Z"])) <= {1.0, 100.0}  # nearest: data never blended
         for c in "RGB":
             assert np.allclose(ch[c], ch[f"diffuse.{c}"] + ch[f"specular.{c}"], atol=1e-5)
+
+    def test_depth_as_the_fourth_channel_survives_a_float_tiff(self, tmp_path) -> None:
+        # TIFF would read a fourth channel back as alpha (and alpha is clipped to 0..1).
+        h = W // 2
+        z = np.where(np.mgrid[0:h, 0:W][1] % 16 < 8, 1.0, 100.0).astype(np.float32)
+        src = tmp_path / "rgbz.exr"
+        panoconv.write_image(src, np.concatenate([field_equirect(W), z[..., None]], -1),
+                             channel_names=("R", "G", "B", "Z"))
+        tif, back = tmp_path / "s.tif", tmp_path / "back.exr"
+        panoconv.convert(src, tif, face_size=16, colour=ColourOptions(depth="float"))
+        assert panoconv.read_image_info(tif).channels == ("R", "G", "B", "Z")
+        panoconv.convert(tif, back, to="equirect", width=64, colour=ColourOptions(depth="float"))
+        ch = _channels(back)
+        assert set(ch) == {"R", "G", "B", "Z"} and set(np.unique(ch["Z"])) == {1.0, 100.0}
 
     def test_only_needed_channels_are_read(self, tmp_path) -> None:
         # Depth that is NaN everywhere would be repaired (and reported) if it were

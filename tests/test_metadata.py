@@ -19,12 +19,24 @@ class TestChannelAttributes:
     def test_formats_that_keep_names_or_drop_passes_record_nothing(self, file_format) -> None:
         assert channel_attributes(PASSES, file_format) == {}
 
-    def test_rgba_needs_no_record(self) -> None:
+    def test_rgb_and_rgba_need_no_record(self) -> None:
         assert channel_attributes(("R", "G", "B", "A"), "tiff") == {}
+        assert channel_attributes(("R", "G", "B"), "tiff") == {}
 
-    @pytest.mark.parametrize("bad", ["a,b", "x=1", "p;q", "two\nlines"])
-    def test_names_that_would_break_the_list_are_not_recorded(self, bad) -> None:
-        assert channel_attributes(("R", "G", "B", "A", bad), "tiff") == {}
+    @pytest.mark.parametrize("names", [("R", "G", "B", "Z"), ("diffuse.R", "diffuse.G",
+                                                               "diffuse.B"), ("Z",)])
+    def test_any_other_names_are_recorded(self, names) -> None:
+        # TIFF would give R G B A back: depth as the fourth channel would become alpha.
+        attrs = channel_attributes(names, "tiff")
+        assert read_channel_names(attrs, ("R", "G", "B", "A")[: len(names)]) == names
+
+    @pytest.mark.parametrize("odd", ["a,b", "x=1", "p;q", "two\nlines", "50%", "Ñ.z", "N x"])
+    def test_any_name_round_trips(self, odd) -> None:
+        names = ("R", "G", "B", "A", odd, "N.y")
+        attrs = with_iptc(channel_attributes(names, "tiff"), "tiff")
+        iptc = {"IPTC:Instructions": attrs["IPTC:Instructions"]}
+        assert "\n" not in iptc["IPTC:Instructions"]
+        assert read_channel_names(iptc, ("R", "G", "B", "A", "channel4", "channel5")) == names
 
     def test_travels_in_the_iptc_line(self) -> None:
         line = with_iptc(channel_attributes(PASSES, "tiff"), "tiff")["IPTC:Instructions"]
@@ -47,9 +59,12 @@ class TestReadChannelNames:
         renamed = ("R", "G", "B", "alpha", *self.STORED[4:])  # a real name differs
         assert read_channel_names(attrs, renamed) == renamed
 
-    def test_real_files_round_trip(self, tmp_path) -> None:
+    @pytest.mark.parametrize("names", [PASSES, ("R", "G", "B", "Z"),
+                                       ("R", "G", "B", "A", "depth, z", "Ñ.z")])
+    def test_real_files_round_trip(self, tmp_path, names) -> None:
         path = tmp_path / "passes.tif"
-        pixels = np.random.default_rng(1).random((8, 16, 7), dtype=np.float32)
-        panoconv.write_image(path, pixels, channel_names=PASSES)
-        assert panoconv.read_image_info(path).channels == PASSES
+        pixels = np.random.default_rng(1).random((8, 16, len(names)), dtype=np.float32)
+        pixels[..., -1] *= 100  # data beyond 0..1 stays as it is, never clipped as alpha
+        panoconv.write_image(path, pixels, channel_names=names)
+        assert panoconv.read_image_info(path).channels == names
         assert np.array_equal(panoconv.read_image(path), pixels)
