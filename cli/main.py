@@ -23,6 +23,7 @@ from panoconv._interrupts import redeliver_swallowed
 
 from .cache_cmd import cache_cmd
 from .common import Failure
+from .entry import Terminated
 from .convert_cmds import convert_cmd, cube2equi_cmd, equi2cube_cmd, formats_cmd
 from .info_cmds import colorspaces_cmd, info_cmd
 from .pictures_cmds import PICTURE_COMMANDS
@@ -48,10 +49,6 @@ for _command in (equi2cube_cmd, cube2equi_cmd, convert_cmd, formats_cmd, synth_c
 
 # click >= 8.2 raises this for a bare `panoconv` (older versions print the help and exit 0).
 _NO_ARGS: Any = getattr(click.exceptions, "NoArgsIsHelpError", ())
-
-
-class Terminated(BaseException):
-    """Raised in the main thread on SIGTERM; unwinds like KeyboardInterrupt does."""
 
 
 def _install_signal_handlers() -> Callable[[], None]:
@@ -81,7 +78,7 @@ def _install_signal_handlers() -> Callable[[], None]:
 
     wanted = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
     for sig, handler in previous.items():
-        if handler is wanted[sig]:
+        if handler is wanted[sig] or getattr(handler, "replaceable", False):
             signal.signal(sig, on_signal)
 
     restore_hook = redeliver_swallowed(rearm)
@@ -138,13 +135,17 @@ def _run(args: list[str] | None) -> int:
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, entry: bool = False) -> int:
     """Run the command line; return the exit code (never raises for user errors).
 
     Parameters
     ----------
     argv
         Arguments without the program name; default ``sys.argv[1:]``.
+    entry
+        Called by the process's entry point (:mod:`panoconv_cli.entry`), which
+        exits right after: keep this run's signal handlers (they ignore a second
+        signal) instead of restoring the previous ones.
 
     Returns
     -------
@@ -160,8 +161,11 @@ def main(argv: Sequence[str] | None = None) -> int:
              else "panoconv: terminated")
         return 128 + (signal.SIGINT if isinstance(exc, KeyboardInterrupt) else signal.SIGTERM)
     finally:
-        restore()
+        if not entry:
+            restore()
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from .entry import main as entry_main
+
+    sys.exit(entry_main())

@@ -2,6 +2,6 @@
 
 import sys
 
-from panoconv_cli.main import main
+from panoconv_cli.entry import main
 
 sys.exit(main())

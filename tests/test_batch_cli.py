@@ -3,6 +3,7 @@ real processes that are killed, terminated and resumed."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -222,7 +223,7 @@ class TestInterrupts:
         for name in _outputs(out):  # every output complete
             assert panoconv.read_image(out / name).shape == (2 * 6 * 128, 128, 3)
 
-    @pytest.mark.parametrize("when", ["starting", "mid-run"])
+    @pytest.mark.parametrize("when", ["starting", "mid-run", "mid-run, thrice"])
     def test_sigterm_to_the_whole_group(self, slow_seq, when) -> None:
         # What a farm manager does to a task: TERM every process of its group —
         # the parent, the pool's workers (perhaps still starting), the forkserver.
@@ -234,6 +235,11 @@ class TestInterrupts:
         else:
             _wait_for_outputs(out, 2, proc)
         os.killpg(proc.pid, signal.SIGTERM)
+        if when.endswith("thrice"):  # an impatient farm: later ones never kill it outright
+            for _ in range(2):
+                time.sleep(0.02)
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(proc.pid, signal.SIGTERM)
         stdout, errors = proc.communicate(timeout=60)  # ends, and so do its pipes' holders
         stderr = errors.decode(errors="replace")
         assert proc.returncode == 143, stderr

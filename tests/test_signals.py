@@ -192,3 +192,54 @@ class TestExitCodes:
                               timeout=60)
         assert proc.returncode == 0 and proc.stderr == ""
         assert proc.stdout.startswith("Usage: panoconv") and "equi2cube" in proc.stdout
+
+
+_DURING_IMPORT = """
+import builtins, os, signal, sys
+from panoconv_cli import entry
+
+real = builtins.__import__
+
+def hooked(name, globals=None, locals=None, fromlist=(), level=0):
+    if name == "main" and level == 1:  # entry's import of the command line's modules
+        builtins.__import__ = real
+        os.kill(os.getpid(), signal.{sig})
+    return real(name, globals, locals, fromlist, level)
+
+builtins.__import__ = hooked
+sys.argv = ["panoconv", "formats"]
+sys.exit(entry.main())
+"""
+
+
+class TestEntry:
+    """panoconv_cli.entry: signals covered from the process's first line to its exit."""
+
+    @pytest.mark.parametrize(("sig", "code", "said"), [("SIGINT", 130, "interrupted"),
+                                                        ("SIGTERM", 143, "terminated")])
+    def test_a_signal_during_the_imports(self, sig, code, said) -> None:
+        done = subprocess.run([sys.executable, "-c", _DURING_IMPORT.format(sig=sig)],
+                              capture_output=True, text=True, timeout=60, check=False)
+        assert (done.returncode, done.stderr) == (code, f"panoconv: {said}\n")
+        assert done.stdout == ""  # the command never ran
+
+    def test_after_the_command_signals_are_ignored(self) -> None:
+        code = ("import signal, sys\nfrom panoconv_cli import entry\n"
+                "sys.argv = ['panoconv', 'formats']\nrc = entry.main()\n"
+                "print(rc, signal.getsignal(signal.SIGTERM) is signal.SIG_IGN,"
+                " signal.getsignal(signal.SIGINT) is signal.SIG_IGN)\n")
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              timeout=60, check=False)
+        assert done.stdout.splitlines()[-1] == "0 True True", done.stdout + done.stderr
+
+    def test_the_installed_command_is_the_entry(self) -> None:
+        # What a farm starts: the console script and python -m panoconv.
+        from importlib.metadata import entry_points
+
+        (script,) = [e for e in entry_points(group="console_scripts") if e.name == "panoconv"]
+        assert script.value == "panoconv_cli.entry:main"
+        import importlib.util
+
+        origin = importlib.util.find_spec("panoconv.__main__").origin
+        with open(origin, encoding="utf-8") as handle:
+            assert "from panoconv_cli.entry import main" in handle.read()
