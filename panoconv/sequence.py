@@ -27,6 +27,7 @@ Patterns and frame lists are read by `fileseq <https://pypi.org/project/fileseq/
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -60,6 +61,9 @@ def _pad_style(token: str, hash_pad: str) -> Any:
 def _sequence(path: str, hash_pad: str) -> Any | None:
     """fileseq's FileSequence of ``path`` if it holds a frame placeholder, else None."""
     fileseq = _fileseq()
+    # `$DIR/` + `/name` makes a doubled slash, which fileseq refuses: one will do
+    # (only that: normpath would also fold `link/..`, which the file system may not).
+    path = re.sub(r"(?<=[^/])/{2,}", "/", path)
     seq = fileseq.FileSequence(path)  # placeholder tokens are the same in both styles
     token = seq.padding()
     # fileseq also reads a plain number (shot.1001.exr) as a one-frame sequence:
@@ -106,6 +110,10 @@ def parse_frames(spec: str) -> tuple[int, ...]:
         raise OptionError(f"frames is empty; {example}", parameter="frames")
     try:
         frames = list(fileseq.FrameSet(text))
+    except fileseq.MaxSizeException:
+        raise OptionError(f"frames {spec!r} is too long a list: one run takes at most "
+                          f"{fileseq.constants.MAX_FRAME_SIZE:,}; split the range",
+                          parameter="frames") from None
     except fileseq.ParseException:
         raise OptionError(f"frames {spec!r} is not a frame list; {example}",
                           parameter="frames") from None
@@ -234,6 +242,9 @@ def parse_pattern(pattern: str | os.PathLike[str], *, hash_pad: str = "auto",
     fileseq = _fileseq()
     try:
         seq = _sequence(probe, hash_pad)
+    except fileseq.MaxSizeException:
+        raise OptionError(f"{pattern} names too long a list of frames", parameter="frames") \
+            from None
     except fileseq.ParseException as exc:
         raise OptionError(f"cannot read the frame range in {pattern}: "
                           f"{str(exc).splitlines()[0]}", parameter="frames") from None

@@ -26,6 +26,11 @@ class TestParsePattern:
         assert fp.printf == printf and fp.path(7) == frame_7
         assert fp.frames_in_name == ()
 
+    @pytest.mark.parametrize("doubled", ["/r//v001/shot.####.exr", "/r/v001///shot.####.exr"])
+    def test_doubled_slashes_are_one(self, doubled) -> None:
+        # What `$DIR/` + `/shot…` gives in a farm script.
+        assert parse_pattern(doubled).path(7) == "/r/v001/shot.0007.exr"
+
     def test_range_in_name(self) -> None:
         fp = parse_pattern("shot.1001-1005#.exr")
         assert fp.frames_in_name == (1001, 1002, 1003, 1004, 1005)
@@ -122,7 +127,7 @@ class TestParseFrames:
     def test_specs(self, spec, frames) -> None:
         assert parse_frames(spec) == frames
 
-    @pytest.mark.parametrize("spec", ["", "abc", "1-10x0", "1.5", "1-"])
+    @pytest.mark.parametrize("spec", ["", "abc", "1-10x0", "1.5", "1-", "1-1000000000"])
     def test_bad(self, spec) -> None:
         with pytest.raises(OptionError) as info:
             parse_frames(spec)
