@@ -11,10 +11,16 @@ exits. Here, before any import of ours:
   last flush included: a ``--json`` summary) is never cut short.
 
 Signals the parent set to be ignored (``nohup``) stay ignored throughout.
+
+Standard streams a parent closed (``2>&-``) are reopened on ``/dev/null`` first,
+so that no file the command opens takes their descriptor (and some library's
+message never lands in an output image), and messages that cannot be written
+(``2>/dev/full``) are dropped instead of failing the command.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from typing import Any
@@ -41,6 +47,40 @@ class _Early:
         raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
 
 
+class _Diagnostics:
+    """stderr that never fails the command: a full or broken stderr loses messages only."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return int(self._stream.write(text))
+        except (OSError, ValueError):
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except (OSError, ValueError):
+            pass
+
+    def __getattr__(self, name: str) -> Any:  # isatty, fileno, encoding …
+        return getattr(self._stream, name)
+
+
+def _standard_streams() -> None:
+    for fd, name, mode in ((0, "stdin", "r"), (1, "stdout", "w"), (2, "stderr", "w")):
+        try:
+            os.fstat(fd)
+        except OSError:  # closed by the parent: hold the number with /dev/null
+            opened = os.open(os.devnull, os.O_RDONLY if fd == 0 else os.O_WRONLY)
+            if opened != fd:  # a lower one was closed too and took it: it is held meanwhile
+                os.dup2(opened, fd)
+            setattr(sys, name, open(fd, mode, closefd=False))
+    sys.stderr = _Diagnostics(sys.stderr)
+
+
 def _say(message: str) -> None:
     try:
         print(message, file=sys.stderr, flush=True)
@@ -50,6 +90,7 @@ def _say(message: str) -> None:
 
 def main() -> int:
     """Run ``panoconv`` as a process; return the exit code (see :func:`panoconv_cli.main.main`)."""
+    _standard_streams()
     early = _Early()
     ours = [sig for sig in _STOPPING if signal.getsignal(sig) in (signal.SIG_DFL,
                                                                    signal.default_int_handler)]

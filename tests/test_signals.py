@@ -11,6 +11,7 @@ to abort ("terminate called without an active exception", exit 134).
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import subprocess
@@ -243,3 +244,22 @@ class TestEntry:
         origin = importlib.util.find_spec("panoconv.__main__").origin
         with open(origin, encoding="utf-8") as handle:
             assert "from panoconv_cli.entry import main" in handle.read()
+
+    @pytest.mark.parametrize("stderr", ["closed", "full"])
+    def test_a_closed_or_full_stderr_fails_nothing(self, tmp_path, stderr) -> None:
+        # `2>&-` or `2>/dev/full` on a farm: messages are lost, never the frames.
+        panoconv.write_image(tmp_path / "in.0001.png", np.zeros((32, 64, 3), np.uint8))
+        panoconv.write_image(tmp_path / "in.0002.png", np.zeros((32, 64, 3), np.uint8))
+        args = PANOCONV + ["equi2cube", "in.####.png", "s.####.jpg", "--face-size", "16",
+                           "--json", "--progress", "plain"]
+        if stderr == "closed":
+            done = subprocess.run(args, cwd=tmp_path, stdout=subprocess.PIPE, text=True,
+                                  timeout=120, check=False, preexec_fn=lambda: os.close(2))
+        else:
+            with open("/dev/full", "w") as full:
+                done = subprocess.run(args, cwd=tmp_path, stdout=subprocess.PIPE, stderr=full,
+                                      text=True, timeout=120, check=False)
+        assert done.returncode == 0
+        assert sorted(json.loads(done.stdout)["done"]) == [1, 2]
+        for name in ("s.0001.jpg", "s.0002.jpg"):  # whole images: fd 2 was never theirs
+            assert panoconv.read_image(tmp_path / name).shape == (16 * 6, 16, 3)
