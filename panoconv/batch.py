@@ -946,8 +946,15 @@ class SequenceRun(Iterator[FrameResult]):
         self._frames.close()
 
     def result(self, seconds: float, frames: list[FrameResult]) -> SequenceResult:
-        """The :class:`SequenceResult` of the frames taken from this run so far."""
-        return SequenceResult(self.plan, tuple(frames), tuple(self.not_run), self.table_source,
+        """The :class:`SequenceResult` of the frames taken from this run so far.
+
+        Every planned frame is accounted for: one with no result, and not already
+        counted as not run (the run was interrupted before it got to it, while the
+        table built, say), is not run.
+        """
+        seen = {r.frame for r in frames} | set(self.not_run)
+        not_run = (*self.not_run, *(p.frame for p in self.plan.frames if p.frame not in seen))
+        return SequenceResult(self.plan, tuple(frames), not_run, self.table_source,
                               self.table_seconds, self.engine, self.jobs, seconds,
                               self.recovered)
 

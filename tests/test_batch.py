@@ -374,3 +374,35 @@ class TestWorkerStop:
             "batch._worker_state['in_frame'] = True\n")
         assert done.stdout.strip() == "abandoned SystemExit 143", done.stdout + done.stderr
         assert done.stderr == ""
+
+
+class TestSequenceRunResult:
+    @pytest.mark.parametrize("jobs", [1, 2])
+    def test_an_interrupted_table_build_leaves_every_frame_not_run(self, tmp_path, monkeypatch,
+                                                                   jobs) -> None:
+        # A SIGTERM while the table builds (in the CLI: SystemExit from its handler).
+        from panoconv import batch
+
+        pattern = write_sequence(tmp_path, frames=range(1, 4))
+        plan = plan_sequence(pattern, str(tmp_path / "o.####.exr"), **OPTS)
+
+        def interrupted(*args):
+            raise KeyboardInterrupt
+
+        monkeypatch.setattr(batch, "_fetch_table", interrupted)
+        run = iter_sequence(plan, jobs=jobs)
+        with pytest.raises(KeyboardInterrupt):
+            list(run)
+        result = run.result(0.0, [])
+        assert sorted(result.not_run) == [1, 2, 3] and result.done == ()
+        assert not list(tmp_path.glob("o.*.exr"))
+
+    def test_frames_taken_are_not_counted_again(self, tmp_path) -> None:
+        pattern = write_sequence(tmp_path, frames=range(1, 4))
+        plan = plan_sequence(pattern, str(tmp_path / "o.####.exr"), **OPTS)
+        run = iter_sequence(plan, jobs=1)
+        first = next(run)
+        run.close()  # the consumer stops after one frame
+        result = run.result(0.0, [first])
+        assert [r.frame for r in result.done] == [first.frame]
+        assert sorted(result.not_run) == sorted({1, 2, 3} - {first.frame})
