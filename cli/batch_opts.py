@@ -296,7 +296,8 @@ def _finish(command: str, result: Any, plan: Any, code: int, interrupted: bool,
         click.echo(json.dumps(_summary(command, result, plan, code, interrupted)))
         return
     if interrupted:
-        click.echo(f"panoconv: interrupted: {len(result.done)} frames done, "
+        how = "terminated" if code == 128 + signal.SIGTERM else "interrupted"
+        click.echo(f"panoconv: {how}: {len(result.done)} frames done, "
                    f"{len(result.not_run)} not run", err=True)
         return
     numbered = any(planned.frame is not None for planned in plan.frames)

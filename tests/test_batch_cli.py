@@ -283,3 +283,14 @@ class TestInterrupts:
         assert len(names) < len(frames)
         for name in names:
             assert panoconv.read_image(out / name).shape == (2 * 6 * 128, 128, 3)
+
+    @pytest.mark.parametrize(("sig", "said"), [(signal.SIGTERM, "terminated"),
+                                               (signal.SIGINT, "interrupted")])
+    def test_the_summary_line_names_the_signal(self, slow_seq, sig, said) -> None:
+        folder, args, _ = slow_seq
+        proc = _start(args, folder)
+        _wait_for_outputs(folder / "out", 2, proc)
+        os.killpg(proc.pid, sig)
+        _, errors = proc.communicate(timeout=60)
+        last = errors.decode(errors="replace").strip().splitlines()[-1]
+        assert last.startswith(f"panoconv: {said}: ") and "not run" in last, last

@@ -163,3 +163,17 @@ class TestCheckOutputPath:
         with pytest.raises(ImageIOError, match="overwrite the input"):
             check_output_path(tmp_path / "link.png", [src])
         assert check_output_path(tmp_path / "ok.jpg", [src]).endswith("ok.jpg")
+
+    @pytest.mark.skipif(os.geteuid() != 0, reason="mounting a read-only tmpfs needs root "
+                        "(CI runs as root)")
+    def test_a_read_only_file_system_is_named(self, tmp_path) -> None:
+        disk = tmp_path / "ro"
+        disk.mkdir()
+        mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m,ro", "tmpfs",
+                                  str(disk)], capture_output=True, text=True, check=False)
+        assert mounted.returncode == 0, mounted.stderr
+        try:
+            with pytest.raises(ImageIOError, match="read-only file system"):
+                check_output_path(disk / "o.png")
+        finally:
+            subprocess.run(["umount", "-l", str(disk)], check=False)

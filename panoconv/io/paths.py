@@ -59,7 +59,11 @@ def check_output_path(
     if os.path.isdir(path):
         raise ImageIOError(f"output is a folder, not a file name: {path}")
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise ImageIOError(f"cannot write in folder {folder}: permission denied")
+        why = "permission denied"
+        with contextlib.suppress(OSError):
+            if os.statvfs(folder).f_flag & os.ST_RDONLY:
+                why = "read-only file system"
+        raise ImageIOError(f"cannot write in folder {folder}: {why}")
     for other in inputs:
         other = os.fspath(other)
         same = os.path.realpath(path) == os.path.realpath(other)
