@@ -488,6 +488,7 @@ def plan_sequence(
         else:
             action = "convert"
         planned.append(PlannedFrame(number, in_path, out_path, action))
+    _check_not_onto_inputs(planned)
     folders = tuple(sorted({os.path.dirname(os.path.abspath(f)) for p in planned
                             for f in _files(p.out_path)}))
     for folder in folders:
@@ -496,6 +497,30 @@ def plan_sequence(
     leftovers = tuple(f for folder in folders for f in leftovers_in(folder))
     return SequencePlan(src, dst, tuple(planned), holes, dict(convert_options), skip_existing,
                         folders, leftovers)
+
+
+def _check_not_onto_inputs(planned: list[PlannedFrame]) -> None:
+    """Refuse a run whose output pattern names its inputs, before anything starts.
+
+    The patterns decide it, so the first frame to convert shows it (every frame's
+    write checks again, for links made meanwhile).
+
+    Raises
+    ------
+    OptionError
+        If that frame's output is one of its inputs (``parameter="out_path"``).
+    """
+    first = next((p for p in planned if p.action == "convert"), None)
+    if first is None:
+        return
+    for out in _files(first.out_path):
+        for src in _files(first.in_path):
+            same = os.path.realpath(out) == os.path.realpath(src)
+            if not same and os.path.exists(out):
+                same = os.path.samefile(out, src)
+            if same:
+                raise OptionError(f"OUT would overwrite the input frames: frame "
+                                  f"{first.frame} is {src}", parameter="out_path")
 
 
 def table_spec(plan: SequencePlan) -> TableSpec | None:

@@ -26,6 +26,7 @@ Patterns and frame lists are read by `fileseq <https://pypi.org/project/fileseq/
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 from dataclasses import dataclass
@@ -58,8 +59,10 @@ def _pad_style(token: str, hash_pad: str) -> Any:
     return fileseq.PAD_STYLE_HASH4
 
 
+@functools.lru_cache(maxsize=64)  # parsing costs ~0.4 ms; a run asks for every frame
 def _sequence(path: str, hash_pad: str) -> Any | None:
-    """fileseq's FileSequence of ``path`` if it holds a frame placeholder, else None."""
+    """fileseq's FileSequence of ``path`` if it holds a frame placeholder, else None
+    (shared: callers only read it)."""
     fileseq = _fileseq()
     # `$DIR/` + `/name` makes a doubled slash, which fileseq refuses: one will do
     # (only that: normpath would also fold `link/..`, which the file system may not).

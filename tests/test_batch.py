@@ -189,6 +189,17 @@ class TestPlanSequence:
             (1010, "convert"), (1011, "convert"), (1012, "convert"), (1013, "missing"),
             (1014, "missing")]
 
+    @pytest.mark.parametrize("spelling", ["in_TB.%04d.exr", "in_TB.@@@@.exr", "./in_TB.####.exr",
+                                          "link/in_TB.####.exr"])
+    def test_an_output_pattern_naming_the_inputs_is_refused(self, seq, spelling) -> None:
+        folder, pattern = seq
+        os.symlink(folder, folder / "link")
+        before = {p.name: p.read_bytes() for p in folder.glob("in_TB.*.exr")}
+        with pytest.raises(OptionError, match="overwrite the input") as info:
+            plan_sequence(pattern, str(folder / spelling), **OPTS)
+        assert info.value.parameter == "out_path"
+        assert {p.name: p.read_bytes() for p in folder.glob("in_TB.*.exr")} == before
+
     def test_range_in_name(self, seq) -> None:
         folder, _ = seq
         plan = plan_sequence(folder / "in_TB.1002-1004#.exr", folder / "out/s.#.jpg", **OPTS)
