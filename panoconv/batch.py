@@ -35,6 +35,7 @@ import resource
 import shutil
 import signal
 import tempfile
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -487,6 +488,7 @@ def plan_sequence(
         else:
             action = "convert"
         planned.append(PlannedFrame(number, in_path, out_path, action))
+    _check_not_onto_inputs(planned)
     folders = tuple(sorted({os.path.dirname(os.path.abspath(f)) for p in planned
                             for f in _files(p.out_path)}))
     for folder in folders:
@@ -495,6 +497,30 @@ def plan_sequence(
     leftovers = tuple(f for folder in folders for f in leftovers_in(folder))
     return SequencePlan(src, dst, tuple(planned), holes, dict(convert_options), skip_existing,
                         folders, leftovers)
+
+
+def _check_not_onto_inputs(planned: list[PlannedFrame]) -> None:
+    """Refuse a run whose output pattern names its inputs, before anything starts.
+
+    The patterns decide it, so the first frame to convert shows it (every frame's
+    write checks again, for links made meanwhile).
+
+    Raises
+    ------
+    OptionError
+        If that frame's output is one of its inputs (``parameter="out_path"``).
+    """
+    first = next((p for p in planned if p.action == "convert"), None)
+    if first is None:
+        return
+    for out in _files(first.out_path):
+        for src in _files(first.in_path):
+            same = os.path.realpath(out) == os.path.realpath(src)
+            if not same and os.path.exists(out):
+                same = os.path.samefile(out, src)
+            if same:
+                raise OptionError(f"OUT would overwrite the input frames: frame "
+                                  f"{first.frame} is {src}", parameter="out_path")
 
 
 def table_spec(plan: SequencePlan) -> TableSpec | None:
@@ -663,13 +689,22 @@ def _worker_init(stop: Any, cache_dir: str, pids: Any, threads: int) -> None:
     pids.put(os.getpid())
 
 
+# What a frame imports, imported once by the fork server (before any frame runs,
+# while the table builds) instead of by each worker on its first frame, when it
+# would hold that worker up by ~0.1–0.2 s: the pipeline, image I/O (OpenImageIO
+# itself), the table cache and what the first conversion pulls in lazily.
+_PRELOAD = ("panoconv.batch", "panoconv.pipeline.conversion", "panoconv.reprojection",
+            "panoconv.filtering", "panoconv.cache", "panoconv.resolution", "OpenImageIO",
+            "numpy.ma")
+
+
 def _pool_context() -> Any:
     import multiprocessing
 
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
         # Workers fork from a server that has imported the pipeline once.
-        ctx.set_forkserver_preload(["panoconv.batch", "panoconv.pipeline", "panoconv.reprojection"])
+        ctx.set_forkserver_preload(list(_PRELOAD))
         _start_forkserver(ctx)
         return ctx
     return multiprocessing.get_context("spawn")
@@ -725,15 +760,30 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
     threads = max(1, _default_jobs() // workers)
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
                                initargs=(event, cache_dir, pids, threads))
-    # The workers start (and import) while this process fetches the table;
-    # frames are submitted only once it is in the cache.
-    warming = [pool.submit(_warm) for _ in range(workers)]
+    # The workers start while this process fetches the table; frames are
+    # submitted only once it is in the cache. Starting them waits for the fork
+    # server's imports (a few tenths of a second), so it is another thread's wait.
+    failed: list[BaseException] = []  # raised here, not printed by the thread
+
+    def start_workers() -> None:
+        try:
+            for _ in range(workers):
+                pool.submit(_warm)
+        except BaseException as exc:  # a broken pool: raised below, in the caller
+            failed.append(exc)
+
+    starter = threading.Thread(target=start_workers, name="panoconv-pool-start")
+    starter.start()
     try:
         prepare()
     except BaseException:
+        starter.join()
         pool.shutdown(wait=True, cancel_futures=True)
         raise
-    del warming
+    starter.join()
+    if failed:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise failed[0]
     pending = {pool.submit(convert_frame, job): job for job in jobs}
     abandoned = False
 
@@ -921,8 +971,15 @@ class SequenceRun(Iterator[FrameResult]):
         self._frames.close()
 
     def result(self, seconds: float, frames: list[FrameResult]) -> SequenceResult:
-        """The :class:`SequenceResult` of the frames taken from this run so far."""
-        return SequenceResult(self.plan, tuple(frames), tuple(self.not_run), self.table_source,
+        """The :class:`SequenceResult` of the frames taken from this run so far.
+
+        Every planned frame is accounted for: one with no result, and not already
+        counted as not run (the run was interrupted before it got to it, while the
+        table built, say), is not run.
+        """
+        seen = {r.frame for r in frames} | set(self.not_run)
+        not_run = (*self.not_run, *(p.frame for p in self.plan.frames if p.frame not in seen))
+        return SequenceResult(self.plan, tuple(frames), not_run, self.table_source,
                               self.table_seconds, self.engine, self.jobs, seconds,
                               self.recovered)
 

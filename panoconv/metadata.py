@@ -3,7 +3,9 @@
 Every output states its format, stereo packing and (for the Gear VR cube
 family) convention as ``panoconv:format``, ``panoconv:stereo`` and
 ``panoconv:convention`` — with ``panoconv:colorspace`` (the colour layer's) and,
-for one file of a stereo pair, ``panoconv:eye``. EXR and PNG keep such
+for one file of a stereo pair, ``panoconv:eye``, and for a TIFF with channels
+past RGBA (which TIFF cannot name) their names, ``panoconv:channels``
+(:func:`channel_attributes`). EXR and PNG keep such
 attributes as they are; JPEG and TIFF keep only standard tags, so there the same
 keys travel in the IPTC "Instructions" field as one line, ``panoconv:
 format=strip; stereo=bt; convention=gearvr; colorspace=sRGB - Display``
@@ -14,12 +16,13 @@ earlier versions wrote (``panoconv:layout`` = ``strip`` / ``equirect-tb`` …,
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["KEEPS_METADATA", "KEYS", "panorama_attributes", "read_panorama", "with_iptc"]
+__all__ = ["KEEPS_METADATA", "KEYS", "channel_attributes", "panorama_attributes",
+           "read_channel_names", "read_panorama", "with_iptc"]
 
-KEYS = ("format", "stereo", "convention", "colorspace", "eye")
+KEYS = ("format", "stereo", "convention", "colorspace", "eye", "channels")
 _IPTC = "IPTC:Instructions"
 _PREFIX = "panoconv:"
 
@@ -68,6 +71,66 @@ def with_iptc(attributes: Mapping[str, Any], file_format: str) -> dict[str, Any]
         pairs = [f"{k}={out[_PREFIX + k]}" for k in KEYS if out.get(_PREFIX + k)]
         out[_IPTC] = "panoconv: " + "; ".join(pairs)
     return out
+
+
+_ESCAPED = "%,;=\n"  # would break the IPTC line or the list: written as %XX
+_TIFF_PLAIN = (("R", "G", "B"), ("R", "G", "B", "A"))  # names TIFF itself gives back
+
+
+def channel_attributes(names: Sequence[str], file_format: str) -> dict[str, str]:
+    """``panoconv:channels`` for a file format that drops channel names, else ``{}``.
+
+    TIFF stores no channel names: OpenImageIO reads R, G, B, A, then ``channel4``
+    … back, so a render pass written to a float TIFF would lose what it is (depth
+    in the fourth channel would come back as alpha and be clipped). Every name
+    is recorded unless the file reads back as written (plain RGB or RGBA);
+    ``%``, ``,``, ``;``, ``=`` and line breaks in a name are written ``%XX``.
+    """
+    if file_format != "tiff" or tuple(names) in _TIFF_PLAIN:
+        return {}
+    return {f"{_PREFIX}channels": ",".join(_escape(n) for n in names)}
+
+
+def _escape(name: str) -> str:
+    return "".join(f"%{ord(c):02X}" if c in _ESCAPED else c for c in name)
+
+
+def _unescape(text: str) -> str:
+    out, k = [], 0
+    while k < len(text):
+        code = text[k + 1 : k + 3]
+        if text[k] == "%" and len(code) == 2 and all(c in "0123456789ABCDEF" for c in code):
+            out.append(chr(int(code, 16)))
+            k += 3
+        else:
+            out.append(text[k])
+            k += 1
+    return "".join(out)
+
+
+def read_channel_names(attributes: Mapping[str, Any], names: Sequence[str]) -> tuple[str, ...]:
+    """A file's channel names, with the ones its format dropped restored.
+
+    Parameters
+    ----------
+    attributes
+        The file's attributes.
+    names
+        The names the file gave (for a TIFF, always OpenImageIO's own: R, G, B,
+        A, ``channel4`` …).
+
+    Returns
+    -------
+    tuple of str
+        The names panoconv recorded when they fit the file (the same count, and
+        the file's names only those a format gives when it keeps none), else
+        ``names``.
+    """
+    recorded = read_panorama(attributes).get("channels", "")
+    kept = tuple(_unescape(n) for n in recorded.split(",")) if recorded else ()
+    generic = all(given in ("R", "G", "B", "A", "Y", f"channel{k}") or given == kept[k]
+                  for k, given in enumerate(names)) if len(kept) == len(names) else False
+    return kept if generic else tuple(names)
 
 
 KEEPS_METADATA: tuple[str, ...] = ("openexr", "png", "jpeg", "tiff")

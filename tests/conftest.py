@@ -6,6 +6,7 @@ import atexit
 import json
 import os
 import shutil
+import signal
 import struct
 import tempfile
 
@@ -15,6 +16,13 @@ import pytest
 from panoconv import geometry
 from panoconv.layouts import cube_face_slices
 from panoconv.metrics import psnr  # noqa: F401  (tests import it from here)
+
+# A suite started in the background (`pytest &` in a script) inherits SIGINT
+# ignored, and so would every panoconv it starts, which keeps an ignored signal
+# ignored as nohup asks (tests/test_signals.py checks that on purpose). The other
+# signal tests stand for a terminal's Ctrl-C: their children start with the default.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 # Tests never touch the user's table cache: each test process gets its own.
 _CACHE = tempfile.mkdtemp(prefix="panoconv-test-cache-")
@@ -106,3 +114,28 @@ def forge_entry(path, header: dict, arrays: dict[str, bytearray]) -> None:
     with open(path, "r+b") as fh:  # in place, as a damaged disk would
         fh.write(out)
         fh.truncate(len(out))
+
+
+def write_parts(path, parts) -> None:
+    """Write a multi-part EXR: ``parts`` is ``[(name, channel names or None, pixels,
+    extra attributes dict or None), …]``, pixels ``(H, W, C)`` float16 or float32."""
+    import OpenImageIO as oiio
+
+    path = str(path)
+    specs = []
+    for name, names, pixels, extra in parts:
+        h, w, c = pixels.shape
+        spec = oiio.ImageSpec(w, h, c, "half" if pixels.dtype == np.float16 else "float")
+        if names is not None:
+            spec.channelnames = tuple(names)
+        spec.attribute("name", name)
+        for key, value in (extra or {}).items():
+            spec.attribute(key, value)
+        specs.append(spec)
+    out = oiio.ImageOutput.create(path)
+    assert out.open(path, tuple(specs)), out.geterror()
+    for k, (spec, (_, _, pixels, _)) in enumerate(zip(specs, parts)):
+        if k:
+            assert out.open(path, spec, "AppendSubimage"), out.geterror()
+        assert out.write_image(pixels), out.geterror()
+    out.close()

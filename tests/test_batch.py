@@ -26,6 +26,7 @@ from panoconv.batch import (
 from panoconv.errors import ImageIOError, OptionError
 from panoconv.io.tempfiles import temp_path
 from panoconv.layouts import equirect_eye_slices
+from test_interrupts import swallowed_signal
 
 FRAMES = range(1001, 1013)  # the 12-frame sequence
 SIDE = 64                   # tb frames 64×64: two 64×32 eyes
@@ -187,6 +188,17 @@ class TestPlanSequence:
         assert [(p.frame, p.action) for p in plan.frames] == [
             (1010, "convert"), (1011, "convert"), (1012, "convert"), (1013, "missing"),
             (1014, "missing")]
+
+    @pytest.mark.parametrize("spelling", ["in_TB.%04d.exr", "in_TB.@@@@.exr", "./in_TB.####.exr",
+                                          "link/in_TB.####.exr"])
+    def test_an_output_pattern_naming_the_inputs_is_refused(self, seq, spelling) -> None:
+        folder, pattern = seq
+        os.symlink(folder, folder / "link")
+        before = {p.name: p.read_bytes() for p in folder.glob("in_TB.*.exr")}
+        with pytest.raises(OptionError, match="overwrite the input") as info:
+            plan_sequence(pattern, str(folder / spelling), **OPTS)
+        assert info.value.parameter == "out_path"
+        assert {p.name: p.read_bytes() for p in folder.glob("in_TB.*.exr")} == before
 
     def test_range_in_name(self, seq) -> None:
         folder, _ = seq
@@ -361,33 +373,47 @@ class TestConvertSequence:
             convert_sequence(pattern, folder / "out/s.####.jpg", jobs=-1, **OPTS)
 
 
-_SWALLOWED_STOP = """
-import signal, sys, time
-from panoconv import batch
-
-signal.signal(signal.SIGTERM, batch._worker_stop)
-batch.redeliver_swallowed(batch._worker_rearm)
-batch._worker_state["in_frame"] = True
-
-class Collected:
-    def __del__(self):  # the signal lands here, where Python swallows exceptions
-        signal.raise_signal(signal.SIGTERM)
-
-try:
-    Collected()
-    time.sleep(5)
-    print("frame finished")  # the stop was lost
-except SystemExit as stop:
-    print("abandoned", stop.code)
-"""
-
-
 class TestWorkerStop:
     def test_a_stop_swallowed_by_a_finaliser_is_delivered_again(self) -> None:
         # A SIGTERM that lands inside a __del__ or a weakref callback: Python prints
         # "Exception ignored" with a traceback and the frame runs on. The worker
         # says nothing and abandons the frame a moment later instead.
-        done = subprocess.run([sys.executable, "-c", _SWALLOWED_STOP],
-                              capture_output=True, text=True, timeout=60)
-        assert done.stdout.strip() == "abandoned 143", done.stdout + done.stderr
+        done = swallowed_signal(
+            "from panoconv import batch\n"
+            "signal.signal(signal.SIGTERM, batch._worker_stop)\n"
+            "batch.redeliver_swallowed(batch._worker_rearm)\n"
+            "batch._worker_state['in_frame'] = True\n")
+        assert done.stdout.strip() == "abandoned SystemExit 143", done.stdout + done.stderr
         assert done.stderr == ""
+
+
+class TestSequenceRunResult:
+    @pytest.mark.parametrize("jobs", [1, 2])
+    def test_an_interrupted_table_build_leaves_every_frame_not_run(self, tmp_path, monkeypatch,
+                                                                   jobs) -> None:
+        # A SIGTERM while the table builds (in the CLI: SystemExit from its handler).
+        from panoconv import batch
+
+        pattern = write_sequence(tmp_path, frames=range(1, 4))
+        plan = plan_sequence(pattern, str(tmp_path / "o.####.exr"), **OPTS)
+
+        def interrupted(*args):
+            raise KeyboardInterrupt
+
+        monkeypatch.setattr(batch, "_fetch_table", interrupted)
+        run = iter_sequence(plan, jobs=jobs)
+        with pytest.raises(KeyboardInterrupt):
+            list(run)
+        result = run.result(0.0, [])
+        assert sorted(result.not_run) == [1, 2, 3] and result.done == ()
+        assert not list(tmp_path.glob("o.*.exr"))
+
+    def test_frames_taken_are_not_counted_again(self, tmp_path) -> None:
+        pattern = write_sequence(tmp_path, frames=range(1, 4))
+        plan = plan_sequence(pattern, str(tmp_path / "o.####.exr"), **OPTS)
+        run = iter_sequence(plan, jobs=1)
+        first = next(run)
+        run.close()  # the consumer stops after one frame
+        result = run.result(0.0, [first])
+        assert [r.frame for r in result.done] == [first.frame]
+        assert sorted(result.not_run) == sorted({1, 2, 3} - {first.frame})

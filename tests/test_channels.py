@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import OpenImageIO as oiio
 import pytest
-from conftest import field_equirect
+from conftest import field_equirect, write_parts
 
 import panoconv
 from panoconv.channels import channel_kind, data_interp, plan_channels
@@ -68,6 +68,16 @@ class TestChannelKind:
         assert data_interp("N.x", "lanczos") == "bilinear"  # smooth data: no overshoot
         assert data_interp("Z", "bilinear") == "nearest"   # depth never blends an edge
         assert data_interp("crypto00.R", "bicubic") == "nearest"
+
+
+class TestOrder:
+    def test_beauty_rgba_first_other_colour_after_then_data(self) -> None:
+        # A "Y" (luminance) channel of the beauty goes after R G B A, never first.
+        from panoconv.channels import _order
+
+        assert _order(["Y", "Z", "B", "G", "R"]) == ["R", "G", "B", "Y", "Z"]
+        assert _order(["Z", "A", "B", "G", "R", "diffuse.R"]) == ["R", "G", "B", "A",
+                                                                 "diffuse.R", "Z"]
 
 
 class TestPlanChannels:
@@ -139,6 +149,40 @@ class TestRenderPasses:
         if not name.endswith(".jpg"):
             assert info.channels == ("R", "G", "B", "A")  # not channel4…
 
+    def test_float_tiff_keeps_every_pass_and_reads_back_as_data(self, render,
+                                                                  tmp_path) -> None:
+        # TIFF names no channel past RGBA; panoconv records the names, so the passes
+        # come back as what they are: depth is data again, resampled, not encoded.
+        src, _ = render
+        tif = tmp_path / "s.tif"
+        panoconv.convert(src, tif, face_size=32, colour=ColourOptions(depth="float"))
+        assert panoconv.read_image_info(tif).channels == NAMES
+        raw = oiio.ImageInput.open(str(tif))
+        assert "channel4" in raw.spec().channelnames  # what TIFF itself keeps
+        raw.close()
+        back = tmp_path / "back.exr"
+        panoconv.convert(tif, back, to="equirect", width=64,
+                         colour=ColourOptions(depth="float"))
+        ch = _channels(back)
+        assert set(ch) == set(NAMES)
+        assert set(np.unique(ch["Z"])) <= {1.0, 100.0}  # nearest: data never blended
+        for c in "RGB":
+            assert np.allclose(ch[c], ch[f"diffuse.{c}"] + ch[f"specular.{c}"], atol=1e-5)
+
+    def test_depth_as_the_fourth_channel_survives_a_float_tiff(self, tmp_path) -> None:
+        # TIFF would read a fourth channel back as alpha (and alpha is clipped to 0..1).
+        h = W // 2
+        z = np.where(np.mgrid[0:h, 0:W][1] % 16 < 8, 1.0, 100.0).astype(np.float32)
+        src = tmp_path / "rgbz.exr"
+        panoconv.write_image(src, np.concatenate([field_equirect(W), z[..., None]], -1),
+                             channel_names=("R", "G", "B", "Z"))
+        tif, back = tmp_path / "s.tif", tmp_path / "back.exr"
+        panoconv.convert(src, tif, face_size=16, colour=ColourOptions(depth="float"))
+        assert panoconv.read_image_info(tif).channels == ("R", "G", "B", "Z")
+        panoconv.convert(tif, back, to="equirect", width=64, colour=ColourOptions(depth="float"))
+        ch = _channels(back)
+        assert set(ch) == {"R", "G", "B", "Z"} and set(np.unique(ch["Z"])) == {1.0, 100.0}
+
     def test_only_needed_channels_are_read(self, tmp_path) -> None:
         # Depth that is NaN everywhere would be repaired (and reported) if it were
         # read; a JPEG output never reads it.
@@ -196,18 +240,8 @@ class TestMultiViewAndParts:
         beauty = field_equirect(W).astype(np.float16)
         yy = np.mgrid[0 : W // 2, 0:W][0]
         depth = (1.0 + yy / 4.0).astype(np.float32)[..., None]  # 1 … 16.75
-        specs = []
-        for name, names, fmt in (("beauty", ("R", "G", "B"), "half"), ("depth", ("Z",), "float")):
-            spec = oiio.ImageSpec(W, W // 2, len(names), fmt)
-            spec.channelnames = names
-            spec.attribute("name", name)
-            specs.append(spec)
-        out = oiio.ImageOutput.create(path)
-        out.open(path, specs)
-        out.write_image(beauty)
-        out.open(path, specs[1], "AppendSubimage")
-        out.write_image(depth)
-        out.close()
+        write_parts(path, [("beauty", ("R", "G", "B"), beauty, None),
+                           ("depth", ("Z",), depth, None)])
 
     def test_every_part_into_an_exr(self, tmp_path) -> None:
         path = str(tmp_path / "mp.exr")
@@ -250,15 +284,8 @@ class TestMultiViewAndParts:
 
     def test_a_part_that_cannot_be_converted_is_named(self, tmp_path) -> None:
         path = str(tmp_path / "mp.exr")
-        specs = [oiio.ImageSpec(W, W // 2, 3, "float"), oiio.ImageSpec(W, W // 2, 12, "float")]
-        for spec, name in zip(specs, ("beauty", "aovs")):
-            spec.attribute("name", name)
-        out = oiio.ImageOutput.create(path)
-        out.open(path, specs)
-        out.write_image(field_equirect(W))
-        out.open(path, specs[1], "AppendSubimage")
-        out.write_image(np.zeros((W // 2, W, 12), np.float32))
-        out.close()
+        write_parts(path, [("beauty", None, field_equirect(W), None),
+                           ("aovs", None, np.zeros((W // 2, W, 12), np.float32), None)])
         # 470 KB for the beauty, 1.6 MB for the twelve channels (measured refusals).
         with pytest.raises(panoconv.errors.ResourceError, match="part 'aovs'.*--part"):
             panoconv.convert(path, tmp_path / "x.exr", face_size=16, max_memory="1M")
@@ -269,17 +296,8 @@ def test_info_lists_parts_and_eyes(tmp_path, run_cli) -> None:
     import json
 
     path = str(tmp_path / "mp.exr")
-    specs = []
-    for name in ("beauty", "extra"):
-        spec = oiio.ImageSpec(W, W // 2, 3, "float")
-        spec.attribute("name", name)
-        specs.append(spec)
-    out = oiio.ImageOutput.create(path)
-    out.open(path, specs)
-    out.write_image(field_equirect(W))
-    out.open(path, specs[1], "AppendSubimage")
-    out.write_image(field_equirect(W))
-    out.close()
+    write_parts(path, [("beauty", None, field_equirect(W), None),
+                       ("extra", None, field_equirect(W), None)])
     code, text, _ = run_cli("info", path)
     assert code == 0 and "parts:" in text and "beauty" in text and "extra" in text
     code, text, _ = run_cli("info", path, "--json")
@@ -301,21 +319,9 @@ def test_info_reads_a_multi_view_exr_as_converted(tmp_path, run_cli) -> None:
 
 def test_multi_view_parts_left_out_are_named(tmp_path) -> None:
     path = str(tmp_path / "mvz.exr")
-    specs = []
-    for names, name, view in ((("R", "G", "B"), "rgba.left", "left"),
-                              (("R", "G", "B"), "rgba.right", "right"), (("Z",), "depth", None)):
-        spec = oiio.ImageSpec(W, W // 2, len(names), "float")
-        spec.channelnames = names
-        spec.attribute("name", name)
-        if view:
-            spec.attribute("view", view)
-        specs.append(spec)
-    out = oiio.ImageOutput.create(path)
-    out.open(path, tuple(specs))
-    for k, spec in enumerate(specs):
-        if k:
-            out.open(path, spec, "AppendSubimage")
-        out.write_image(np.ones((W // 2, W, spec.nchannels), np.float32))
-    out.close()
+    ones = np.ones((W // 2, W, 3), np.float32)
+    write_parts(path, [("rgba.left", ("R", "G", "B"), ones, {"view": "left"}),
+                       ("rgba.right", ("R", "G", "B"), ones, {"view": "right"}),
+                       ("depth", ("Z",), ones[..., :1].copy(), None)])
     result = panoconv.convert(path, tmp_path / "o.exr", face_size=8)
     assert any("left out part depth" in n for n in result.notes)

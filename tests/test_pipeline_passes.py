@@ -8,6 +8,7 @@ import importlib
 import numpy as np
 import OpenImageIO as oiio
 import pytest
+from conftest import write_parts
 
 import panoconv
 from panoconv.colourplan import ColourOptions
@@ -173,6 +174,19 @@ class TestPasses:
         a = oiio.ImageBuf(str(whole)).get_pixels(oiio.HALF)
         b = oiio.ImageBuf(str(tmp_path / "split.exr")).get_pixels(oiio.HALF)
         assert np.array_equal(np.asarray(a).view(np.uint16), np.asarray(b).view(np.uint16))
+
+    def test_multi_part_notes_name_the_part(self, render, tmp_path, monkeypatch) -> None:
+        # Two parts of 11 channels: each converted in passes, each note says which.
+        px = oiio.ImageBuf(str(render)).get_pixels(oiio.FLOAT)
+        path = str(tmp_path / "parts.exr")
+        write_parts(path, [("beauty", NAMES, px.astype(np.float16), None),
+                           ("flipped", NAMES, px[::-1].astype(np.float16), None)])
+        _in_passes(monkeypatch, False, spill=True)
+        done = panoconv.convert(path, tmp_path / "split.exr", face_size=32)
+        notes = [n for n in done.notes if "at a time" in n]
+        assert len(notes) == 2
+        assert notes[0].startswith("part 0 (beauty): converted the 11 channels")
+        assert notes[1].startswith("part 1 (flipped): converted the 11 channels")
 
     def test_few_channels_never_pass(self, render, tmp_path, monkeypatch) -> None:
         _in_passes(monkeypatch, True)

@@ -11,6 +11,7 @@ to abort ("terminate called without an active exception", exit 134).
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import subprocess
@@ -144,6 +145,24 @@ class TestSignalsWhileDecoding:
         assert bad == [], f"{len(bad)} of 5 runs ended wrongly: {bad}"
 
 
+    def test_a_signal_the_parent_ignores_stays_ignored(self, slow_inputs, tmp_path) -> None:
+        # `nohup panoconv …` or `panoconv … &` in a script: SIGINT is ignored from the
+        # start, and a Ctrl-C meant for the shell must not stop the conversion.
+        src = str(slow_inputs / "big_tb.exr")
+        proc = subprocess.Popen(
+            PANOCONV + ["equi2cube", src, "o.jpg", "--face-size", "64", "-q"], cwd=tmp_path,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+        deadline = time.monotonic() + 60
+        while not _has_open(proc.pid, src):
+            assert time.monotonic() < deadline and proc.poll() is None, "input never opened"
+            time.sleep(0.002)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 0 and err == "", err
+        assert panoconv.read_image(tmp_path / "o.jpg").shape == (64 * 12, 64, 3)
+
+
 class TestPipesAndFifos:
     def test_closed_stdout_is_success(self, tmp_path) -> None:
         # `panoconv … | true`: the frame is written; only the report has no reader.
@@ -174,3 +193,73 @@ class TestExitCodes:
                               timeout=60)
         assert proc.returncode == 0 and proc.stderr == ""
         assert proc.stdout.startswith("Usage: panoconv") and "equi2cube" in proc.stdout
+
+
+_DURING_IMPORT = """
+import builtins, os, signal, sys
+from panoconv_cli import entry
+
+real = builtins.__import__
+
+def hooked(name, globals=None, locals=None, fromlist=(), level=0):
+    if name == "main" and level == 1:  # entry's import of the command line's modules
+        builtins.__import__ = real
+        os.kill(os.getpid(), signal.{sig})
+    return real(name, globals, locals, fromlist, level)
+
+builtins.__import__ = hooked
+sys.argv = ["panoconv", "formats"]
+sys.exit(entry.main())
+"""
+
+
+class TestEntry:
+    """panoconv_cli.entry: signals covered from the process's first line to its exit."""
+
+    @pytest.mark.parametrize(("sig", "code", "said"), [("SIGINT", 130, "interrupted"),
+                                                        ("SIGTERM", 143, "terminated")])
+    def test_a_signal_during_the_imports(self, sig, code, said) -> None:
+        done = subprocess.run([sys.executable, "-c", _DURING_IMPORT.format(sig=sig)],
+                              capture_output=True, text=True, timeout=60, check=False)
+        assert (done.returncode, done.stderr) == (code, f"panoconv: {said}\n")
+        assert done.stdout == ""  # the command never ran
+
+    def test_after_the_command_signals_are_ignored(self) -> None:
+        code = ("import signal, sys\nfrom panoconv_cli import entry\n"
+                "sys.argv = ['panoconv', 'formats']\nrc = entry.main()\n"
+                "print(rc, signal.getsignal(signal.SIGTERM) is signal.SIG_IGN,"
+                " signal.getsignal(signal.SIGINT) is signal.SIG_IGN)\n")
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              timeout=60, check=False)
+        assert done.stdout.splitlines()[-1] == "0 True True", done.stdout + done.stderr
+
+    def test_the_installed_command_is_the_entry(self) -> None:
+        # What a farm starts: the console script and python -m panoconv.
+        from importlib.metadata import entry_points
+
+        (script,) = [e for e in entry_points(group="console_scripts") if e.name == "panoconv"]
+        assert script.value == "panoconv_cli.entry:main"
+        import importlib.util
+
+        origin = importlib.util.find_spec("panoconv.__main__").origin
+        with open(origin, encoding="utf-8") as handle:
+            assert "from panoconv_cli.entry import main" in handle.read()
+
+    @pytest.mark.parametrize("stderr", ["closed", "full"])
+    def test_a_closed_or_full_stderr_fails_nothing(self, tmp_path, stderr) -> None:
+        # `2>&-` or `2>/dev/full` on a farm: messages are lost, never the frames.
+        panoconv.write_image(tmp_path / "in.0001.png", np.zeros((32, 64, 3), np.uint8))
+        panoconv.write_image(tmp_path / "in.0002.png", np.zeros((32, 64, 3), np.uint8))
+        args = PANOCONV + ["equi2cube", "in.####.png", "s.####.jpg", "--face-size", "16",
+                           "--json", "--progress", "plain"]
+        if stderr == "closed":
+            done = subprocess.run(args, cwd=tmp_path, stdout=subprocess.PIPE, text=True,
+                                  timeout=120, check=False, preexec_fn=lambda: os.close(2))
+        else:
+            with open("/dev/full", "w") as full:
+                done = subprocess.run(args, cwd=tmp_path, stdout=subprocess.PIPE, stderr=full,
+                                      text=True, timeout=120, check=False)
+        assert done.returncode == 0
+        assert sorted(json.loads(done.stdout)["done"]) == [1, 2]
+        for name in ("s.0001.jpg", "s.0002.jpg"):  # whole images: fd 2 was never theirs
+            assert panoconv.read_image(tmp_path / name).shape == (16 * 6, 16, 3)

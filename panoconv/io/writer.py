@@ -26,6 +26,7 @@ import OpenImageIO as oiio
 
 from .._typing import Image
 from ..errors import ImageIOError, OptionError, ShapeError
+from ..metadata import channel_attributes, with_iptc
 from .commit import commit_files, os_reason, recover_folder
 from .info import clear_oiio_error, display_path
 from .tempfiles import format_probe, temp_path
@@ -123,6 +124,9 @@ def _spec_for(
     spec = oiio.ImageSpec(width, height, channels, type_name)
     if channel_names is not None and len(channel_names) == channels:
         spec.channelnames = tuple(channel_names)
+        recorded = channel_attributes(channel_names, format_name)
+        if recorded:  # the names TIFF cannot keep, and JPEG/TIFF's IPTC line with them
+            attributes = with_iptc({**attributes, **recorded}, format_name)
     for name, value in attributes.items():
         if isinstance(value, (tuple, list)):  # e.g. EXR chromaticities: float[8]
             spec.attribute(name, oiio.TypeDesc(f"float[{len(value)}]"), tuple(map(float, value)))
@@ -363,12 +367,15 @@ class ImageWriter:
 
     def _fail(self, reason: str) -> ImageIOError:
         """Abort and build the one-line error for a failed OpenImageIO call."""
-        self.abort()
         folder = os.path.dirname(os.path.abspath(self.path))
-        with contextlib.suppress(OSError):
+        free = None
+        with contextlib.suppress(OSError):  # before the abort gives the space back
             free = shutil.disk_usage(folder).free
-            if free < 1 << 20:  # say so: OpenImageIO's messages rarely do
-                reason += f"; only {free >> 10} KB free on the disk"
+        self.abort()
+        # The user named the output, not our temporary file.
+        reason = reason.replace(os.path.abspath(self._tmp), self.path).replace(self._tmp, self.path)
+        if free is not None and free < 1 << 20:  # say so: OpenImageIO's messages rarely do
+            reason = f"the disk is full ({free >> 10} KB free in {folder}); {reason}"
         return ImageIOError(f"cannot write {self.path}: {reason}")
 
     def write_rows(self, rows: Image) -> None:
