@@ -346,6 +346,16 @@ class TestConvertSequence:
                                   to="equirect", jobs=1)
         assert result.ok and result.done[0].outputs == (str(folder / "out/e_l.1001.exr"),
                                                         str(folder / "out/e_r.1001.exr"))
+        # An eye a folder, as Nuke writes them (render/%V/…): the same files.
+        for eye in ("left", "right"):
+            (folder / "out" / eye).mkdir()
+        apart = convert_sequence(folder / "out/s.####.exr", folder / "out/%V/e.####.exr",
+                                 to="equirect", jobs=2)
+        assert apart.ok and len(apart.done) == 2
+        for f in (1001, 1002):
+            for eye in ("left", "right"):
+                assert filecmp.cmp(folder / f"out/{eye}/e.{f}.exr",
+                                   folder / f"out/e_{eye[0]}.{f}.exr", shallow=False)
 
     def test_table_shared_by_workers(self, tmp_path) -> None:
         # A table the disk cache keeps (over 1 Mpx, under 64× its source) is

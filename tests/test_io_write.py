@@ -189,6 +189,67 @@ class TestSetCommit:
         assert _hidden(tmp_path) == []
 
 
+# Writes a stereo pair of seed `value`, each eye in its own folder (render/%V/e.png).
+WRITE_PAIR = """
+import sys, numpy as np
+from panoconv.errors import PanoconvError
+from panoconv.io import write_images
+folder, value = sys.argv[1], int(sys.argv[2])
+rng = np.random.default_rng(value)
+images = [(rng.random((8, 8, 3)) * 200).astype(np.uint8) for _ in range(2)]
+try:
+    write_images([f"{folder}/left/e.png", f"{folder}/right/e.png"], images)
+except PanoconvError as exc:
+    print(f"error: {exc}", file=sys.stderr)
+    sys.exit(1)
+"""
+
+
+@pytest.mark.skipif(STRACE is None, reason="strace is not installed")
+class TestSetAcrossFolders:
+    """Per-eye files in a folder each: still all or nothing, recovered from either folder."""
+
+    def _pair(self, folder: Path) -> list[Path]:
+        for eye in ("left", "right"):
+            (folder / eye).mkdir(exist_ok=True)
+        return [folder / "left" / "e.png", folder / "right" / "e.png"]
+
+    def _inject(self, folder: Path, rule: str) -> subprocess.CompletedProcess:
+        prefix = (STRACE, "-f", "-qq", "-o", os.devnull, "-e", "trace=rename,renameat,renameat2",
+                  "-e", f"inject=rename,renameat,renameat2:{rule}")
+        return _python(WRITE_PAIR, folder, 2, prefix=prefix)
+
+    def test_written_and_nothing_left(self, tmp_path) -> None:
+        pair = self._pair(tmp_path)
+        assert _python(WRITE_PAIR, tmp_path, 1).returncode == 0
+        assert all(read_image(p).shape == (8, 8, 3) for p in pair)
+        assert _hidden(pair[0].parent) == _hidden(pair[1].parent) == []
+
+    def test_failed_rename_rolls_both_back(self, tmp_path) -> None:
+        pair = self._pair(tmp_path)
+        assert _python(WRITE_PAIR, tmp_path, 1).returncode == 0
+        old = _snapshot(pair)
+        done = self._inject(tmp_path, "error=EIO:when=2")  # the right eye's rename
+        assert done.returncode == 1 and "previous files were kept" in done.stderr
+        assert _snapshot(pair) == old
+        assert _hidden(pair[0].parent) == _hidden(pair[1].parent) == []
+
+    @pytest.mark.parametrize("first", ["left", "right"])
+    def test_kill_then_either_folder_restores_the_pair(self, tmp_path, first) -> None:
+        pair = self._pair(tmp_path)
+        assert _python(WRITE_PAIR, tmp_path, 1).returncode == 0
+        old = _snapshot(pair)
+        assert self._inject(tmp_path, "signal=KILL:when=2").returncode != 0
+        now = _snapshot(pair)
+        assert now[0] != old[0] and now[1] == old[1]  # the left eye new, the right old
+        report = recover_folder(tmp_path / first)  # a later write into that folder only
+        assert report.sets
+        assert _snapshot(pair) == old
+        recover_folder(tmp_path / ("right" if first == "left" else "left"))  # nothing to undo
+        assert _snapshot(pair) == old
+        assert _hidden(pair[0].parent) == _hidden(pair[1].parent) == []
+
+
 class TestWriteImages:
     def test_unreplaceable_member_touches_nothing(self, tmp_path) -> None:
         faces = _faces(tmp_path, ".png", 6)

@@ -2,16 +2,18 @@
 
 One file is replaced by one ``rename``: a reader sees the old file or the new
 one, never a mix. A set of files (a cube's faces) needs more, since renames
-come one at a time. :func:`commit_files` does, for a set in one folder:
+come one at a time. :func:`commit_files` does, for a set (in one folder, or in
+a few: per-eye files may have a folder each):
 
 1. every new file is complete, checked and fsync'ed in its temporary;
 2. each existing target gets a *backup*: a hard link ``.NAME.panoconv-….old``
    (no data is copied);
 3. a *journal* ``.NAME.panoconv-….journal`` lists target, temporary, backup
    and the identity (device, inode, size, mtime) of the old and the new file;
-   it is fsync'ed, then the renames start;
+   it is fsync'ed (one copy in each folder of the set, paths relative to it),
+   then the renames start;
 4. each temporary is renamed over its target;
-5. the folder is fsync'ed, the journal removed, then the backups.
+5. the folders are fsync'ed, the journals removed, then the backups.
 
 If a rename fails, the writer rolls back at once: every target already
 replaced gets its backup renamed over it (or is removed if it did not exist),
@@ -41,7 +43,7 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from ..errors import ImageIOError, OptionError
+from ..errors import ImageIOError
 from .tempfiles import owner_is_gone, parse_temp_name, temp_path, temp_stem
 
 __all__ = ["RecoveryReport", "check_replaceable", "commit_files", "recover_folder",
@@ -144,7 +146,7 @@ def commit_files(pairs: Sequence[tuple[str, str]]) -> None:
     ----------
     pairs
         ``(temporary, target)`` per file; every temporary complete and closed,
-        all targets in one folder. A single pair is one :func:`replace_file`.
+        each in its target's folder. A single pair is one :func:`replace_file`.
 
     Raises
     ------
@@ -157,16 +159,16 @@ def commit_files(pairs: Sequence[tuple[str, str]]) -> None:
     if len(pairs) == 1:
         replace_file(*pairs[0])
         return
-    folders = {os.path.dirname(os.path.abspath(target)) for _, target in pairs}
-    if len(folders) != 1:
-        raise OptionError("the files of one set must share a folder", parameter="paths")
-    folder = folders.pop()
+    # Usually one folder; per-eye files may have one each (render/%V/…): then every
+    # folder holds a copy of the journal, so recovering any of them restores the set.
+    folders = list(dict.fromkeys(os.path.dirname(os.path.abspath(t)) for _, t in pairs))
     for _, target in pairs:
         check_replaceable(target)
     try:
-        entries, journal = _prepare(folder, pairs)
+        entries, journals = _prepare(folders, pairs)
     except OSError as exc:
         raise ImageIOError(f"cannot replace {pairs[0][1]}: {os_reason(exc)}") from exc
+    folder = folders[0]  # entries are relative to it
     done = 0
     try:
         for tmp, target in pairs:
@@ -175,17 +177,28 @@ def commit_files(pairs: Sequence[tuple[str, str]]) -> None:
     except BaseException as exc:
         failed = pairs[done][1]
         reason = os_reason(exc) if isinstance(exc, OSError) else type(exc).__name__
-        _undo(folder, entries, journal, failed, reason, done, exc)
+        _undo(folder, entries, journals, failed, reason, done, exc)
         raise
-    _fsync_folder(folder)
-    _remove(journal)
+    for each in folders:
+        _fsync_folder(each)
+    for journal in journals:
+        _remove(journal)
     for entry in entries:
         _remove(_abs(folder, entry["backup"]))
 
 
-def _prepare(folder: str, pairs: list[tuple[str, str]]) -> tuple[list[dict[str, Any]], str]:
-    """Steps 2–3 of the module notes: backups, then the journal; returns (entries, journal)."""
-    entries: list[dict[str, Any]] = []
+def _relative(entry: dict[str, Any], folder: str) -> dict[str, Any]:
+    """``entry`` with its paths relative to ``folder``."""
+    return {k: os.path.relpath(v, folder) if k in ("target", "new", "backup") and v else v
+            for k, v in entry.items()}
+
+
+def _prepare(folders: list[str], pairs: list[tuple[str, str]]
+             ) -> tuple[list[dict[str, Any]], list[str]]:
+    """Steps 2–3 of the module notes: backups, then the journal in every folder of the
+    set; returns (entries relative to the first folder, journals)."""
+    entries: list[dict[str, Any]] = []  # absolute paths until written
+    journals: list[str] = []
     rollback = True
     try:
         for tmp, target in pairs:
@@ -198,37 +211,46 @@ def _prepare(folder: str, pairs: list[tuple[str, str]]) -> tuple[list[dict[str, 
                     os.link(target, backup, follow_symlinks=False)
                 except OSError:  # no hard links here: roll forward instead
                     rollback, backup = False, None
-            entries.append(dict(target=os.path.relpath(target, folder),
-                                new=os.path.relpath(tmp, folder),
-                                backup=backup and os.path.relpath(backup, folder),
+            entries.append(dict(target=os.path.abspath(target), new=os.path.abspath(tmp),
+                                backup=backup and os.path.abspath(backup),
                                 new_id=_identity(tmp), old_id=old))
         if not rollback:
             for entry in entries:
-                _remove(_abs(folder, entry.pop("backup")))
+                _remove(entry.pop("backup"))
                 entry["backup"] = None
-        journal = temp_path(os.path.join(folder, os.path.basename(pairs[0][1])), _JOURNAL)
-        fd = os.open(journal, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        try:
-            data = json.dumps(dict(version=1, mode="rollback" if rollback else "rollforward",
-                                   entries=entries)).encode()
-            if os.write(fd, data) != len(data):
-                raise OSError(28, "No space left on device")
-            os.fsync(fd)
-        except BaseException:
-            os.close(fd)
-            _remove(journal)
-            raise
-        os.close(fd)
-        _fsync_folder(folder)
+        mode = "rollback" if rollback else "rollforward"
+        for folder in folders:
+            first = next(t for _, t in pairs if os.path.dirname(os.path.abspath(t)) == folder)
+            journal = temp_path(os.path.join(folder, os.path.basename(first)), _JOURNAL)
+            _write_journal(journal, dict(version=1, mode=mode,
+                                         entries=[_relative(e, folder) for e in entries]))
+            journals.append(journal)
+            _fsync_folder(folder)
     except BaseException:
+        for journal in journals:
+            _remove(journal)
         for entry in entries:
-            _remove(_abs(folder, entry["backup"]))
+            _remove(entry["backup"])
         raise
-    return entries, journal
+    return [_relative(e, folders[0]) for e in entries], journals
 
 
-def _undo(folder: str, entries: list[dict[str, Any]], journal: str, failed: str, reason: str,
-          done: int, exc: BaseException) -> None:
+def _write_journal(path: str, data: dict[str, Any]) -> None:
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    try:
+        raw = json.dumps(data).encode()
+        if os.write(fd, raw) != len(raw):
+            raise OSError(28, "No space left on device")
+        os.fsync(fd)
+    except BaseException:
+        os.close(fd)
+        _remove(path)
+        raise
+    os.close(fd)
+
+
+def _undo(folder: str, entries: list[dict[str, Any]], journals: list[str], failed: str,
+          reason: str, done: int, exc: BaseException) -> None:
     """A rename of step 4 failed: restore the old set now, or leave the journal for later."""
     mode = "rollback" if all(e["backup"] or e["old_id"] is None for e in entries) else "rollforward"
     if mode == "rollforward":
@@ -240,7 +262,8 @@ def _undo(folder: str, entries: list[dict[str, Any]], journal: str, failed: str,
         return  # interrupted: the journal completes the set later
     try:
         _roll_back(folder, entries)
-        _remove(journal)
+        for journal in journals:
+            _remove(journal)
     except OSError as undo_exc:
         if isinstance(exc, OSError):
             raise ImageIOError(

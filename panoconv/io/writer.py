@@ -568,13 +568,14 @@ def write_images(
     The files are written and checked first, then committed as one set
     (:func:`~panoconv.io.commit.commit_files`): if a rename fails, the files
     already replaced are restored; if the process is killed while renaming, the
-    next write into the folder (or :func:`~panoconv.io.recover_folder`) restores
-    the previous set.
+    next write into any of its folders (or :func:`~panoconv.io.recover_folder`)
+    restores the previous set.
 
     Parameters
     ----------
     paths
-        Target files, distinct and in one folder; the extension picks the format.
+        Target files, distinct (usually in one folder; per-eye files may each have
+        their own); the extension picks the format.
     images
         ``(H, W[, C])`` arrays, one per path; the dtype is the stored type (uint8,
         uint16, float16 → half, float32, float64). Pixel values are written as
@@ -590,7 +591,7 @@ def write_images(
     ShapeError
         If an image is not 2-D or 3-D (before anything is written).
     OptionError
-        For a bad ``quality`` or ``compression``, or paths that repeat or span folders.
+        For a bad ``quality`` or ``compression``, or paths that repeat.
     ImageIOError
         If any file cannot be written or replaced (every target is left as it was).
     """
@@ -605,10 +606,7 @@ def write_images(
     targets = [os.fspath(p) for p in paths]
     if len({os.path.abspath(t) for t in targets}) != len(targets):
         raise OptionError("paths must be distinct", parameter="paths")
-    folders = {os.path.dirname(os.path.abspath(t)) for t in targets}
-    if len(folders) > 1:
-        raise OptionError("the files of one set must share a folder", parameter="paths")
-    for folder in folders:
+    for folder in dict.fromkeys(os.path.dirname(os.path.abspath(t)) for t in targets):
         recover_folder(folder)
     writers: list[ImageWriter] = []
     try:
