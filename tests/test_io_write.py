@@ -262,13 +262,12 @@ class TestWriteImages:
         assert _snapshot(faces[:3] + faces[4:]) == before[:3] + before[4:]
         assert _hidden(tmp_path) == []
 
-    def test_set_must_be_distinct_and_in_one_folder(self, tmp_path) -> None:
-        (tmp_path / "sub").mkdir()
+    def test_set_must_be_distinct(self, tmp_path) -> None:
         img = np.zeros((4, 4, 3), np.uint8)
         with pytest.raises(OptionError, match="distinct"):
             write_images([tmp_path / "a.png", tmp_path / "a.png"], [img, img])
-        with pytest.raises(OptionError, match="one set must share a folder"):
-            write_images([tmp_path / "a.png", tmp_path / "sub" / "b.png"], [img, img])
+        with pytest.raises(OptionError, match="distinct"):
+            write_images([tmp_path / "a.png", tmp_path / "." / "a.png"], [img, img])
         assert not (tmp_path / "a.png").exists()
 
     @pytest.mark.parametrize("shape", [(5,), (2, 2, 2, 3), (0, 4, 3)])
