@@ -9,8 +9,9 @@ Measured in one run, on the same frames, each as one wall-clock time:
 * ``panoconv equi2cube in.####.jpg out.####.jpg -j N`` in a fresh process (start-up,
   table, every frame), next to the ideal: the sum over frames of decoding the
   input and encoding the output alone, divided by N (target: within 1.25×); its
-  JSON summary says how the table was fetched (once, before the workers) and
-  each worker's peak memory;
+  JSON summary says how the table was fetched (once, while the workers start)
+  and each worker's peak memory; and the floor no engine can beat,
+  (decode + resampling + encode) / N, with the resampling measured alone;
 * a shell loop of one-frame ``panoconv equi2cube`` calls (what a farm script did
   before), with the table cache warm;
 * ffmpeg's v360 over the same image sequence in one process (``-i in.%04d.jpg``:
@@ -158,7 +159,7 @@ def main() -> None:
                   f"{batch_s / floor:.2f}×")
         sources = sorted({w["table_source"] for w in summary["workers"]})
         print(f"  table: {summary['table']['source']} once in {summary['table']['seconds']:.3f} s "
-              f"before the workers; workers got it from: {', '.join(sources)}")
+              f"while the workers start; workers got it from: {', '.join(sources)}")
         for w in summary["workers"]:
             print(f"  worker {w['pid']}: {w['frames']} frames, table {w['table_source']} in "
                   f"{w['table_seconds'] * 1000:.1f} ms, peak RSS {w['peak_rss_bytes'] / 2**20:.0f} MiB")
