@@ -19,7 +19,7 @@ from . import colour
 from .errors import OptionError, PixelError, validate_choice
 from .channels import ChannelPlan
 from .io import ImageInfo
-from .ocio import ocio_display_colorspace
+from .ocio import ocio_display_colorspace, ocio_view_is_noop
 
 __all__ = ["DEPTHS", "ColourOptions", "ColourPlan", "output_dtype", "plan_colour"]
 
@@ -347,6 +347,8 @@ def _choose_view_lut(source: str, display: str, view: str, looks: str,
         return None, ""  # float outputs keep OCIO's full precision
     if exact_view:
         return None, " (exact OCIO view)"
+    if ocio_view_is_noop(config, source, display, view, looks):
+        return None, " (the view changes nothing: exact, no LUT)"
     lut = colour.view_lut(source, display, view, looks, config)
     if not lut.passed:
         notes.append(f"the view's {lut.shaper.size}³ LUT misses OCIO by up to "

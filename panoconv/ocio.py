@@ -38,6 +38,7 @@ __all__ = [
     "ocio_looks",
     "ocio_lut3d_processor",
     "ocio_resolve",
+    "ocio_view_is_noop",
     "ocio_view_processor",
 ]
 
@@ -199,13 +200,22 @@ def ocio_view_processor(name: str, source: str, display: str, view: str,
         raise ColourSpaceError(f"OCIO cannot build {display!r} / {view!r} from {source!r}: "
                                f"{exc}") from exc
 
+    noop = processor.isNoOp()  # e.g. a "Raw" view: nothing to apply, exactly
+
     def apply(pixels: np.ndarray) -> np.ndarray:
         rgb = np.array(pixels, np.float32, order="C", copy=True).reshape(-1, 3)
-        if len(rgb):
+        if len(rgb) and not noop:
             processor.applyRGB(rgb)
         return rgb
 
+    apply.is_noop = noop  # type: ignore[attr-defined]
     return apply
+
+
+def ocio_view_is_noop(name: str, source: str, display: str, view: str, looks: str = "") -> bool:
+    """True when the display/view changes nothing from ``source`` (a "Raw" view)."""
+    return bool(getattr(ocio_view_processor(name, source, display, view, looks), "is_noop",
+                        False))
 
 
 def _oiio_view(pixels: np.ndarray, *, name: str, source: str, display: str, view: str,

@@ -39,6 +39,20 @@ class TestViewOptions:
         b = panoconv.read_image(tmp_path / "e.png").astype(int)
         assert np.abs(a - b).max() <= 1
 
+    def test_an_identity_view_is_exact_without_a_lut(self, run_cli, equi_tb, tmp_path) -> None:
+        # "Raw" changes nothing: no LUT (which would add up to ~60 16-bit codes), the
+        # linear values themselves, quantised — what a float output then quantised holds.
+        raw = ("--display", "sRGB - Display", "--view", "Raw")
+        code, said, _ = run_cli("equi2cube", equi_tb, tmp_path / "r.png", "--face-size", 8,
+                                "--depth", "16", *raw)
+        assert code == 0 and "changes nothing" in said and "LUT validated" not in said
+        code, _, _ = run_cli("equi2cube", equi_tb, tmp_path / "f.exr", "--face-size", 8,
+                             "--depth", "float")
+        assert code == 0
+        linear = panoconv.read_image(tmp_path / "f.exr")
+        expected = (np.clip(linear, 0, 1) * 65535 + 0.5).astype(np.uint16)
+        assert np.array_equal(panoconv.read_image(tmp_path / "r.png"), expected)
+
     def test_looks(self, run_cli, equi_tb, tmp_path) -> None:
         code, out, _ = run_cli("equi2cube", equi_tb, tmp_path / "l.png", "--face-size", 8,
                                *VIEW, "--looks", "ACES 1.3 Reference Gamut Compression")
