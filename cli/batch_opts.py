@@ -23,6 +23,7 @@ import click
 from panoconv._interrupts import redeliver_swallowed
 
 from .common import Failure, flag_message
+from .entry import finished, finishing
 
 PROGRESS_MODES = ("auto", "plain", "openjd", "none")
 
@@ -228,6 +229,8 @@ def run_batch(command: str, in_path: str, out_path: str, options: dict[str, Any]
         # a frame running in this process is abandoned (once) by unwinding, which
         # removes its temporary file, as a one-file conversion does. Planning is
         # only ever short: it finishes, and then no frame starts.
+        if finished():  # the summary is being written: the outcome is decided
+            return
         received.append(signum)
         allowed, may_raise[0] = may_raise[0], False
         if allowed and run is not None and run.engine == "in-process":
@@ -286,6 +289,7 @@ def _drive(command: str, run: Any, plan: Any, report: Any, received: list[int],
         result = run.result(time.perf_counter() - start, results)
         interrupted = interrupted or bool(received)
         code = (128 + received[0]) if received else 0 if result.ok else 1
+        finishing()
         _finish(command, result, plan, code, interrupted, as_json, quiet)
     return code
 

@@ -12,6 +12,7 @@ import panoconv
 from panoconv.options import GEARVR_LAYOUTS
 
 from .batch_opts import batch_options, run_batch, take_batch, wants_batch
+from .entry import finishing
 from .common import (
     CONVENTIONS,
     FORMATS,
@@ -153,7 +154,9 @@ def _run(command: str, in_path: str, out_path: str, quiet: bool, options: dict[s
     if wants_batch(in_path, out_path, batch):
         run_batch(command, in_path, out_path, job, quiet=quiet, **batch)
         return
-    print_result(panoconv.convert(in_path, out_path, **job), quiet)
+    result = panoconv.convert(in_path, out_path, **job)
+    finishing()  # written: a signal during the report changes nothing
+    print_result(result, quiet)
 
 
 @click.command("formats")

@@ -7,8 +7,9 @@ exits. Here, before any import of ours:
 
 * the first SIGINT or SIGTERM during the imports ends the process with the usual
   one line and 130 or 143 (not a traceback from an import, not death by signal);
-* once the command has run, later signals are ignored, so its exit (stdout's
-  last flush included: a ``--json`` summary) is never cut short.
+* once the command's outcome is decided (its outputs written: :func:`finishing`),
+  later signals are ignored, so neither its report nor its exit (stdout's last
+  flush included: a ``--json`` summary) is cut short or given another code.
 
 Signals the parent set to be ignored (``nohup``) stay ignored throughout.
 
@@ -23,9 +24,28 @@ from __future__ import annotations
 import os
 import signal
 import sys
-from typing import Any
 
 _STOPPING = (signal.SIGINT, signal.SIGTERM)
+
+
+_finished = [False]  # the command's outcome is decided (see finishing)
+
+
+def finishing() -> None:
+    """Say that the command's outcome is decided (its outputs are written, its report
+    is due): from now on every handler of ours ignores SIGINT and SIGTERM, so a
+    signal during the report cannot turn a success into 130/143."""
+    _finished[0] = True
+
+
+def finished() -> bool:
+    """True once :func:`finishing` was called in this run."""
+    return _finished[0]
+
+
+def start_run() -> None:
+    """A new command run begins (in-process callers run several): not finished."""
+    _finished[0] = False
 
 
 class Terminated(BaseException):
@@ -40,8 +60,8 @@ class _Early:
     def __init__(self) -> None:
         self.caught = False
 
-    def __call__(self, signum: int, frame: Any) -> None:
-        if self.caught:
+    def __call__(self, signum: int, frame: object) -> None:
+        if self.caught or _finished[0]:
             return
         self.caught = True
         raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
@@ -50,22 +70,22 @@ class _Early:
 class _Diagnostics:
     """stderr that never fails the command: a full or broken stderr loses messages only."""
 
-    def __init__(self, stream: Any) -> None:
+    def __init__(self, stream: object) -> None:
         self._stream = stream
 
     def write(self, text: str) -> int:
         try:
-            return int(self._stream.write(text))
+            return int(self._stream.write(text))  # type: ignore[attr-defined]
         except (OSError, ValueError):
             return len(text)
 
     def flush(self) -> None:
         try:
-            self._stream.flush()
+            self._stream.flush()  # type: ignore[attr-defined]
         except (OSError, ValueError):
             pass
 
-    def __getattr__(self, name: str) -> Any:  # isatty, fileno, encoding …
+    def __getattr__(self, name: str) -> object:  # isatty, fileno, encoding …
         return getattr(self._stream, name)
 
 

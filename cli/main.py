@@ -23,7 +23,7 @@ from panoconv._interrupts import redeliver_swallowed
 
 from .cache_cmd import cache_cmd
 from .common import Failure
-from .entry import Terminated
+from .entry import Terminated, finished, start_run
 from .convert_cmds import convert_cmd, cube2equi_cmd, equi2cube_cmd, formats_cmd
 from .info_cmds import colorspaces_cmd, info_cmd
 from .pictures_cmds import PICTURE_COMMANDS
@@ -65,7 +65,7 @@ def _install_signal_handlers() -> Callable[[], None]:
     caught: list[tuple[int, BaseException]] = []
 
     def on_signal(signum: int, frame: Any) -> None:
-        if caught:
+        if caught or finished():
             return
         caught.append((signum, KeyboardInterrupt() if signum == signal.SIGINT else Terminated()))
         raise caught[0][1]
@@ -153,6 +153,7 @@ def main(argv: Sequence[str] | None = None, *, entry: bool = False) -> int:
         0 success (also when stdout's reader went away, as in ``| head``), 1
         failure, 2 usage error, 130 after SIGINT, 143 after SIGTERM.
     """
+    start_run()
     restore = _install_signal_handlers()
     try:
         return _run(list(argv) if argv is not None else None)

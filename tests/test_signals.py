@@ -263,3 +263,23 @@ class TestEntry:
         assert sorted(json.loads(done.stdout)["done"]) == [1, 2]
         for name in ("s.0001.jpg", "s.0002.jpg"):  # whole images: fd 2 was never theirs
             assert panoconv.read_image(tmp_path / name).shape == (16 * 6, 16, 3)
+
+    @pytest.mark.parametrize("batch", [False, True], ids=["one file", "batch --json"])
+    @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+    def test_a_signal_during_the_report_changes_nothing(self, tmp_path, batch, sig) -> None:
+        # Once the outputs are written the outcome is decided: the report (the
+        # "wrote" line, the JSON) is printed after that, so a signal that comes with
+        # its first byte must leave the exit code 0.
+        for f in (1, 2):
+            panoconv.write_image(tmp_path / f"in.{f:04d}.png", np.zeros((32, 64, 3), np.uint8))
+        args = (["in.####.png", "s.####.jpg", "--json", "-j", "2"] if batch
+                else ["in.0001.png", "s.jpg"])
+        proc = subprocess.Popen(PANOCONV + ["equi2cube", *args, "--face-size", "16"],
+                                cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                start_new_session=True)
+        first = os.read(proc.stdout.fileno(), 1)
+        os.killpg(proc.pid, sig)
+        rest, errors = proc.communicate(timeout=60)
+        assert proc.returncode == 0 and b"Traceback" not in errors, errors.decode()
+        if batch:
+            assert json.loads(first + rest)["exit_code"] == 0
