@@ -127,8 +127,10 @@ def _order(names: Sequence[str]) -> list[str]:
     def rank(name: str) -> tuple[int, int]:
         layer, last = _split(name)
         kind = channel_kind(name)
-        # R G B A in that order; other colour letters (Y, a lone "L") after them.
-        position = ("rgba".find(last.lower()[:1]) % 5) if kind != "data" else 9
+        # R G B, other colour letters (Y, a lone "L"), then A: a grey + alpha picture
+        # is Y A, and a Y beside R G B never comes first.
+        position = {"r": 0, "g": 1, "b": 2, "a": 4}.get(last.lower()[:1], 3) \
+            if kind != "data" else 9
         if layer == "" and kind != "data":
             return (0, position)
         return (1 if kind != "data" else 2, 0)
@@ -182,10 +184,15 @@ def plan_channels(file_channels: Sequence[str], *, select: str | Sequence[str] |
             chosen = wanted
     ordered = _order(chosen)
     if not holds_data:
-        beauty = [n for n in ordered if _split(n)[0] == "" and channel_kind(n) != "data"]
-        if not beauty and ordered:  # a layer alone: its R G B (A) are the picture
-            beauty = [n for n in ordered if channel_kind(n) != "data"][:4]
-        kept = beauty
+        # A picture is the beauty's R G B (A); other colour channels (a "Y") would be
+        # read as alpha by every viewer. A grey or single-layer input keeps its own.
+        colour_channels = [n for n in ordered if channel_kind(n) != "data"]
+        beauty = [n for n in colour_channels if _split(n)[0] == ""]
+        if any(_split(n)[1] in ("R", "G", "B") for n in beauty):
+            beauty = [n for n in beauty if _split(n)[1] in ("R", "G", "B", "A")]
+        elif not beauty:  # a layer alone: its R G B (A) are the picture
+            beauty = colour_channels[:4]
+        kept = beauty[:4]
         if not kept and ordered:
             raise OptionError(f"{', '.join(ordered)} hold data (depth, normals, ids …), no "
                               "picture: this output keeps colour and alpha only; write EXR "

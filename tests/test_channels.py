@@ -76,6 +76,7 @@ class TestOrder:
         from panoconv.channels import _order
 
         assert _order(["Y", "Z", "B", "G", "R"]) == ["R", "G", "B", "Y", "Z"]
+        assert _order(["A", "Y"]) == ["Y", "A"]  # grey + alpha
         assert _order(["Z", "A", "B", "G", "R", "diffuse.R"]) == ["R", "G", "B", "A",
                                                                  "diffuse.R", "Z"]
 
@@ -104,8 +105,16 @@ class TestPlanChannels:
         with pytest.raises(OptionError, match="Z hold data .* write EXR or a float TIFF"):
             plan_channels(("Z",), select=None, holds_data=False)
         assert plan_channels(("Z",), select=None, holds_data=True).names == ("Z",)
-        # A bare Y is luminance: a grey picture, kept as one.
+        # A bare Y is luminance: a grey picture, kept as one (with its alpha).
         assert plan_channels(("Y",), select=None, holds_data=False).names == ("Y",)
+        assert plan_channels(("A", "Y"), select=None, holds_data=False).names == ("Y", "A")
+
+    def test_a_picture_beside_rgb_keeps_only_rgba(self) -> None:
+        # R G B Y in a PNG would be read as R G B + alpha: Y is dropped (with the note).
+        plan = plan_channels(("R", "G", "B", "Y"), select=None, holds_data=False)
+        assert plan.names == ("R", "G", "B") and plan.dropped == ("Y",)
+        plan = plan_channels(("R", "G", "B", "A", "Y"), select=None, holds_data=False)
+        assert plan.names == ("R", "G", "B", "A") and plan.dropped == ("Y",)
 
 
 class TestRenderPasses:

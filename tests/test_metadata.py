@@ -68,3 +68,9 @@ class TestReadChannelNames:
         panoconv.write_image(path, pixels, channel_names=names)
         assert panoconv.read_image_info(path).channels == names
         assert np.array_equal(panoconv.read_image(path), pixels)
+        # Other readers see no alpha where there is none (depth is not alpha).
+        import OpenImageIO as oiio
+
+        raw = oiio.ImageInput.open(str(path))
+        assert raw.spec().alpha_channel == (names.index("A") if "A" in names else -1)
+        raw.close()

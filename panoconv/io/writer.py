@@ -124,6 +124,11 @@ def _spec_for(
     spec = oiio.ImageSpec(width, height, channels, type_name)
     if channel_names is not None and len(channel_names) == channels:
         spec.channelnames = tuple(channel_names)
+        # The spec's defaults named channel 3 alpha: only a real A is (TIFF would
+        # flag depth in the fourth channel as premultiplied alpha for every reader).
+        names = list(channel_names)
+        spec.alpha_channel = names.index("A") if "A" in names else -1
+        spec.z_channel = names.index("Z") if "Z" in names else -1
         recorded = channel_attributes(channel_names, format_name)
         if recorded:  # the names TIFF cannot keep, and JPEG/TIFF's IPTC line with them
             attributes = with_iptc({**attributes, **recorded}, format_name)
