@@ -252,6 +252,7 @@ def leftovers_in(folder: str) -> tuple[str, ...]:
 
 # Pool workers only: the parent's "stop" event, and this process's signal state.
 _stop_event: Any = None
+_starts: Any = None  # pool workers: where each frame's start is told to the parent
 _worker_state: dict[str, Any] = {"stopping": False, "in_frame": False, "raised": None}
 
 
@@ -289,6 +290,8 @@ def convert_frame(job: FrameJob) -> FrameResult:
     if _worker_state["stopping"] or (_stop_event is not None and _stop_event.is_set()):
         return FrameResult(status="cancelled", error="the run was stopped", **base)
     _worker_state["in_frame"] = True
+    if _starts is not None:  # so that a worker that dies is known to have held this frame
+        _starts.put(job.frame)
     cpu = time.process_time()
     try:
         result = _convert_frame(job, start, inputs, base)
@@ -669,9 +672,9 @@ def _worker_rearm(exc: BaseException) -> int | None:
 _STOPPING = {signal.SIGTERM, signal.SIGINT}
 
 
-def _worker_init(stop: Any, cache_dir: str, pids: Any, threads: int) -> None:
-    global _stop_event
-    _stop_event = stop
+def _worker_init(stop: Any, cache_dir: str, pids: Any, threads: int, starts: Any) -> None:
+    global _stop_event, _starts
+    _stop_event, _starts = stop, starts
     os.environ["PANOCONV_CACHE_DIR"] = cache_dir
     # N workers share the cores: each gets its share of OpenCV's and OpenImageIO's
     # threads instead of all of them (oversubscription only adds switching).
@@ -756,10 +759,10 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     ctx = _pool_context()
-    event, pids = ctx.Event(), ctx.SimpleQueue()
+    event, pids, starts = ctx.Event(), ctx.SimpleQueue(), ctx.SimpleQueue()
     threads = max(1, _default_jobs() // workers)
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
-                               initargs=(event, cache_dir, pids, threads))
+                               initargs=(event, cache_dir, pids, threads, starts))
     # The workers start while this process fetches the table; frames are
     # submitted only once it is in the cache. Starting them waits for the fork
     # server's imports (a few tenths of a second), so it is another thread's wait.
@@ -786,6 +789,8 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
         raise failed[0]
     pending = {pool.submit(convert_frame, job): job for job in jobs}
     abandoned = False
+    started: set[int | None] = set()  # frames a worker began (told through `starts`)
+    returned: set[int | None] = set()  # frames whose result came back
 
     def abandon() -> None:  # no new frame; workers abandon theirs
         nonlocal abandoned
@@ -813,10 +818,18 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
                     continue
                 if exc is None:
                     result = future.result()
-                else:  # the worker process died (killed, out of memory …)
+                    returned.add(job.frame)
+                else:  # a worker process died (killed, out of memory …): the pool is broken
+                    while not starts.empty():
+                        started.add(starts.get())
+                    if job.frame not in started or job.frame in returned:
+                        stopped.append(job.frame)  # never began: not run, not failed
+                        continue
                     result = FrameResult(job.frame, "failed", _files(job.in_path),
-                                         error=f"worker process failed: {type(exc).__name__}: "
-                                               f"{exc}", error_type=type(exc).__name__)
+                                         error=f"the worker process converting it died "
+                                               f"(killed, or out of memory?): "
+                                               f"{type(exc).__name__}",
+                                         error_type=type(exc).__name__)
                 if result.status == "cancelled":
                     stopped.append(job.frame)
                     continue
@@ -1021,13 +1034,18 @@ def _run_plan(run: SequenceRun, plan: SequencePlan, *, jobs: int | None, skip_ba
         if engine == "dask":
             yield from _run_dask(run_jobs, str(scheduler), not skip_bad_frames, stop, stopped)
         elif engine == "processes":
+            died = False
             for result in _run_pool(run_jobs, workers, cache, not skip_bad_frames, stop,
                                     stopped, prepare):
+                died = died or result.error_type == "BrokenProcessPool"
                 if limit is not None and result.error_parameter == "max_memory":
                     result = dataclasses.replace(result, error=(
                         f"{result.error} (each of the {workers} frames run at once has its "
                         f"share of max_memory {limit})"))
                 yield result
+            if died:  # a killed worker may have left a pair half-committed: restore it now
+                for folder in plan.folders:
+                    run.recovered += recover_folder(folder).removed
         else:
             prepare()
             for k, job in enumerate(run_jobs):

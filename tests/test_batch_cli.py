@@ -196,7 +196,39 @@ def slow_seq(tmp_path):
     return tmp_path, args, frames
 
 
+def _grandchildren(proc) -> list[int]:
+    """The pool's workers: children of the run's children (the fork server's)."""
+    def children(pid: int) -> list[int]:
+        with contextlib.suppress(OSError):
+            with open(f"/proc/{pid}/task/{pid}/children") as f:
+                return [int(c) for c in f.read().split()]
+        return []
+
+    return [g for c in children(proc.pid) for g in children(c)]
+
+
 class TestInterrupts:
+    def test_a_worker_killed_fails_only_its_frame(self, slow_seq) -> None:
+        # The OOM killer takes one worker: its frame fails, frames no worker began are
+        # not run (not 20 "failed" lines), the run says so and exits 1, nothing is left.
+        folder, args, frames = slow_seq
+        out = folder / "out"
+        proc = _start([*args, "--json", "--skip-bad-frames"], folder)
+        _wait_for_outputs(out, 2, proc)
+        workers = _grandchildren(proc)
+        assert workers, "no worker found"
+        os.kill(workers[0], signal.SIGKILL)
+        stdout, errors = proc.communicate(timeout=60)
+        summary = json.loads(stdout)
+        assert proc.returncode == 1, errors
+        assert 1 <= len(summary["failed"]) <= 2, summary["failed"]  # what the dead one held
+        assert all("died" in f["reason"] for f in summary["failed"])
+        assert len(summary["done"]) + len(summary["failed"]) + len(summary["not_run"]) \
+            == len(frames)
+        assert _temporaries(out) == []
+        for name in _outputs(out):
+            assert panoconv.read_image(out / name).shape == (2 * 6 * 128, 128, 3)
+
     def test_kill_9_then_resume(self, slow_seq) -> None:
         folder, args, frames = slow_seq
         out = folder / "out"
