@@ -522,8 +522,9 @@ def _check_not_onto_inputs(planned: list[PlannedFrame]) -> None:
             if not same and os.path.exists(out):
                 same = os.path.samefile(out, src)
             if same:
-                raise OptionError(f"OUT would overwrite the input frames: frame "
-                                  f"{first.frame} is {src}", parameter="out_path")
+                which = "" if first.frame is None else f"frame {first.frame}: "
+                raise OptionError(f"OUT would overwrite the input: {which}{out} is {src}",
+                                  parameter="out_path")
 
 
 def table_spec(plan: SequencePlan) -> TableSpec | None:
