@@ -95,8 +95,9 @@ def _standard_streams() -> None:
             os.fstat(fd)
         except OSError:  # closed by the parent: hold the number with /dev/null
             opened = os.open(os.devnull, os.O_RDONLY if fd == 0 else os.O_WRONLY)
-            if opened != fd:  # a lower one was closed too and took it: it is held meanwhile
+            if opened != fd:  # (the lower ones are open by now, so it is fd itself)
                 os.dup2(opened, fd)
+                os.close(opened)
             setattr(sys, name, open(fd, mode, closefd=False))
     sys.stderr = _Diagnostics(sys.stderr)
 

@@ -808,6 +808,8 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
             if not abandoned and stop():
                 abandon()
             finished, _ = wait(pending, timeout=_POLL, return_when=FIRST_COMPLETED)
+            while not starts.empty():  # drained as they come: a full pipe would block workers
+                started.add(starts.get())
             for future in finished:
                 job = pending.pop(future)
                 exc = None if future.cancelled() else future.exception()
@@ -821,8 +823,6 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
                     result = future.result()
                     returned.add(job.frame)
                 else:  # a worker process died (killed, out of memory …): the pool is broken
-                    while not starts.empty():
-                        started.add(starts.get())
                     if job.frame not in started or job.frame in returned:
                         stopped.append(job.frame)  # never began: not run, not failed
                         continue

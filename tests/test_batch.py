@@ -427,3 +427,19 @@ class TestSequenceRunResult:
         result = run.result(0.0, [first])
         assert [r.frame for r in result.done] == [first.frame]
         assert sorted(result.not_run) == sorted({1, 2, 3} - {first.frame})
+
+
+class TestLongRuns:
+    def test_thousands_of_frames_through_the_pool(self, tmp_path) -> None:
+        # Each frame's start goes to the parent through a pipe (to know what a dead
+        # worker held); undrained, the pipe filled after ~5,400 frames and the
+        # workers blocked for ever. 6,000 one-pixel-high frames, -j 2.
+        first = tmp_path / "in.00001.png"
+        panoconv.write_image(first, np.zeros((2, 4, 3), np.uint8))
+        for f in range(2, 6001):
+            os.link(first, tmp_path / f"in.{f:05d}.png")  # the same frame, 6,000 names
+        (tmp_path / "out").mkdir()
+        result = convert_sequence(tmp_path / "in.#####.png", tmp_path / "out/s.#####.png",
+                                  face_size=1, jobs=2)
+        assert result.ok and len(result.done) == 6000
+        assert len(os.listdir(tmp_path / "out")) == 6000
