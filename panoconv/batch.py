@@ -522,8 +522,9 @@ def _check_not_onto_inputs(planned: list[PlannedFrame]) -> None:
             if not same and os.path.exists(out):
                 same = os.path.samefile(out, src)
             if same:
-                raise OptionError(f"OUT would overwrite the input frames: frame "
-                                  f"{first.frame} is {src}", parameter="out_path")
+                which = "" if first.frame is None else f"frame {first.frame}: "
+                raise OptionError(f"OUT would overwrite the input: {which}{out} is {src}",
+                                  parameter="out_path")
 
 
 def table_spec(plan: SequencePlan) -> TableSpec | None:
@@ -807,6 +808,8 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
             if not abandoned and stop():
                 abandon()
             finished, _ = wait(pending, timeout=_POLL, return_when=FIRST_COMPLETED)
+            while not starts.empty():  # drained as they come: a full pipe would block workers
+                started.add(starts.get())
             for future in finished:
                 job = pending.pop(future)
                 exc = None if future.cancelled() else future.exception()
@@ -820,8 +823,6 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
                     result = future.result()
                     returned.add(job.frame)
                 else:  # a worker process died (killed, out of memory …): the pool is broken
-                    while not starts.empty():
-                        started.add(starts.get())
                     if job.frame not in started or job.frame in returned:
                         stopped.append(job.frame)  # never began: not run, not failed
                         continue
