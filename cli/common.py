@@ -48,8 +48,8 @@ class Failure(Exception):
         self.code = code
 
 
-
 QUIET_HELP = "No summary on success (notes still go to stderr)."
+
 
 def report(func: Callable[..., None] | None = None, *,
            flags: dict[str, str] | None = None) -> Any:

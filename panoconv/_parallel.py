@@ -1,9 +1,10 @@
 """Work split over both cores by our own threads, OpenCV's threading off meanwhile.
 
 OpenCV parallelises each call over its own pool, which pays off for big calls
-but leaves many small ones (a footprint's tap groups) half idle, and its pool serialises calls made from several threads
-at once. For such work, two of our threads with OpenCV single-threaded inside
-keep both cores busy (OpenCV and NumPy release the GIL).
+but leaves many small ones (a footprint's tap groups) half idle, and its pool
+serialises calls made from several threads at once. For such work, two of our
+threads with OpenCV single-threaded inside keep both cores busy (OpenCV and
+NumPy release the GIL).
 """
 
 from __future__ import annotations

@@ -17,6 +17,7 @@ earlier versions wrote (``panoconv:layout`` = ``strip`` / ``equirect-tb`` …,
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from urllib.parse import unquote
 from typing import Any
 
 __all__ = ["KEEPS_METADATA", "KEYS", "channel_attributes", "panorama_attributes",
@@ -95,19 +96,6 @@ def _escape(name: str) -> str:
     return "".join(f"%{ord(c):02X}" if c in _ESCAPED else c for c in name)
 
 
-def _unescape(text: str) -> str:
-    out, k = [], 0
-    while k < len(text):
-        code = text[k + 1 : k + 3]
-        if text[k] == "%" and len(code) == 2 and all(c in "0123456789ABCDEF" for c in code):
-            out.append(chr(int(code, 16)))
-            k += 3
-        else:
-            out.append(text[k])
-            k += 1
-    return "".join(out)
-
-
 def read_channel_names(attributes: Mapping[str, Any], names: Sequence[str]) -> tuple[str, ...]:
     """A file's channel names, with the ones its format dropped restored.
 
@@ -127,7 +115,7 @@ def read_channel_names(attributes: Mapping[str, Any], names: Sequence[str]) -> t
         ``names``.
     """
     recorded = read_panorama(attributes).get("channels", "")
-    kept = tuple(_unescape(n) for n in recorded.split(",")) if recorded else ()
+    kept = tuple(unquote(n) for n in recorded.split(",")) if recorded else ()
     generic = all(given in ("R", "G", "B", "A", "Y", f"channel{k}") or given == kept[k]
                   for k, given in enumerate(names)) if len(kept) == len(names) else False
     return kept if generic else tuple(names)

@@ -281,8 +281,8 @@ def _count_rows_needed(table: RemapTable, band: slice, interp: str, antialias: s
     stop = float(np.max(table.map_y[band])) + PAD + 1  # the widest kernel reaches PAD rows
     if filters(table, interp, antialias):
         for group, k0, k1 in segments_of(table, band):
-                taps = group.m1[k0 * group.taps_row : k1 * group.taps_row, :, 1]
-                stop = max(stop, float(taps.max()) + 2)
+            taps = group.m1[k0 * group.taps_row : k1 * group.taps_row, :, 1]
+            stop = max(stop, float(taps.max()) + 2)
     return int(min(height, max(1, np.ceil(stop))))
 
 

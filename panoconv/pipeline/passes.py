@@ -3,11 +3,13 @@
 A renderer's EXR holds R G B A and many passes and data channels: one eye of an
 11-channel 16384² frame is 5.9 GB as float32, more than the whole RGB job needs.
 When what the reader would hold exceeds :data:`PASS_BYTES`, the conversion runs
-in **passes**: each decodes the file again but keeps only a group of consecutive
-channels, resamples them (one eye at a time, as the RGB job does) into the
-assembled output, and the output is encoded and written once, after the last
-pass. Every channel is resampled as in one pass (the sampler treats channels
-apart), so the output is the same bit for bit; the decode is paid once per pass.
+in **passes**: the file is decoded once into a :class:`Spill` (a temporary file
+beside the output; where the disk has no room, each pass decodes the file again
+instead), and each pass reads a group of consecutive channels from it, resamples
+them (one eye at a time, as the RGB job does) into the assembled output; the
+output is encoded and written once, after the last pass. Every channel is
+resampled as in one pass (the sampler treats channels apart), so the output is
+the same bit for bit.
 
 NaN/Inf repair is per channel too; the count panoconv reports (pixels with a
 non-finite value in any channel) is kept exact across passes by one bit per
