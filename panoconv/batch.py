@@ -252,7 +252,7 @@ def leftovers_in(folder: str) -> tuple[str, ...]:
 
 # Pool workers only: the parent's "stop" event, and this process's signal state.
 _stop_event: Any = None
-_starts: Any = None  # pool workers: where each frame's start is told to the parent
+_started: Any = None  # pool workers: one byte per job, set when a worker takes it
 _worker_state: dict[str, Any] = {"stopping": False, "in_frame": False, "raised": None}
 
 
@@ -290,8 +290,6 @@ def convert_frame(job: FrameJob) -> FrameResult:
     if _worker_state["stopping"] or (_stop_event is not None and _stop_event.is_set()):
         return FrameResult(status="cancelled", error="the run was stopped", **base)
     _worker_state["in_frame"] = True
-    if _starts is not None:  # so that a worker that dies is known to have held this frame
-        _starts.put(job.frame)
     cpu = time.process_time()
     try:
         result = _convert_frame(job, start, inputs, base)
@@ -673,9 +671,17 @@ def _worker_rearm(exc: BaseException) -> int | None:
 _STOPPING = {signal.SIGTERM, signal.SIGINT}
 
 
-def _worker_init(stop: Any, cache_dir: str, pids: Any, threads: int, starts: Any) -> None:
-    global _stop_event, _starts
-    _stop_event, _starts = stop, starts
+def _pool_frame(index: int, job: FrameJob) -> FrameResult:
+    """:func:`convert_frame` in a pool worker, marking job ``index`` taken first (a
+    byte of shared memory, no lock: a worker killed at any moment leaves nothing
+    held), so that the parent knows which frames a dead worker had."""
+    _started[index] = 1
+    return convert_frame(job)
+
+
+def _worker_init(stop: Any, cache_dir: str, pids: Any, threads: int, started: Any) -> None:
+    global _stop_event, _started
+    _stop_event, _started = stop, started
     os.environ["PANOCONV_CACHE_DIR"] = cache_dir
     # N workers share the cores: each gets its share of OpenCV's and OpenImageIO's
     # threads instead of all of them (oversubscription only adds switching).
@@ -760,10 +766,11 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     ctx = _pool_context()
-    event, pids, starts = ctx.Event(), ctx.SimpleQueue(), ctx.SimpleQueue()
+    event, pids = ctx.Event(), ctx.SimpleQueue()
+    started = ctx.RawArray("b", max(1, len(jobs)))  # see _pool_frame
     threads = max(1, _default_jobs() // workers)
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
-                               initargs=(event, cache_dir, pids, threads, starts))
+                               initargs=(event, cache_dir, pids, threads, started))
     # The workers start while this process fetches the table; frames are
     # submitted only once it is in the cache. Starting them waits for the fork
     # server's imports (a few tenths of a second), so it is another thread's wait.
@@ -788,10 +795,12 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
     if failed:
         pool.shutdown(wait=True, cancel_futures=True)
         raise failed[0]
-    pending = {pool.submit(convert_frame, job): job for job in jobs}
+    index_of: dict[Any, int] = {}
+    pending: dict[Any, FrameJob] = {}
+    for k, job in enumerate(jobs):
+        future = pool.submit(_pool_frame, k, job)
+        pending[future], index_of[future] = job, k
     abandoned = False
-    started: set[int | None] = set()  # frames a worker began (told through `starts`)
-    returned: set[int | None] = set()  # frames whose result came back
 
     def abandon() -> None:  # no new frame; workers abandon theirs
         nonlocal abandoned
@@ -808,8 +817,6 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
             if not abandoned and stop():
                 abandon()
             finished, _ = wait(pending, timeout=_POLL, return_when=FIRST_COMPLETED)
-            while not starts.empty():  # drained as they come: a full pipe would block workers
-                started.add(starts.get())
             for future in finished:
                 job = pending.pop(future)
                 exc = None if future.cancelled() else future.exception()
@@ -821,9 +828,8 @@ def _run_pool(jobs: list[FrameJob], workers: int, cache_dir: str, stop_at_failur
                     continue
                 if exc is None:
                     result = future.result()
-                    returned.add(job.frame)
                 else:  # a worker process died (killed, out of memory …): the pool is broken
-                    if job.frame not in started or job.frame in returned:
+                    if not started[index_of[future]]:
                         stopped.append(job.frame)  # never began: not run, not failed
                         continue
                     result = FrameResult(job.frame, "failed", _files(job.in_path),
